@@ -1,0 +1,112 @@
+"""Walking metrics of one episode, and scores made of named, weighted terms.
+
+:func:`walking_metrics` turns a :class:`robots.trajectory.Trajectory` into a flat
+``{name: float}`` dict whose values are always finite (a fall truncates the time series;
+metrics that need data use what is there or a documented worst value).
+:class:`ScoreTerms` makes a score from metrics as a weighted sum whose terms share the
+metrics' names, so ``score == sum(terms.values())`` holds by construction.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gains_gym.errors import InvalidConfiguration, UnknownName
+from robots.trajectory import Trajectory
+
+__all__ = ["walking_metrics", "ScoreTerms", "GRAVITY"]
+
+GRAVITY = 9.81  # [m/s^2]
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if x.size else 0.0
+
+
+def walking_metrics(traj: Trajectory, *, limit_margin: float = 0.99) -> dict[str, float]:
+    """Named metrics of an episode.
+
+    Returns (units in brackets):
+        ``rms_<output>``: RMS output error per output [rad or m];
+        ``tracking_rms``: RMS over all outputs [rad or m];
+        ``mean_V``: mean CLF value;
+        ``torque_tv``: torque total variation per second, sum over joints [N m / s];
+        ``peak_torque``: largest absolute torque [N m];
+        ``saturation_fraction``: fraction of ticks with a joint at ``limit_margin`` of its bound;
+        ``steps``: foot strikes that switched the stance leg;
+        ``speed``: average forward speed of the base [m/s];
+        ``cost_of_transport``: positive mechanical work / (m g distance) (large when no progress);
+        ``step_time_std``: standard deviation of step durations [s];
+        ``impact_velocity``: mean swing-foot speed at strike [m/s];
+        ``walked_time``: time until the fall or the end [s];
+        ``fell``, ``diverged``: 0 or 1;
+        ``qp_failures``: ticks at which the QP failed.
+    """
+    n = len(traj.t)
+    dt = float(np.median(np.diff(traj.t))) if n > 1 else 0.0
+    duration = max(traj.duration, dt, 1e-9)
+    out: dict[str, float] = {}
+    for i, name in enumerate(traj.output_names):
+        out[f"rms_{name}"] = _rms(traj.y[:, i]) if n else 0.0
+    out["tracking_rms"] = _rms(traj.y) if n else 0.0
+    out["mean_V"] = float(np.mean(traj.V)) if n else 0.0
+    du = np.abs(np.diff(traj.u, axis=0)).sum() if n > 1 else 0.0
+    out["torque_tv"] = float(du) / duration
+    out["peak_torque"] = float(np.max(np.abs(traj.u))) if n else 0.0
+    at_limit = np.abs(traj.u) >= limit_margin * np.asarray(traj.torque_limit)
+    out["saturation_fraction"] = float(np.mean(at_limit.any(axis=1))) if n else 0.0
+    out["steps"] = float(len(traj.impacts))
+    distance = float(traj.base[-1, 0] - traj.base[0, 0]) if n else 0.0
+    out["speed"] = distance / duration
+    power = np.maximum(np.sum(traj.u * traj.joint_velocity, axis=1), 0.0) if n else np.zeros(0)
+    work = float(np.sum(power) * dt)
+    # No progress: report the work per 1 cm, a large but finite cost.
+    out["cost_of_transport"] = work / (traj.total_mass * GRAVITY * max(abs(distance), 0.01))
+    steps = np.diff(traj.impacts) if len(traj.impacts) > 1 else np.zeros(0)
+    out["step_time_std"] = float(np.std(steps)) if steps.size else 0.0
+    iv = np.asarray(traj.impact_velocity)
+    out["impact_velocity"] = float(np.mean(iv)) if iv.size else 0.0
+    out["walked_time"] = duration
+    out["fell"] = float(bool(traj.fell))
+    out["diverged"] = float(bool(traj.diverged))
+    out["qp_failures"] = float(np.sum(~np.asarray(traj.qp_ok, dtype=bool)))
+    for k, v in out.items():
+        if not np.isfinite(v):
+            out[k] = 1e6 if v > 0 else -1e6
+    return out
+
+
+@dataclass(frozen=True)
+class ScoreTerms:
+    """A score as a weighted sum of named metrics: ``score = sum_k w_k * metrics[k]``.
+
+    Attributes:
+        weights: ``{metric name: weight}``; negative weights penalize.
+        offset: constant added to the score (e.g. so a good episode scores above 0).
+    """
+
+    weights: Mapping[str, float] = field(default_factory=dict)
+    offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        for k, w in self.weights.items():
+            if not np.isfinite(w):
+                raise InvalidConfiguration(f"Score weight of {k!r} must be finite, got {w}.")
+        object.__setattr__(self, "weights", dict(self.weights))
+
+    def terms(self, metrics: Mapping[str, float]) -> dict[str, float]:
+        """The weighted terms, keyed like the metrics (plus ``"offset"`` if nonzero)."""
+        missing = [k for k in self.weights if k not in metrics]
+        if missing:
+            raise UnknownName("metric", missing[0], metrics)
+        out = {k: float(w) * float(metrics[k]) for k, w in self.weights.items()}
+        if self.offset:
+            out["offset"] = float(self.offset)
+        return out
+
+    def score(self, metrics: Mapping[str, float]) -> float:
+        """``sum(terms(metrics).values())``."""
+        return float(sum(self.terms(metrics).values()))

@@ -1,0 +1,1 @@
+"""Robot models, gaits and controllers. Knows nothing of tuners or operators."""

@@ -1,0 +1,162 @@
+"""The ask/tell protocol every tuner follows, and the tuner registry.
+
+A tuner proposes gain vectors on a :class:`~gains_gym.spaces.GainSpace` grid and learns
+from the operator's :class:`~gains_gym.feedback.Feedback`::
+
+    tuner = make_tuner("ordinal", space, seed=0)
+    for i in range(50):
+        gains = tuner.ask()                 # (v,) physical gains, on the grid
+        feedback = operator(gains, ...)     # preference vs previous, ordinal label, metrics
+        tuner.tell(feedback)
+    best = tuner.best()                     # the current best guess, (v,)
+
+A tuner's whole state is its configuration, its seed, the feedback it was told and its
+random generator's state; :meth:`Tuner.get_state` returns that as JSON-ready data and
+:meth:`Tuner.from_state` rebuilds an equal tuner.
+"""
+
+from __future__ import annotations
+
+import copy
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+
+from gains_gym.errors import InvalidFeedback, InvalidGains, TunerStateError
+from gains_gym.feedback import Feedback, feedback_from_dict, feedback_to_dict
+from gains_gym.registry import Registry
+from gains_gym.spaces import GainSpace
+
+__all__ = ["Tuner", "TUNERS", "make_tuner", "register_tuner", "list_tuners"]
+
+
+class Tuner(ABC):
+    """Base class of tuners: subclasses implement :meth:`_ask_index`, :meth:`_observe`
+    and :meth:`_best_index`.
+
+    Args:
+        space: the gain space searched.
+        seed: seed of the tuner's own ``numpy.random.Generator``.
+        **config: tuner-specific options, stored for :meth:`get_state`.
+    """
+
+    #: The registry name of the tuner class.
+    name: ClassVar[str] = "tuner"
+    #: Which parts of :class:`Feedback` the tuner learns from.
+    feedback_kinds: ClassVar[frozenset[str]] = frozenset({"preference", "ordinal", "metrics"})
+
+    def __init__(self, space: GainSpace, *, seed: int | None = None, **config: Any):
+        if not isinstance(space, GainSpace):
+            raise TypeError(f"space must be a GainSpace, got {type(space).__name__}.")
+        self.space = space
+        self.seed = seed
+        self.config: dict[str, Any] = dict(config)
+        self.rng = np.random.default_rng(seed)
+        self.feedback: list[Feedback] = []
+
+    # ------------------------------------------------------------------ subclass hooks
+    @abstractmethod
+    def _ask_index(self) -> np.ndarray:
+        """The next action as grid indices, shape ``(v,)``."""
+
+    @abstractmethod
+    def _observe(self, feedback: Feedback, index: np.ndarray) -> None:
+        """Learn from validated feedback about the action with grid indices ``index``."""
+
+    @abstractmethod
+    def _best_index(self) -> np.ndarray:
+        """The current best guess as grid indices, shape ``(v,)``."""
+
+    # ------------------------------------------------------------------ public API
+    def ask(self) -> np.ndarray:
+        """The next gain vector to evaluate, physical values of shape ``(v,)`` on the grid."""
+        return self.space.index_to_value(np.asarray(self._ask_index(), dtype=np.int64))
+
+    def tell(self, feedback: Feedback) -> None:
+        """Learn from the operator's feedback about one evaluated action.
+
+        Raises:
+            InvalidFeedback: not a Feedback, or its gains are not on this tuner's grid.
+        """
+        if not isinstance(feedback, Feedback):
+            raise InvalidFeedback(
+                f"tell() takes a gains_gym.feedback.Feedback, got {type(feedback).__name__}."
+            )
+        try:
+            index = self.space.value_to_index(self.space.validate(feedback.gains, on_grid=True))
+            if feedback.preference is not None:
+                for side in (feedback.preference.first, feedback.preference.second):
+                    self.space.validate(side, on_grid=True)
+        except InvalidGains as exc:
+            raise InvalidFeedback(f"Feedback about gains outside this tuner's grid: {exc}") from exc
+        self._observe(feedback, index)
+        self.feedback.append(feedback)
+
+    def best(self) -> np.ndarray:
+        """The current best guess, physical values of shape ``(v,)`` on the grid."""
+        return self.space.index_to_value(np.asarray(self._best_index(), dtype=np.int64))
+
+    @property
+    def n_told(self) -> int:
+        """How many feedback records the tuner has learned from."""
+        return len(self.feedback)
+
+    # ------------------------------------------------------------------ state
+    def get_state(self) -> dict[str, Any]:
+        """JSON-ready state: configuration, seed, feedback log and generator state."""
+        return {
+            "tuner": self.name,
+            "space": self.space.to_config(),
+            "seed": self.seed,
+            "config": copy.deepcopy(self.config),
+            "feedback": [feedback_to_dict(f) for f in self.feedback],
+            "rng": copy.deepcopy(self.rng.bit_generator.state),
+        }
+
+    @classmethod
+    def from_state(cls, state: Mapping[str, Any]) -> Tuner:
+        """Rebuild a tuner from :meth:`get_state` output (re-tells the feedback log)."""
+        try:
+            name = state["tuner"]
+            space = GainSpace.from_config(state["space"])
+            factory = cls if cls is not Tuner else TUNERS.get(name)
+            if getattr(factory, "name", name) != name:
+                raise TunerStateError(
+                    f"State belongs to tuner {name!r}, not {getattr(factory, 'name', '?')!r}."
+                )
+            tuner = factory(space, seed=state["seed"], **state["config"])
+            for record in state["feedback"]:
+                tuner.tell(feedback_from_dict(record))
+            tuner.rng.bit_generator.state = copy.deepcopy(state["rng"])
+        except (KeyError, TypeError, ValueError) as exc:
+            if isinstance(exc, TunerStateError):
+                raise
+            raise TunerStateError(f"Cannot restore tuner state: {exc}") from exc
+        return tuner
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(space={self.space.name!r}, seed={self.seed}, told={self.n_told})"
+
+
+TUNERS: Registry[Tuner] = Registry("tuner", group="gains_gym.tuners")
+TUNERS.register("random", "tuners.random_search:RandomTuner")
+TUNERS.register("preference", "tuners.preference:PreferenceTuner")
+TUNERS.register("ordinal", "tuners.ordinal:OrdinalTuner")
+TUNERS.register("metric-bo", "tuners.metric_bo:MetricBOTuner")
+
+
+def register_tuner(name: str, target: str | type[Tuner], *, overwrite: bool = False) -> None:
+    """Register a tuner class (or a lazy ``"module:Class"`` string) under ``name``."""
+    TUNERS.register(name, target, overwrite=overwrite)
+
+
+def list_tuners() -> list[str]:
+    """Names of every registered tuner, external entry points included."""
+    return TUNERS.names()
+
+
+def make_tuner(name: str, space: GainSpace, *, seed: int | None = None, **config: Any) -> Tuner:
+    """Build the tuner registered as ``name`` on ``space``."""
+    return TUNERS.make(name, space, seed=seed, **config)
