@@ -1,0 +1,355 @@
+"""The tuning loop: ask -> episode -> operator feedback -> tell, recorded every iteration.
+
+Each iteration::
+
+    gains    = tuner.ask()
+    outcome  = problem.evaluate(gains, iteration=i)          # one episode (metrics, score)
+    response = operator.respond(gains, previous, metrics)    # preference + ordinal label
+    store  <- feedback (committed before the tuner learns from it)
+    tuner.tell(feedback); best = tuner.best()
+    store  <- best guess, true utilities, timings
+
+A stored experiment resumes by replaying its records into a fresh tuner with the same
+seed (each replayed ``ask`` must return the recorded action, or the store is refused), so an
+interrupted run, synthetic or human, continues exactly where it stopped.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gains_gym.errors import InvalidConfiguration, StoreError
+from gains_gym.feedback import Feedback, MetricReport, feedback_from_dict, feedback_to_dict
+from gains_gym.problems import Evaluation, Problem, make_problem
+from gains_gym.store import ExperimentStore
+
+__all__ = [
+    "ExperimentConfig",
+    "IterationRecord",
+    "History",
+    "Experiment",
+    "run_experiment",
+]
+
+Evaluate = Callable[..., Evaluation]
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """Everything that defines an experiment, JSON-ready.
+
+    Attributes:
+        problem: registered problem (``"amber"``, ``"cassie"``, ``"check-12"``, ``"check-6"``).
+        tuner: registered tuner name.
+        operator: registered operator name (``"synthetic"``; ``"web"`` for a person).
+        iterations: number of episodes.
+        seed: seeds the problem, the tuner and the operator.
+        problem_options, tuner_options, operator_options: keyword options of each.
+    """
+
+    problem: str = "amber"
+    tuner: str = "ordinal"
+    operator: str = "synthetic"
+    iterations: int = 50
+    seed: int = 0
+    problem_options: Mapping[str, Any] = field(default_factory=dict)
+    tuner_options: Mapping[str, Any] = field(default_factory=dict)
+    operator_options: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if int(self.iterations) != self.iterations or self.iterations < 1:
+            raise InvalidConfiguration(f"iterations must be a positive integer, got {self.iterations}.")
+        if int(self.seed) != self.seed or self.seed < 0:
+            raise InvalidConfiguration(f"seed must be a non-negative integer, got {self.seed}.")
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        for k in ("problem_options", "tuner_options", "operator_options"):
+            d[k] = dict(d[k])
+        return d
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> ExperimentConfig:
+        known = set(cls.__dataclass_fields__)
+        unknown = set(data) - known
+        if unknown:
+            raise InvalidConfiguration(f"Unknown experiment options: {', '.join(sorted(unknown))}.")
+        return cls(**dict(data))
+
+
+@dataclass
+class IterationRecord:
+    """One iteration of an experiment.
+
+    Attributes:
+        iteration: 0-based index.
+        gains: action asked ``(v,)``.
+        feedback: what the tuner was told (JSON form of :class:`Feedback`).
+        utility: the operator's true utility of ``gains`` (NaN for a person).
+        previous_utility: the same for the previous action.
+        metrics: the episode's metrics.
+        score: the episode's score (environment reward).
+        best: the tuner's best guess after this iteration ``(v,)``.
+        best_utility: the operator's true utility of ``best`` (reference episode).
+        timings: seconds spent in ``ask``, ``evaluate``, ``respond``, ``tell``, ``best``.
+    """
+
+    iteration: int
+    gains: list[float]
+    feedback: dict[str, Any]
+    utility: float
+    previous_utility: float | None = None
+    metrics: dict[str, float] = field(default_factory=dict)
+    score: float | None = None
+    best: list[float] | None = None
+    best_utility: float | None = None
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> IterationRecord:
+        return cls(**{k: data[k] for k in cls.__dataclass_fields__ if k in data})
+
+
+@dataclass
+class History:
+    """The records of an experiment, in order."""
+
+    records: list[IterationRecord] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.records)
+
+    def best_utilities(self) -> np.ndarray:
+        """True utility of the tuner's best guess after each iteration, ``(iterations,)``."""
+        return np.array([np.nan if r.best_utility is None else r.best_utility for r in self.records])
+
+    def utilities(self) -> np.ndarray:
+        """True utility of each asked action, ``(iterations,)``."""
+        return np.array([r.utility for r in self.records], dtype=float)
+
+    def final_best(self) -> np.ndarray:
+        """The last best guess ``(v,)``."""
+        return np.array(self.records[-1].best, dtype=float)
+
+    def timings(self, key: str) -> np.ndarray:
+        return np.array([r.timings.get(key, np.nan) for r in self.records], dtype=float)
+
+
+class Experiment:
+    """A tuner, an operator and a problem, run for some iterations, optionally stored.
+
+    Args:
+        tuner: the tuner (fresh, or exactly as built when the store was created).
+        operator: the operator.
+        problem: what is evaluated; ``None`` when there is nothing to simulate (feedback
+            about the action alone).
+        store: where records go; records already in it are replayed first (resume).
+        config: the configuration this experiment was built from, if any.
+    """
+
+    def __init__(
+        self,
+        tuner: Any,
+        operator: Any,
+        problem: Problem | Evaluate | None = None,
+        *,
+        store: ExperimentStore | None = None,
+        config: ExperimentConfig | None = None,
+    ):
+        self.tuner = tuner
+        self.operator = operator
+        self.problem = problem
+        self.store = store
+        self.config = config
+        self.history = History()
+        self._previous: np.ndarray | None = None
+        self._previous_metrics: dict[str, float] | None = None
+        self._reference: dict[tuple[float, ...], dict[str, float]] = {}
+        if store is not None:
+            self._replay(store.records())
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_config(cls, config: ExperimentConfig, *, store: ExperimentStore | None = None) -> Experiment:
+        """Build problem, tuner and operator by name from ``config``."""
+        from gains_gym.operators import make_operator
+        from tuners import make_tuner
+
+        problem = make_problem(config.problem, seed=config.seed, **config.problem_options)
+        tuner = make_tuner(config.tuner, problem.space, seed=config.seed, **config.tuner_options)
+        operator = make_operator(
+            config.operator, problem.utility, seed=config.seed, **config.operator_options
+        )
+        return cls(tuner, operator, problem, store=store, config=config)
+
+    @classmethod
+    def create(cls, config: ExperimentConfig, path: str | Path) -> Experiment:
+        """A new stored experiment at ``path``."""
+        store = ExperimentStore.create(path, {"experiment": config.to_dict()})
+        return cls.from_config(config, store=store)
+
+    @classmethod
+    def resume(cls, path: str | Path) -> Experiment:
+        """Reopen the stored experiment at ``path``, replaying what it recorded."""
+        store = ExperimentStore.open(path)
+        try:
+            config = ExperimentConfig.from_dict(store.config["experiment"])
+        except (KeyError, TypeError, InvalidConfiguration) as exc:
+            store.close()
+            raise StoreError(f"{path}: the stored experiment configuration is unusable ({exc}).") from exc
+        return cls.from_config(config, store=store)
+
+    # ------------------------------------------------------------------ evaluation
+    def _evaluate(self, gains: np.ndarray, iteration: int | None) -> Evaluation | None:
+        if self.problem is None:
+            return None
+        if isinstance(self.problem, Problem):
+            return self.problem.evaluate(gains, iteration=iteration)
+        return self.problem(gains, iteration=iteration)
+
+    def true_utility(self, gains: np.ndarray) -> float:
+        """The operator's hidden utility of ``gains`` (its reference episode if it needs one)."""
+        utility = getattr(self.operator, "utility", None)
+        if utility is None:
+            return math.nan
+        metrics = None
+        if getattr(utility, "needs_metrics", False):
+            key = tuple(float(g) for g in gains)
+            if key not in self._reference:
+                evaluation = self._evaluate(np.asarray(gains), None)
+                self._reference[key] = {} if evaluation is None else dict(evaluation.metrics)
+            metrics = self._reference[key]
+        return float(utility(np.asarray(gains, dtype=float), metrics))
+
+    # ------------------------------------------------------------------ the loop
+    @property
+    def iteration(self) -> int:
+        """Index of the next iteration."""
+        return len(self.history)
+
+    def step(self) -> IterationRecord:
+        """Run one iteration and return its record."""
+        i = self.iteration
+        timings: dict[str, float] = {}
+        t0 = time.perf_counter()
+        gains = np.asarray(self.tuner.ask(), dtype=float)
+        t1 = time.perf_counter()
+        evaluation = self._evaluate(gains, i)
+        t2 = time.perf_counter()
+        metrics = {} if evaluation is None else dict(evaluation.metrics)
+        response = self.operator.respond(
+            gains,
+            self._previous,
+            metrics if evaluation is not None else None,
+            iteration=i,
+            previous_metrics=self._previous_metrics,
+        )
+        t3 = time.perf_counter()
+        feedback = response.feedback
+        if evaluation is not None:
+            feedback = Feedback(
+                feedback.gains,
+                preference=feedback.preference,
+                ordinal=feedback.ordinal,
+                metrics=MetricReport(feedback.gains, metrics, evaluation.score),
+            )
+        timings.update(ask=t1 - t0, evaluate=t2 - t1, respond=t3 - t2)
+        record = IterationRecord(
+            iteration=i,
+            gains=gains.tolist(),
+            feedback=feedback_to_dict(feedback),
+            utility=float(response.utility),
+            previous_utility=response.previous_utility,
+            metrics=metrics,
+            score=None if evaluation is None else float(evaluation.score),
+        )
+        if self.store is not None:
+            # Feedback is durable before the tuner learns from it.
+            self.store.put_record(i, record.to_dict())
+        self._learn(record, feedback, timings)
+        if self.store is not None:
+            self.store.put_record(i, record.to_dict(), replace=True)
+        return record
+
+    def _learn(self, record: IterationRecord, feedback: Feedback, timings: dict[str, float]) -> None:
+        t0 = time.perf_counter()
+        self.tuner.tell(feedback)
+        t1 = time.perf_counter()
+        best = np.asarray(self.tuner.best(), dtype=float)
+        t2 = time.perf_counter()
+        timings.update(tell=t1 - t0, best=t2 - t1)
+        record.best = best.tolist()
+        record.best_utility = self.true_utility(best)
+        record.timings = {**record.timings, **timings}
+        self.history.records.append(record)
+        self._previous = np.asarray(record.gains, dtype=float)
+        self._previous_metrics = dict(record.metrics) if record.metrics else None
+
+    def _replay(self, records: list[dict[str, Any]]) -> None:
+        for raw in records:
+            record = IterationRecord.from_dict(raw)
+            asked = np.asarray(self.tuner.ask(), dtype=float)
+            if not np.allclose(asked, record.gains, rtol=1e-9, atol=1e-12):
+                raise StoreError(
+                    f"Replaying iteration {record.iteration}: the tuner asks {asked.tolist()} but "
+                    f"the store recorded {record.gains}; the store was made by another tuner, "
+                    f"seed or gains-gym version."
+                )
+            feedback = feedback_from_dict(record.feedback)
+            completed = record.best is not None
+            self._learn(record, feedback, dict(record.timings))
+            if self.store is not None and not completed:
+                self.store.put_record(record.iteration, record.to_dict(), replace=True)
+
+    def run(
+        self,
+        iterations: int | None = None,
+        *,
+        callback: Callable[[IterationRecord], None] | None = None,
+    ) -> History:
+        """Run until ``iterations`` in total (default: the configuration's) and return the history."""
+        total = iterations if iterations is not None else (self.config.iterations if self.config else None)
+        if total is None:
+            raise InvalidConfiguration("run() needs iterations when there is no configuration.")
+        while self.iteration < total:
+            record = self.step()
+            if callback is not None:
+                callback(record)
+        if self.store is not None:
+            self.store.set_meta("status", {"completed": self.iteration, "finished": time.time()})
+        return self.history
+
+    def close(self) -> None:
+        if self.store is not None:
+            self.store.close()
+        if isinstance(self.problem, Problem):
+            self.problem.close()
+
+
+def run_experiment(
+    tuner: Any,
+    operator: Any,
+    iterations: int,
+    *,
+    evaluate: Problem | Evaluate | None = None,
+    store: ExperimentStore | None = None,
+    callback: Callable[[IterationRecord], None] | None = None,
+) -> History:
+    """Run ``tuner`` against ``operator`` for ``iterations`` and return the :class:`History`.
+
+    Args:
+        evaluate: a :class:`Problem` or ``f(gains, iteration=...) -> Evaluation``; ``None``
+            when the operator judges the action alone (the paper's check).
+        store: records are written there after every iteration (and replayed if present).
+    """
+    return Experiment(tuner, operator, evaluate, store=store).run(iterations, callback=callback)

@@ -1,0 +1,187 @@
+"""A synthetic operator: a hidden utility plus a realistic noise model.
+
+For each episode the operator compares the current action ``a`` with the previous ``b``
+and labels ``a``:
+
+* **preference** -- with ``diff = f(a) - f(b)``: no preference when ``|diff| <= tie_margin``;
+  otherwise ``a`` is preferred with probability ``sigmoid(diff / preference_noise)``
+  (logistic noise with scale ``c_p``; deterministic when ``preference_noise == 0``); then the
+  answer is flipped with probability ``flip_probability`` (the paper's "correct with
+  probability 0.9" is ``flip_probability = 0.1``).
+* **ordinal label** -- category ``1 + #{thresholds below f(a)}`` with thresholds jittered per
+  answer by ``N(0, threshold_noise^2)``; then, with probability ``ordinal_flip_probability``,
+  moved to an adjacent category.
+
+Randomness: with ``iteration`` given, each answer draws from its own generator seeded by
+``(seed, iteration)``, so answers are reproducible, do not depend on earlier calls (a
+resumed experiment answers the same), and two tuners run with one seed see the same noise.
+Every answer draws the same random numbers whatever the settings.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from gains_gym.errors import InvalidConfiguration
+from gains_gym.feedback import (
+    NO_PREFERENCE,
+    PREFER_FIRST,
+    PREFER_SECOND,
+    Feedback,
+    OrdinalLabel,
+    Preference,
+)
+from gains_gym.operators.base import Response
+from gains_gym.utilities import Utility
+
+__all__ = ["SyntheticOperator"]
+
+
+class SyntheticOperator:
+    """A simulated person with a hidden utility.
+
+    Args:
+        utility: ``utility(gains, metrics) -> float``.
+        seed: seed of the answer noise.
+        preference_noise: logistic noise scale ``c_p`` on utility differences (0: none).
+        flip_probability: probability that a strict preference is reversed.
+        tie_margin: utility differences at most this small give "no preference".
+        thresholds: increasing utility thresholds between the ordinal categories
+            (``n_levels - 1`` of them).
+        threshold_noise: standard deviation of the per-answer jitter of the thresholds.
+        ordinal_flip_probability: probability that a label moves to an adjacent category
+            (default: ``flip_probability``).
+        n_levels: number of ordinal categories (the paper uses 3).
+        ordinal: whether to give ordinal labels at all.
+    """
+
+    def __init__(
+        self,
+        utility: Utility,
+        *,
+        seed: int | None = None,
+        preference_noise: float = 0.0,
+        flip_probability: float = 0.0,
+        tie_margin: float = 0.0,
+        thresholds: Sequence[float] = (-1.2, -0.6),
+        threshold_noise: float = 0.0,
+        ordinal_flip_probability: float | None = None,
+        n_levels: int = 3,
+        ordinal: bool = True,
+    ):
+        for name, value in (
+            ("preference_noise", preference_noise),
+            ("tie_margin", tie_margin),
+            ("threshold_noise", threshold_noise),
+        ):
+            if not np.isfinite(value) or value < 0:
+                raise InvalidConfiguration(f"{name} must be finite and >= 0, got {value}.")
+        ofp = flip_probability if ordinal_flip_probability is None else ordinal_flip_probability
+        for name, value in (("flip_probability", flip_probability), ("ordinal_flip_probability", ofp)):
+            if not 0.0 <= value <= 1.0:
+                raise InvalidConfiguration(f"{name} must lie in [0, 1], got {value}.")
+        thr = np.asarray(thresholds, dtype=float)
+        if int(n_levels) != n_levels or n_levels < 2:
+            raise InvalidConfiguration(f"n_levels must be an integer >= 2, got {n_levels}.")
+        if thr.shape != (n_levels - 1,) or not np.all(np.isfinite(thr)) or np.any(np.diff(thr) <= 0):
+            raise InvalidConfiguration(
+                f"thresholds must be {n_levels - 1} finite increasing numbers, got {list(thresholds)}."
+            )
+        self.utility = utility
+        self.seed = seed
+        self.preference_noise = float(preference_noise)
+        self.flip_probability = float(flip_probability)
+        self.tie_margin = float(tie_margin)
+        self.thresholds = thr
+        self.threshold_noise = float(threshold_noise)
+        self.ordinal_flip_probability = float(ofp)
+        self.n_levels = int(n_levels)
+        self.ordinal = bool(ordinal)
+        self._rng = np.random.default_rng(seed)
+        # Root of the per-iteration generators; from the OS when no seed is given.
+        self._root = int(seed) if seed is not None else int(np.random.SeedSequence().entropy)
+
+    def _generator(self, iteration: int | None) -> np.random.Generator:
+        if iteration is None:
+            return self._rng
+        return np.random.default_rng([self._root, int(iteration)])
+
+    def preference_outcome(self, diff: float, draws: np.ndarray) -> int:
+        """Outcome (+1, -1 or 0) for ``diff = f(a) - f(b)`` given two uniform draws."""
+        if abs(diff) <= self.tie_margin:
+            return NO_PREFERENCE
+        if self.preference_noise > 0:
+            z = np.clip(diff / self.preference_noise, -500, 500)
+            first = draws[0] < 1.0 / (1.0 + np.exp(-z))
+        else:
+            first = diff > 0
+        if draws[1] < self.flip_probability:
+            first = not first
+        return PREFER_FIRST if first else PREFER_SECOND
+
+    def ordinal_level(self, utility: float, jitter: np.ndarray, draws: np.ndarray) -> int:
+        """Category ``1..n_levels`` of ``utility`` given threshold jitter and two uniform draws."""
+        thr = np.sort(self.thresholds + self.threshold_noise * jitter)
+        level = 1 + int(np.sum(utility > thr))
+        if draws[0] < self.ordinal_flip_probability:
+            if level == 1:
+                level = 2
+            elif level == self.n_levels:
+                level = self.n_levels - 1
+            else:
+                level += 1 if draws[1] < 0.5 else -1
+        return level
+
+    def respond(
+        self,
+        gains: np.ndarray,
+        previous: np.ndarray | None = None,
+        metrics: Mapping[str, float] | None = None,
+        *,
+        iteration: int | None = None,
+        previous_metrics: Mapping[str, float] | None = None,
+    ) -> Response:
+        """Answer for the current action ``gains`` against ``previous``.
+
+        Args:
+            gains: current action ``(v,)``.
+            previous: previous action ``(v,)`` or ``None`` on the first episode.
+            metrics: metrics of the current episode (for utilities over metrics).
+            iteration: seeds this answer's noise (see the module docstring).
+            previous_metrics: metrics of the previous episode (for utilities over metrics).
+        """
+        rng = self._generator(iteration)
+        pref_draws = rng.random(2)
+        jitter = rng.standard_normal(self.n_levels - 1)
+        ord_draws = rng.random(2)
+        gains = np.asarray(gains, dtype=float)
+        f_a = float(self.utility(gains, metrics))
+        preference = None
+        f_b = None
+        if previous is not None:
+            previous = np.asarray(previous, dtype=float)
+            f_b = float(self.utility(previous, previous_metrics))
+            outcome = self.preference_outcome(f_a - f_b, pref_draws)
+            preference = Preference(tuple(gains), tuple(previous), outcome)
+        label = None
+        if self.ordinal:
+            level = self.ordinal_level(f_a, jitter, ord_draws)
+            label = OrdinalLabel(tuple(gains), level, self.n_levels)
+        feedback = Feedback(tuple(gains), preference=preference, ordinal=label)
+        return Response(feedback=feedback, utility=f_a, previous_utility=f_b)
+
+    def config(self) -> dict:
+        """The constructor options (without the utility), JSON-ready."""
+        return {
+            "seed": self.seed,
+            "preference_noise": self.preference_noise,
+            "flip_probability": self.flip_probability,
+            "tie_margin": self.tie_margin,
+            "thresholds": self.thresholds.tolist(),
+            "threshold_noise": self.threshold_noise,
+            "ordinal_flip_probability": self.ordinal_flip_probability,
+            "n_levels": self.n_levels,
+            "ordinal": self.ordinal,
+        }

@@ -1,0 +1,161 @@
+"""Problems: what an experiment tunes -- a gain space, how an action is evaluated, and the
+hidden utility a synthetic operator has by default.
+
+* ``check-12`` / ``check-6``: the paper's simulated check (``f = -||x - x*||`` in unit
+  coordinates) on the Cassie-shaped (12 gains, d = 8) or AMBER-shaped space; an episode
+  "measures" the distance to ``x*`` with noise, so metric-based tuners have a number.
+* ``amber`` / ``cassie``: one episode of the robot's gains environment.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from gains_gym.errors import InvalidConfiguration
+from gains_gym.registry import Registry
+from gains_gym.spaces import GainSpace, make_space
+from gains_gym.utilities import DistanceUtility, MetricUtility, Utility
+
+__all__ = ["Evaluation", "Problem", "CheckProblem", "EnvProblem", "PROBLEMS", "make_problem"]
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The outcome of one episode.
+
+    Attributes:
+        metrics: named metrics (finite floats).
+        score: the scalar a metric-based tuner maximizes (an environment's reward).
+        info: anything else (the environment's ``info``).
+    """
+
+    metrics: Mapping[str, float]
+    score: float
+    info: Mapping[str, Any] = field(default_factory=dict)
+
+
+class Problem(ABC):
+    """A tuning problem: :attr:`space`, :meth:`evaluate` and a default :attr:`utility`."""
+
+    name: str = "problem"
+    space: GainSpace
+    utility: Utility
+
+    @abstractmethod
+    def evaluate(self, gains: np.ndarray, *, iteration: int | None = None) -> Evaluation:
+        """Run one episode with ``gains`` ``(v,)``.
+
+        ``iteration`` seeds the episode's randomness; ``None`` gives the reference episode
+        (used to score a tuner's best guess), the same every time.
+        """
+
+    def close(self) -> None:
+        """Release resources (simulators, renderers)."""
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready description of the problem instance."""
+        return {"name": self.name, "space": self.space.to_config()}
+
+
+class CheckProblem(Problem):
+    """The paper's check: utility ``-||x - x*||`` with ``x*`` a random grid action.
+
+    Args:
+        space: ``"cassie"`` (12 gains, d = 8) or ``"amber"`` (6 gains), or a GainSpace.
+        seed: picks ``x*`` and seeds the measurement noise.
+        metric_noise: standard deviation of the noise on the measured distance (unit
+            coordinates) reported as the ``distance`` metric.
+    """
+
+    def __init__(self, space: str | GainSpace = "cassie", *, seed: int = 0, metric_noise: float = 0.05):
+        if not np.isfinite(metric_noise) or metric_noise < 0:
+            raise InvalidConfiguration(f"metric_noise must be >= 0, got {metric_noise}.")
+        self.space = make_space(space) if isinstance(space, str) else space
+        self.name = f"check-{self.space.dim}"
+        self.seed = int(seed)
+        self.metric_noise = float(metric_noise)
+        rng = np.random.default_rng([self.seed, 0x0C4EC])
+        self.utility = DistanceUtility.random(self.space, rng)
+
+    def evaluate(self, gains: np.ndarray, *, iteration: int | None = None) -> Evaluation:
+        distance = -self.utility(gains)
+        if iteration is not None and self.metric_noise > 0:
+            rng = np.random.default_rng([self.seed, 0x0EA1, int(iteration)])
+            distance = abs(distance + self.metric_noise * rng.standard_normal())
+        return Evaluation(metrics={"distance": float(distance)}, score=-float(distance))
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            **super().describe(),
+            "optimum": self.utility.optimum.tolist(),
+            "metric_noise": self.metric_noise,
+        }
+
+
+class EnvProblem(Problem):
+    """One episode of a registered gains environment per evaluation.
+
+    Args:
+        env_id: Gymnasium id, e.g. ``"gains_gym/AmberGains-v0"``.
+        seed: root of the episodes' seeds.
+        utility_weights: weights of the operator's hidden utility over metrics (default:
+            the environment's ``default_utility_weights``).
+        **env_options: passed to ``gymnasium.make``.
+    """
+
+    def __init__(
+        self,
+        env_id: str,
+        *,
+        seed: int = 0,
+        utility_weights: Mapping[str, float] | None = None,
+        **env_options: Any,
+    ):
+        import gymnasium as gym
+
+        import gains_gym  # noqa: F401  (registers the environments)
+
+        self.env_id = env_id
+        self.name = env_id.split("/")[-1]
+        self.seed = int(seed)
+        self.env_options = dict(env_options)
+        self.env = gym.make(env_id, **env_options)
+        base = self.env.unwrapped
+        self.space = base.space
+        weights = utility_weights
+        if weights is None:
+            weights = getattr(base, "default_utility_weights", None)
+        if weights is None:
+            raise InvalidConfiguration(
+                f"{env_id} defines no default_utility_weights; pass utility_weights."
+            )
+        self.utility = MetricUtility(dict(weights))
+
+    def evaluate(self, gains: np.ndarray, *, iteration: int | None = None) -> Evaluation:
+        episode_seed = self.seed * 1_000_003 + (0 if iteration is None else int(iteration) + 1)
+        self.env.reset(seed=episode_seed)
+        _, reward, _, _, info = self.env.step(np.asarray(gains, dtype=float))
+        return Evaluation(metrics=dict(info["metrics"]), score=float(reward), info=info)
+
+    def close(self) -> None:
+        self.env.close()
+
+    def describe(self) -> dict[str, Any]:
+        return {**super().describe(), "env_id": self.env_id, "env_options": self.env_options}
+
+
+PROBLEMS: Registry[Problem] = Registry("problem", group="gains_gym.problems")
+PROBLEMS.register("check-12", lambda **kw: CheckProblem("cassie", **kw))
+PROBLEMS.register("check-6", lambda **kw: CheckProblem("amber", **kw))
+PROBLEMS.register("amber", lambda **kw: EnvProblem("gains_gym/AmberGains-v0", **kw))
+PROBLEMS.register("cassie", lambda **kw: EnvProblem("gains_gym/CassieGains-v0", **kw))
+
+
+def make_problem(name: str, *, seed: int = 0, **options: Any) -> Problem:
+    """Build the problem registered as ``name``."""
+    return PROBLEMS.make(name, seed=seed, **options)
