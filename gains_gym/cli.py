@@ -6,7 +6,7 @@ Sub-commands::
     gains-gym resume  continue an interrupted experiment from its store
     gains-gym list    registered problems, tuners and operators
 
-Exit codes: 0 success, 2 bad usage or configuration, 3 a gains-gym error (bad store,
+Exit codes: 0 success, 2 bad usage, configuration or unknown name, 3 a gains-gym error (bad store,
 invalid gains, ...), 130 interrupted (the store keeps every finished iteration).
 """
 
@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from gains_gym.errors import GainsGymError, InvalidConfiguration
+from gains_gym.errors import GainsGymError, InvalidConfiguration, UnknownName
 
 __all__ = ["main"]
 
@@ -210,7 +210,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
-    except InvalidConfiguration as exc:
+    except (InvalidConfiguration, UnknownName) as exc:
         sys.stderr.write(f"gains-gym: {exc}\n")
         return EXIT_USAGE
     except GainsGymError as exc:

@@ -194,9 +194,10 @@ class Experiment:
 
     @classmethod
     def create(cls, config: ExperimentConfig, path: str | Path) -> Experiment:
-        """A new stored experiment at ``path``."""
-        store = ExperimentStore.create(path, {"experiment": config.to_dict()})
-        return cls.from_config(config, store=store)
+        """A new stored experiment at ``path`` (created only once everything is built)."""
+        experiment = cls.from_config(config)
+        experiment.store = ExperimentStore.create(path, {"experiment": config.to_dict()})
+        return experiment
 
     @classmethod
     def resume(cls, path: str | Path) -> Experiment:
