@@ -46,6 +46,9 @@ class Tuner(ABC):
     name: ClassVar[str] = "tuner"
     #: Which parts of :class:`Feedback` the tuner learns from.
     feedback_kinds: ClassVar[frozenset[str]] = frozenset({"preference", "ordinal", "metrics"})
+    #: Whether :meth:`from_state` must replay each ``ask`` before its ``tell`` (tuners whose
+    #: state depends on what they asked, not only on the feedback, e.g. RL agents).
+    replay_asks: ClassVar[bool] = False
 
     def __init__(self, space: GainSpace, *, seed: int | None = None, **config: Any):
         if not isinstance(space, GainSpace):
@@ -127,8 +130,16 @@ class Tuner(ABC):
                     f"State belongs to tuner {name!r}, not {getattr(factory, 'name', '?')!r}."
                 )
             tuner = factory(space, seed=state["seed"], **state["config"])
-            for record in state["feedback"]:
-                tuner.tell(feedback_from_dict(record))
+            for i, record in enumerate(state["feedback"]):
+                feedback = feedback_from_dict(record)
+                if factory.replay_asks:
+                    asked = tuner.ask()
+                    if not np.allclose(asked, feedback.gains):
+                        raise TunerStateError(
+                            f"Replaying record {i}: the tuner asks {asked.tolist()} but the "
+                            f"state recorded {list(feedback.gains)}."
+                        )
+                tuner.tell(feedback)
             tuner.rng.bit_generator.state = copy.deepcopy(state["rng"])
         except (KeyError, TypeError, ValueError) as exc:
             if isinstance(exc, TunerStateError):
@@ -145,6 +156,7 @@ TUNERS.register("random", "tuners.random_search:RandomTuner")
 TUNERS.register("preference", "tuners.preference:PreferenceTuner")
 TUNERS.register("ordinal", "tuners.ordinal:OrdinalTuner")
 TUNERS.register("metric-bo", "tuners.metric_bo:MetricBOTuner")
+TUNERS.register("sb3", "tuners.sb3:SB3Tuner")
 
 
 def register_tuner(name: str, target: str | type[Tuner], *, overwrite: bool = False) -> None:
