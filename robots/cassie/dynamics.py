@@ -1,0 +1,111 @@
+"""Controller dynamics of Cassie from Pinocchio, built from the same MJCF as MuJoCo.
+
+The Pinocchio model is the full 22-DOF compliant tree (free-flyer pelvis + 8 joints per
+leg); its mass matrix includes the motor armature (read from the MJCF). Pinocchio and
+MuJoCo differ only in the free-flyer's coordinates: MuJoCo's quaternion is ``(w, x, y, z)``
+and its linear velocity is in the world frame; Pinocchio's quaternion is ``(x, y, z, w)``
+and its linear velocity is in the pelvis frame. :meth:`CassieDynamics.from_mujoco` converts.
+
+In Pinocchio coordinates the dynamics read ``M(q) a + h(q, v) = B u + J' lambda`` with
+``h = C v + g - passive(q, v)``, where ``passive`` holds the springs and the joint damping
+of the MJCF (the same numbers MuJoCo applies).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from robots.cassie import constants as C
+from robots.cassie.model import MJCF_PATH, joint_name
+
+__all__ = ["CassieDynamics", "mujoco_to_pinocchio"]
+
+
+def mujoco_to_pinocchio(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """MuJoCo ``(qpos (23,), qvel (22,))`` -> Pinocchio ``(q (23,), v (22,))``."""
+    q = np.array(qpos, dtype=float)
+    q[3:7] = qpos[[4, 5, 6, 3]]
+    w, x, y, z = qpos[3:7]
+    R = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+    v = np.array(qvel, dtype=float)
+    v[:3] = R.T @ qvel[:3]
+    return q, v
+
+
+@dataclass
+class CassieDynamics:
+    """Pinocchio model of Cassie with index maps.
+
+    Attributes:
+        model, data: the Pinocchio model (nq 23, nv 22) and its workspace.
+        motor_v: velocity index of each motor, left leg then right leg, in the order
+            ``constants.MOTOR_JOINTS``, shape ``(10,)``.
+        B: actuation matrix ``(22, 10)`` (joint-side torques).
+        stiffness, damping: per-velocity passive coefficients, shape ``(22,)``.
+        closure: rows of the achilles-rod equality ``knee + shin + tarsus - heel``,
+            shape ``(2, 22)`` (left, right); its value is ``TARSUS_OFFSET``.
+    """
+
+    model: pin.Model = field(default=None)  # type: ignore[assignment]
+    data: pin.Data = field(init=False, repr=False)
+    motor_v: np.ndarray = field(init=False)
+    B: np.ndarray = field(init=False)
+    stiffness: np.ndarray = field(init=False)
+    damping: np.ndarray = field(init=False)
+    closure: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        if self.model is None:
+            self.model = pin.buildModelFromMJCF(str(MJCF_PATH))
+        self.data = self.model.createData()
+        nv = self.model.nv
+        self.motor_v = np.array(
+            [self.v_index(leg, j) for leg in C.LEGS for j in C.MOTOR_JOINTS], dtype=int
+        )
+        self.B = np.zeros((nv, len(self.motor_v)))
+        self.B[self.motor_v, np.arange(len(self.motor_v))] = 1.0
+        self.stiffness = np.zeros(nv)
+        self.damping = np.zeros(nv)
+        self.closure = np.zeros((2, nv))
+        for i, leg in enumerate(C.LEGS):
+            for j in C.MOTOR_JOINTS:
+                self.damping[self.v_index(leg, j)] = C.MOTOR_DAMPING
+            for j in C.SPRING_JOINTS:
+                self.stiffness[self.v_index(leg, j)] = C.SPRING_STIFFNESS[j]
+                self.damping[self.v_index(leg, j)] = C.SPRING_DAMPING[j]
+            self.damping[self.v_index(leg, "tarsus")] = C.TARSUS_DAMPING
+            for j, c in (("knee", 1.0), ("shin", 1.0), ("tarsus", 1.0), ("heel_spring", -1.0)):
+                self.closure[i, self.v_index(leg, j)] = c
+
+    # ------------------------------------------------------------------ indices
+    def v_index(self, leg: str, joint: str) -> int:
+        """Velocity index of a leg joint."""
+        jid = self.model.getJointId(joint_name(leg, joint))
+        return int(self.model.joints[jid].idx_v)
+
+    def q_index(self, leg: str, joint: str) -> int:
+        """Configuration index of a leg joint."""
+        jid = self.model.getJointId(joint_name(leg, joint))
+        return int(self.model.joints[jid].idx_q)
+
+    def frame_id(self, name: str) -> int:
+        return int(self.model.getFrameId(name))
+
+    # ------------------------------------------------------------------ dynamics
+    def passive(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Spring and damping generalized forces ``-k q - b v``, shape ``(22,)``."""
+        qj = np.zeros(self.model.nv)
+        qj[6:] = q[7:]
+        return -self.stiffness * qj - self.damping * v
+
+    def mass_and_bias(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``M (22, 22)`` with armature and ``h = C v + g - passive`` ``(22,)``."""
+        M = pin.crba(self.model, self.data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        h = pin.nonLinearEffects(self.model, self.data, q, v) - self.passive(q, v)
+        return M, h
+
+    from_mujoco = staticmethod(mujoco_to_pinocchio)
