@@ -51,6 +51,8 @@ class ExperimentConfig:
         operator: registered operator name (``"synthetic"``; ``"web"`` for a person).
         iterations: number of episodes.
         seed: seeds the problem, the tuner and the operator.
+        batch_size: actions asked at once (``tuner.ask_batch``) and evaluated together,
+            in parallel when the problem can; the operator still answers one by one.
         problem_options, tuner_options, operator_options: keyword options of each.
     """
 
@@ -59,6 +61,7 @@ class ExperimentConfig:
     operator: str = "synthetic"
     iterations: int = 50
     seed: int = 0
+    batch_size: int = 1
     problem_options: Mapping[str, Any] = field(default_factory=dict)
     tuner_options: Mapping[str, Any] = field(default_factory=dict)
     operator_options: Mapping[str, Any] = field(default_factory=dict)
@@ -68,6 +71,8 @@ class ExperimentConfig:
             raise InvalidConfiguration(f"iterations must be a positive integer, got {self.iterations}.")
         if int(self.seed) != self.seed or self.seed < 0:
             raise InvalidConfiguration(f"seed must be a non-negative integer, got {self.seed}.")
+        if int(self.batch_size) != self.batch_size or self.batch_size < 1:
+            raise InvalidConfiguration(f"batch_size must be a positive integer, got {self.batch_size}.")
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -155,6 +160,8 @@ class Experiment:
             about the action alone).
         store: where records go; records already in it are replayed first (resume).
         config: the configuration this experiment was built from, if any.
+        batch_size: actions asked at once and evaluated together (default: the
+            configuration's, else 1).
     """
 
     def __init__(
@@ -165,6 +172,7 @@ class Experiment:
         *,
         store: ExperimentStore | None = None,
         config: ExperimentConfig | None = None,
+        batch_size: int | None = None,
     ):
         self.tuner = tuner
         self.operator = operator
@@ -175,6 +183,9 @@ class Experiment:
         self._previous: np.ndarray | None = None
         self._previous_metrics: dict[str, float] | None = None
         self._reference: dict[tuple[float, ...], dict[str, float]] = {}
+        self.batch_size = int(batch_size or (config.batch_size if config else 1))
+        # Asked actions not yet answered: [gains (v,), evaluation or None], in order.
+        self._queue: list[list[Any]] = []
         if store is not None:
             self._replay(store.records())
 
@@ -190,7 +201,7 @@ class Experiment:
         operator = make_operator(
             config.operator, problem.utility, seed=config.seed, **config.operator_options
         )
-        return cls(tuner, operator, problem, store=store, config=config)
+        return cls(tuner, operator, problem, store=store, config=config, batch_size=config.batch_size)
 
     @classmethod
     def create(cls, config: ExperimentConfig, path: str | Path) -> Experiment:
@@ -243,10 +254,12 @@ class Experiment:
         i = self.iteration
         timings: dict[str, float] = {}
         t0 = time.perf_counter()
-        gains = np.asarray(self.tuner.ask(), dtype=float)
+        if not self._queue:
+            self._ask()
         t1 = time.perf_counter()
-        evaluation = self._evaluate(gains, i)
+        self._evaluate_queue(i)
         t2 = time.perf_counter()
+        gains, evaluation = self._queue.pop(0)
         metrics = {} if evaluation is None else dict(evaluation.metrics)
         response = self.operator.respond(
             gains,
@@ -296,10 +309,34 @@ class Experiment:
         self._previous = np.asarray(record.gains, dtype=float)
         self._previous_metrics = dict(record.metrics) if record.metrics else None
 
+    def _ask(self) -> None:
+        """Fill the queue with the tuner's next action(s)."""
+        if self.batch_size == 1:
+            batch = np.asarray(self.tuner.ask(), dtype=float)[None]
+        else:
+            batch = np.asarray(self.tuner.ask_batch(self.batch_size), dtype=float)
+        self._queue.extend([row, None] for row in batch)
+
+    def _evaluate_queue(self, first_iteration: int) -> None:
+        """Run the episodes of queued actions that have none yet, together."""
+        todo = [k for k, (_, ev) in enumerate(self._queue) if ev is None]
+        if not todo or self.problem is None:
+            return
+        gains = np.stack([self._queue[k][0] for k in todo])
+        iterations = [first_iteration + k for k in todo]
+        if isinstance(self.problem, Problem):
+            evaluations = self.problem.evaluate_batch(gains, iterations)
+        else:
+            evaluations = [self.problem(g, iteration=i) for g, i in zip(gains, iterations)]
+        for k, ev in zip(todo, evaluations):
+            self._queue[k][1] = ev
+
     def _replay(self, records: list[dict[str, Any]]) -> None:
         for raw in records:
             record = IterationRecord.from_dict(raw)
-            asked = np.asarray(self.tuner.ask(), dtype=float)
+            if not self._queue:
+                self._ask()
+            asked = self._queue.pop(0)[0]
             if not np.allclose(asked, record.gains, rtol=1e-9, atol=1e-12):
                 raise StoreError(
                     f"Replaying iteration {record.iteration}: the tuner asks {asked.tolist()} but "

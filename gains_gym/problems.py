@@ -54,6 +54,11 @@ class Problem(ABC):
         (used to score a tuner's best guess), the same every time.
         """
 
+    def evaluate_batch(self, gains: np.ndarray, iterations: list[int]) -> list[Evaluation]:
+        """Episodes for the rows of ``gains`` ``(k, v)``; the same as :meth:`evaluate` row
+        by row (problems that can run episodes in parallel override this)."""
+        return [self.evaluate(g, iteration=i) for g, i in zip(np.asarray(gains), iterations)]
+
     def close(self) -> None:
         """Release resources (simulators, renderers)."""
 

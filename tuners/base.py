@@ -77,6 +77,21 @@ class Tuner(ABC):
         """The next gain vector to evaluate, physical values of shape ``(v,)`` on the grid."""
         return self.space.index_to_value(np.asarray(self._ask_index(), dtype=np.int64))
 
+    def ask_batch(self, n: int) -> np.ndarray:
+        """``n`` gain vectors to evaluate together (in parallel), shape ``(n, v)``.
+
+        The default asks ``n`` times without feedback in between; tuners with a batch rule
+        override :meth:`_ask_batch_index`.
+        """
+        if int(n) != n or n < 1:
+            raise InvalidGains(f"ask_batch needs a positive integer n, got {n!r}.")
+        index = np.asarray(self._ask_batch_index(int(n)), dtype=np.int64)
+        return self.space.index_to_value(index)
+
+    def _ask_batch_index(self, n: int) -> np.ndarray:
+        """``n`` actions as grid indices, shape ``(n, v)``."""
+        return np.stack([np.asarray(self._ask_index(), dtype=np.int64) for _ in range(n)])
+
     def tell(self, feedback: Feedback) -> None:
         """Learn from the operator's feedback about one evaluated action.
 

@@ -137,3 +137,26 @@ def test_sigkill_then_resume_gives_the_uninterrupted_result(tmp_path, kill_at):
     full = Experiment.from_config(CONFIG).run()
     assert [r.best for r in history.records] == [r.best for r in full.records]
     assert [r.feedback for r in history.records] == [r.feedback for r in full.records]
+
+
+def test_batches_resume_mid_batch(tmp_path):
+    config = ExperimentConfig(**{**CONFIG.to_dict(), "batch_size": 4})
+    full = Experiment.from_config(config).run()
+    path = tmp_path / "batch.sqlite"
+    exp = Experiment.create(config, path)
+    exp.run(6)  # stops inside the second batch of four
+    exp.close()
+    resumed = Experiment.resume(path)
+    history = resumed.run()
+    resumed.close()
+    assert [r.gains for r in history.records] == [r.gains for r in full.records]
+    assert [r.best for r in history.records] == [r.best for r in full.records]
+
+
+def test_batch_size_changes_what_is_asked_but_not_the_bookkeeping():
+    batched = Experiment.from_config(ExperimentConfig(**{**CONFIG.to_dict(), "batch_size": 3})).run()
+    assert len(batched) == CONFIG.iterations
+    prefs = [r.feedback.get("preference") for r in batched.records]
+    assert prefs[0] is None and all(p is not None for p in prefs[1:])
+    with pytest.raises(InvalidConfiguration):
+        ExperimentConfig(batch_size=0)
