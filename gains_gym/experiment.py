@@ -4,6 +4,7 @@ Each iteration::
 
     gains    = tuner.ask()
     outcome  = problem.evaluate(gains, iteration=i)          # one episode (metrics, score)
+    store  <- recorder(i, gains, outcome)                    # optional: video, plots
     response = operator.respond(gains, previous, metrics)    # preference + ordinal label
     store  <- feedback (committed before the tuner learns from it)
     tuner.tell(feedback); best = tuner.best()
@@ -12,6 +13,9 @@ Each iteration::
 A stored experiment resumes by replaying its records into a fresh tuner with the same
 seed (each replayed ``ask`` must return the recorded action, or the store is refused), so an
 interrupted run, synthetic or human, continues exactly where it stopped.
+
+An operator that needs the experiment itself (the web operator reads the store to post its
+queries) defines ``bind(experiment)``; it is called once the experiment is built.
 """
 
 from __future__ import annotations
@@ -39,6 +43,8 @@ __all__ = [
 ]
 
 Evaluate = Callable[..., Evaluation]
+#: ``recorder(iteration, gains (v,), evaluation) -> {artifact name: file path}``.
+Recorder = Callable[[int, np.ndarray, Evaluation], Mapping[str, Any]]
 
 
 @dataclass(frozen=True)
@@ -162,6 +168,9 @@ class Experiment:
         config: the configuration this experiment was built from, if any.
         batch_size: actions asked at once and evaluated together (default: the
             configuration's, else 1).
+        recorder: called after each new episode (not on replay), before the operator
+            answers; the files it returns are registered in the store as the iteration's
+            artifacts (e.g. ``{"video": path}``).
     """
 
     def __init__(
@@ -173,12 +182,14 @@ class Experiment:
         store: ExperimentStore | None = None,
         config: ExperimentConfig | None = None,
         batch_size: int | None = None,
+        recorder: Recorder | None = None,
     ):
         self.tuner = tuner
         self.operator = operator
         self.problem = problem
         self.store = store
         self.config = config
+        self.recorder = recorder
         self.history = History()
         self._previous: np.ndarray | None = None
         self._previous_metrics: dict[str, float] | None = None
@@ -188,6 +199,9 @@ class Experiment:
         self._queue: list[list[Any]] = []
         if store is not None:
             self._replay(store.records())
+        bind = getattr(operator, "bind", None)
+        if callable(bind):
+            bind(self)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -208,6 +222,7 @@ class Experiment:
         """A new stored experiment at ``path`` (created only once everything is built)."""
         experiment = cls.from_config(config)
         experiment.store = ExperimentStore.create(path, {"experiment": config.to_dict()})
+        experiment.store.set_meta("space", experiment.tuner.space.to_config())
         return experiment
 
     @classmethod
@@ -260,6 +275,13 @@ class Experiment:
         self._evaluate_queue(i)
         t2 = time.perf_counter()
         gains, evaluation = self._queue.pop(0)
+        if evaluation is not None and self.recorder is not None:
+            files = self.recorder(i, gains, evaluation)
+            if self.store is not None:
+                for name, path in dict(files or {}).items():
+                    self.store.add_artifact(i, name, path)
+            timings["record"] = time.perf_counter() - t2
+        t_respond = time.perf_counter()
         metrics = {} if evaluation is None else dict(evaluation.metrics)
         response = self.operator.respond(
             gains,
@@ -277,7 +299,7 @@ class Experiment:
                 ordinal=feedback.ordinal,
                 metrics=MetricReport(feedback.gains, metrics, evaluation.score),
             )
-        timings.update(ask=t1 - t0, evaluate=t2 - t1, respond=t3 - t2)
+        timings.update(ask=t1 - t0, evaluate=t2 - t1, respond=t3 - t_respond)
         record = IterationRecord(
             iteration=i,
             gains=gains.tolist(),
@@ -359,12 +381,20 @@ class Experiment:
         total = iterations if iterations is not None else (self.config.iterations if self.config else None)
         if total is None:
             raise InvalidConfiguration("run() needs iterations when there is no configuration.")
-        while self.iteration < total:
-            record = self.step()
-            if callback is not None:
-                callback(record)
         if self.store is not None:
-            self.store.set_meta("status", {"completed": self.iteration, "finished": time.time()})
+            self.store.claim_runner()
+        try:
+            while self.iteration < total:
+                record = self.step()
+                if callback is not None:
+                    callback(record)
+            if self.store is not None:
+                self.store.set_meta(
+                    "status", {"completed": self.iteration, "finished": time.time()}
+                )
+        finally:
+            if self.store is not None:
+                self.store.release_runner()
         return self.history
 
     def close(self) -> None:

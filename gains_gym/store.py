@@ -6,12 +6,33 @@ Every record is committed (``synchronous=FULL``) before the experiment goes on, 
 process loses at most the iteration it was computing and never feedback already given.
 A file that is not a gains-gym store, or has another format version, is refused with
 :class:`~gains_gym.errors.StoreError`.
+
+Tables:
+
+* ``meta`` -- format, version, configuration, status and other JSON values;
+* ``iterations`` -- one JSON record per finished iteration (never overwritten by accident);
+* ``answers`` -- a person's raw answers (web operator), committed the moment they are
+  given, before the experiment uses them, so an answer survives a crash of the tuning
+  process;
+* ``artifacts`` -- files (videos, plots) that belong to an iteration, by name.
+
+Besides the records, the store is the channel between a tuning process and the operator's
+web page: the process posts the *pending query* (:meth:`ExperimentStore.set_pending`), the
+page's server commits the answer against it (:meth:`ExperimentStore.put_answer`), and the
+process reads it back. The process running the experiment claims it
+(:meth:`ExperimentStore.claim_runner`) so that no second process runs it at once.
+
+One store may be used from several threads (calls are serialized) and several processes
+(SQLite locks the file).
 """
 
 from __future__ import annotations
 
 import json
+import os
+import socket
 import sqlite3
+import threading
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -25,8 +46,36 @@ STORE_FORMAT = "gains-gym-experiment"
 STORE_VERSION = 1
 
 
+RESERVED_META = ("format", "version", "config", "pending_query", "runner")
+
+_ANSWERS_TABLE = (
+    "CREATE TABLE IF NOT EXISTS answers (iteration INTEGER PRIMARY KEY, query_id TEXT NOT NULL, "
+    "answer TEXT NOT NULL, created REAL NOT NULL)"
+)
+
+
 def _dumps(value: Any) -> str:
     return json.dumps(value, allow_nan=True, sort_keys=True)
+
+
+def _process_start(pid: int) -> str | None:
+    """Start time of process ``pid`` (clock ticks since boot, from ``/proc``), if known."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return stat.rsplit(")", 1)[-1].split()[19]
+
+
+def _process_alive(pid: int, started: str | None) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass
+    now = _process_start(pid)
+    return started is None or now is None or now == started
 
 
 class ExperimentStore:
@@ -38,6 +87,7 @@ class ExperimentStore:
     def __init__(self, path: str | Path, connection: sqlite3.Connection):
         self.path = Path(path)
         self._db = connection
+        self._lock = threading.RLock()
 
     # ------------------------------------------------------------------ opening
     @staticmethod
@@ -71,6 +121,7 @@ class ExperimentStore:
                 "CREATE TABLE artifacts (iteration INTEGER, name TEXT, path TEXT, "
                 "PRIMARY KEY (iteration, name))"
             )
+            db.execute(_ANSWERS_TABLE)
             meta = {
                 "format": STORE_FORMAT,
                 "version": str(STORE_VERSION),
@@ -89,7 +140,8 @@ class ExperimentStore:
         """Open an existing store.
 
         Raises:
-            StoreError: missing, not SQLite, not a gains-gym store, or another version.
+            StoreError: missing, not SQLite, not a gains-gym store, another version, or
+                tables missing (a damaged file).
         """
         path = Path(path)
         if not path.is_file():
@@ -110,12 +162,27 @@ class ExperimentStore:
                 f"{path} has store version {rows.get('version')}; this gains-gym reads "
                 f"version {STORE_VERSION}."
             )
+        try:
+            tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+            missing = {"iterations", "artifacts"} - tables
+            if missing:
+                raise StoreError(
+                    f"{path}: the store has no {', '.join(sorted(missing))} table; it is damaged."
+                )
+            # Stores made before answers were kept gain the (empty) table.
+            db.execute(_ANSWERS_TABLE)
+        except (sqlite3.DatabaseError, StoreError) as exc:
+            db.close()
+            if isinstance(exc, StoreError):
+                raise
+            raise StoreError(f"{path}: cannot read the store ({exc}).") from exc
         store = cls(path, db)
-        store.config  # parse now so corruption is reported at open time
+        _ = store.config  # parse now so corruption is reported at open time
         return store
 
     def close(self) -> None:
-        self._db.close()
+        with self._lock:
+            self._db.close()
 
     def __enter__(self) -> ExperimentStore:
         return self
@@ -123,10 +190,37 @@ class ExperimentStore:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    # ------------------------------------------------------------------ low level
+    def _execute(self, sql: str, params: tuple = ()) -> list[tuple]:
+        with self._lock:
+            try:
+                return self._db.execute(sql, params).fetchall()
+            except sqlite3.IntegrityError:
+                raise
+            except sqlite3.DatabaseError as exc:
+                raise StoreError(
+                    f"{self.path}: the store cannot be read or written ({exc})."
+                ) from exc
+
+    def _transaction(self, body: Any) -> Any:
+        """Run ``body(db)`` inside ``BEGIN IMMEDIATE`` .. ``COMMIT`` (rolled back on error)."""
+        with self._lock:
+            try:
+                self._db.execute("BEGIN IMMEDIATE")
+            except sqlite3.DatabaseError as exc:
+                raise StoreError(f"{self.path}: the store is locked or damaged ({exc}).") from exc
+            try:
+                result = body(self._db)
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+            self._db.execute("COMMIT")
+            return result
+
     # ------------------------------------------------------------------ contents
     def _meta(self, key: str) -> str | None:
-        row = self._db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
-        return None if row is None else row[0]
+        rows = self._execute("SELECT value FROM meta WHERE key = ?", (key,))
+        return rows[0][0] if rows else None
 
     @property
     def config(self) -> dict[str, Any]:
@@ -139,19 +233,26 @@ class ExperimentStore:
 
     def set_meta(self, key: str, value: Any) -> None:
         """Store an extra JSON value under ``key`` (e.g. ``"status"``)."""
-        if key in ("format", "version", "config"):
+        if key in RESERVED_META:
             raise StoreError(f"meta key {key!r} is reserved.")
-        self._db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, _dumps(value)))
+        self._execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, _dumps(value)))
 
     def get_meta(self, key: str, default: Any = None) -> Any:
         raw = self._meta(key)
-        return default if raw is None else json.loads(raw)
+        if raw is None:
+            return default
+        try:
+            return json.loads(raw)
+        except json.JSONDecodeError as exc:
+            raise StoreError(f"{self.path}: meta value {key!r} is corrupt ({exc}).") from exc
 
-    def put_record(self, iteration: int, record: Mapping[str, Any], *, replace: bool = False) -> None:
+    def put_record(
+        self, iteration: int, record: Mapping[str, Any], *, replace: bool = False
+    ) -> None:
         """Commit the record of ``iteration``; refuses to overwrite unless ``replace``."""
         verb = "INSERT OR REPLACE" if replace else "INSERT"
         try:
-            self._db.execute(
+            self._execute(
                 f"{verb} INTO iterations VALUES (?, ?)", (int(iteration), _dumps(dict(record)))
             )
         except sqlite3.IntegrityError as exc:
@@ -162,11 +263,13 @@ class ExperimentStore:
 
     def records(self) -> list[dict[str, Any]]:
         """Every iteration record, in order; refuses gaps (a corrupt store)."""
-        rows = self._db.execute("SELECT iteration, record FROM iterations ORDER BY iteration")
+        rows = self._execute("SELECT iteration, record FROM iterations ORDER BY iteration")
         out = []
-        for expected, (iteration, raw) in enumerate(rows.fetchall()):
+        for expected, (iteration, raw) in enumerate(rows):
             if iteration != expected:
-                raise StoreError(f"{self.path}: iteration {expected} is missing; the store is corrupt.")
+                raise StoreError(
+                    f"{self.path}: iteration {expected} is missing; the store is corrupt."
+                )
             try:
                 out.append(json.loads(raw))
             except json.JSONDecodeError as exc:
@@ -174,19 +277,170 @@ class ExperimentStore:
         return out
 
     def __len__(self) -> int:
-        return int(self._db.execute("SELECT COUNT(*) FROM iterations").fetchone()[0])
+        return int(self._execute("SELECT COUNT(*) FROM iterations")[0][0])
 
+    # ------------------------------------------------------------------ artifacts
     def add_artifact(self, iteration: int, name: str, path: str | Path) -> None:
-        """Remember a file (video, plot) that belongs to ``iteration``."""
-        self._db.execute(
-            "INSERT OR REPLACE INTO artifacts VALUES (?, ?, ?)", (int(iteration), name, str(path))
+        """Remember a file (video, plot) that belongs to ``iteration``.
+
+        A file inside the store's folder is remembered relative to it, so the folder can
+        be moved.
+        """
+        path = Path(path).resolve()
+        try:
+            stored = str(path.relative_to(self.path.resolve().parent))
+        except ValueError:
+            stored = str(path)
+        self._execute(
+            "INSERT OR REPLACE INTO artifacts VALUES (?, ?, ?)", (int(iteration), name, stored)
         )
 
+    def _resolve(self, stored: str) -> str:
+        p = Path(stored)
+        return str(p if p.is_absolute() else self.path.resolve().parent / p)
+
     def artifacts(self, iteration: int | None = None) -> list[tuple[int, str, str]]:
+        """``(iteration, name, absolute path)`` of the remembered files, by iteration."""
         if iteration is None:
-            q = self._db.execute("SELECT iteration, name, path FROM artifacts ORDER BY iteration")
-        else:
-            q = self._db.execute(
-                "SELECT iteration, name, path FROM artifacts WHERE iteration = ?", (int(iteration),)
+            rows = self._execute(
+                "SELECT iteration, name, path FROM artifacts ORDER BY iteration, name"
             )
-        return [tuple(r) for r in q.fetchall()]
+        else:
+            rows = self._execute(
+                "SELECT iteration, name, path FROM artifacts WHERE iteration = ? ORDER BY name",
+                (int(iteration),),
+            )
+        return [(int(i), str(n), self._resolve(p)) for i, n, p in rows]
+
+    def artifact_path(self, iteration: int, name: str) -> Path | None:
+        """The file remembered as ``name`` of ``iteration``, or ``None``."""
+        rows = self._execute(
+            "SELECT path FROM artifacts WHERE iteration = ? AND name = ?", (int(iteration), name)
+        )
+        return Path(self._resolve(rows[0][0])) if rows else None
+
+    # ------------------------------------------------------------------ a person's answers
+    def set_pending(self, query: Mapping[str, Any] | None) -> None:
+        """Post the query the operator is asked now (JSON with ``query_id``, ``iteration``
+        and ``state``), or ``None`` when nothing is asked."""
+        if query is None:
+            self._execute("DELETE FROM meta WHERE key = 'pending_query'")
+            return
+        for key in ("query_id", "iteration", "state"):
+            if key not in query:
+                raise StoreError(f"A pending query needs {key!r}.")
+        self._execute(
+            "INSERT OR REPLACE INTO meta VALUES ('pending_query', ?)", (_dumps(dict(query)),)
+        )
+
+    def pending(self) -> dict[str, Any] | None:
+        """The posted query, or ``None``."""
+        raw = self._meta("pending_query")
+        return None if raw is None else json.loads(raw)
+
+    def put_answer(self, iteration: int, query_id: str, answer: Mapping[str, Any]) -> None:
+        """Commit a person's answer to the pending query, atomically.
+
+        The answer is accepted only if the pending query has this ``query_id`` and
+        ``iteration``, is waiting, and that iteration has no answer or record yet; then it
+        is committed (durably) and the query is marked answered.
+
+        Raises:
+            StoreError: a stale or repeated answer (nothing is changed).
+        """
+
+        def body(db: sqlite3.Connection) -> None:
+            row = db.execute("SELECT value FROM meta WHERE key = 'pending_query'").fetchone()
+            pending = None if row is None else json.loads(row[0])
+            if pending is None or pending.get("state") != "waiting":
+                raise StoreError("No query is waiting for an answer; this answer is stale.")
+            if pending["query_id"] != query_id or int(pending["iteration"]) != int(iteration):
+                raise StoreError(
+                    f"Stale answer: it is for query {query_id!r} (iteration {iteration}) but "
+                    f"the query asked now is {pending['query_id']!r} "
+                    f"(iteration {pending['iteration']})."
+                )
+            done = db.execute(
+                "SELECT 1 FROM answers WHERE iteration = ? UNION ALL "
+                "SELECT 1 FROM iterations WHERE iteration = ?",
+                (int(iteration), int(iteration)),
+            ).fetchone()
+            if done is not None:
+                raise StoreError(
+                    f"Iteration {iteration} is answered already; answers are never replaced."
+                )
+            db.execute(
+                "INSERT INTO answers VALUES (?, ?, ?, ?)",
+                (int(iteration), str(query_id), _dumps(dict(answer)), time.time()),
+            )
+            pending["state"] = "answered"
+            db.execute(
+                "INSERT OR REPLACE INTO meta VALUES ('pending_query', ?)", (_dumps(pending),)
+            )
+
+        self._transaction(body)
+
+    def answer(self, iteration: int) -> dict[str, Any] | None:
+        """The answer committed for ``iteration`` (with ``query_id``), or ``None``."""
+        rows = self._execute(
+            "SELECT query_id, answer FROM answers WHERE iteration = ?", (int(iteration),)
+        )
+        if not rows:
+            return None
+        return {**json.loads(rows[0][1]), "query_id": rows[0][0]}
+
+    def answers(self) -> list[dict[str, Any]]:
+        """Every committed answer, by iteration (each with ``iteration`` and ``query_id``)."""
+        rows = self._execute("SELECT iteration, query_id, answer FROM answers ORDER BY iteration")
+        return [{**json.loads(a), "iteration": int(i), "query_id": q} for i, q, a in rows]
+
+    # ------------------------------------------------------------------ who runs it
+    def runner(self) -> dict[str, Any] | None:
+        """The process that claimed the experiment, if it is still alive."""
+        raw = self._meta("runner")
+        if raw is None:
+            return None
+        info = json.loads(raw)
+        if info.get("host") != socket.gethostname():
+            return info  # cannot check another machine's processes; assume alive
+        return info if _process_alive(int(info["pid"]), info.get("started")) else None
+
+    def claim_runner(self) -> None:
+        """Mark this process as the one running the experiment.
+
+        Raises:
+            StoreError: another live process runs it.
+        """
+        me = {
+            "pid": os.getpid(),
+            "host": socket.gethostname(),
+            "started": _process_start(os.getpid()),
+            "since": time.time(),
+        }
+
+        def body(db: sqlite3.Connection) -> None:
+            row = db.execute("SELECT value FROM meta WHERE key = 'runner'").fetchone()
+            if row is not None:
+                other = json.loads(row[0])
+                mine = other.get("pid") == me["pid"] and other.get("host") == me["host"]
+                alive = other.get("host") != me["host"] or _process_alive(
+                    int(other["pid"]), other.get("started")
+                )
+                if not mine and alive:
+                    raise StoreError(
+                        f"{self.path} is being run by process {other['pid']} on "
+                        f"{other['host']}; wait for it to finish or stop it first."
+                    )
+            db.execute("INSERT OR REPLACE INTO meta VALUES ('runner', ?)", (_dumps(me),))
+
+        self._transaction(body)
+
+    def release_runner(self) -> None:
+        """Drop this process's claim (no-op if another process holds it)."""
+
+        def body(db: sqlite3.Connection) -> None:
+            row = db.execute("SELECT value FROM meta WHERE key = 'runner'").fetchone()
+            if row is not None and json.loads(row[0]).get("pid") == os.getpid():
+                db.execute("DELETE FROM meta WHERE key = 'runner'")
+
+        self._transaction(body)
