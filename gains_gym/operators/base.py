@@ -39,11 +39,13 @@ class Operator(Protocol):
         metrics: Mapping[str, float] | None = None,
         *,
         iteration: int | None = None,
+        previous_metrics: Mapping[str, float] | None = None,
     ) -> Response: ...
 
 
 OPERATORS: Registry[Any] = Registry("operator", group="gains_gym.operators")
 OPERATORS.register("synthetic", "gains_gym.operators.synthetic:SyntheticOperator")
+OPERATORS.register("web", "gains_gym.operators.web:WebOperator")
 
 
 def make_operator(name: str, *args: Any, **kwargs: Any) -> Any:

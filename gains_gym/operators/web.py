@@ -1,0 +1,217 @@
+"""A person answering through the operator's web page.
+
+The web operator does not answer itself: for each episode it posts a query to the
+experiment's store (:meth:`~gains_gym.store.ExperimentStore.set_pending`) and waits until
+the page's server has committed the person's answer
+(:meth:`~gains_gym.store.ExperimentStore.put_answer`). Because the answer is durable before
+the experiment goes on, a crash of the tuning process loses nothing: on resume the
+operator finds the committed answer and uses it without asking again.
+
+The server (``gains_gym.web.server``) may run in the same process (``gains-gym tune
+--operator web``) or in another one (``gains-gym serve``): they meet only in the store.
+
+An answer, as committed by the server, is ``{"gains": [...], "preference": "more" | "less" |
+"none" | None, "level": 1..n_levels, "n_levels": n}``: "more" means the person prefers
+the current episode to the previous one (the paper's ``a_i`` over ``a_{i-1}``).
+"""
+
+from __future__ import annotations
+
+import math
+import secrets
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from gains_gym.errors import InvalidConfiguration, InvalidFeedback, StoreError
+from gains_gym.feedback import (
+    NO_PREFERENCE,
+    ORDINAL_NAMES,
+    PREFER_FIRST,
+    PREFER_SECOND,
+    Feedback,
+    OrdinalLabel,
+    Preference,
+)
+from gains_gym.operators.base import Response
+
+__all__ = ["WebOperator", "PREFERENCE_ANSWERS", "feedback_from_answer"]
+
+#: The page's answers to "Do you prefer this behavior more or less than the last?".
+PREFERENCE_ANSWERS = {"more": PREFER_FIRST, "less": PREFER_SECOND, "none": NO_PREFERENCE}
+
+
+def feedback_from_answer(
+    answer: Mapping[str, Any], gains: np.ndarray, previous: np.ndarray | None
+) -> Feedback:
+    """The :class:`Feedback` a committed answer gives about ``gains`` (vs ``previous``).
+
+    Raises:
+        InvalidFeedback: the answer is about other gains, or its labels are unusable.
+        StoreError: the answer is not a mapping with the expected fields (a damaged store).
+    """
+    try:
+        asked = np.asarray(answer["gains"], dtype=float)
+        level = answer["level"]
+        n_levels = int(answer.get("n_levels", len(ORDINAL_NAMES)))
+        preference = answer.get("preference")
+    except (KeyError, TypeError, ValueError) as exc:
+        raise StoreError(f"A stored answer is damaged: {answer!r}") from exc
+    if asked.shape != np.shape(gains) or not np.allclose(asked, gains, rtol=1e-9, atol=1e-12):
+        raise InvalidFeedback(
+            f"The stored answer is about gains {asked.tolist()}, but this episode's gains are "
+            f"{np.asarray(gains).tolist()}; the store was made by another tuner or seed."
+        )
+    pref = None
+    if previous is not None:
+        if preference not in PREFERENCE_ANSWERS:
+            raise InvalidFeedback(
+                f"An answer about a second episode needs a preference "
+                f"({', '.join(PREFERENCE_ANSWERS)}), got {preference!r}."
+            )
+        pref = Preference(tuple(gains), tuple(previous), PREFERENCE_ANSWERS[preference])
+    label = OrdinalLabel(tuple(gains), level, n_levels)
+    return Feedback(tuple(gains), preference=pref, ordinal=label)
+
+
+class WebOperator:
+    """Answers come from a person, through the operator's web page.
+
+    Args:
+        utility: ignored (a person's utility is unknown; accepted so that every operator
+            is built the same way).
+        seed: ignored (a person is not seeded).
+        n_levels: ordinal categories offered (3: very bad, neutral, very good).
+        poll_interval: seconds between looks at the store for the answer.
+        timeout: seconds to wait for an answer before giving up with ``TimeoutError``
+            (``None``: wait as long as it takes).
+
+    The operator must be bound to a stored experiment (:meth:`bind`; the experiment does
+    it when built).
+    """
+
+    def __init__(
+        self,
+        utility: Any = None,
+        *,
+        seed: int | None = None,
+        n_levels: int = 3,
+        poll_interval: float = 0.1,
+        timeout: float | None = None,
+    ):
+        if isinstance(n_levels, bool) or int(n_levels) != n_levels or n_levels < 2:
+            raise InvalidConfiguration(f"n_levels must be an integer >= 2, got {n_levels!r}.")
+        if not (math.isfinite(poll_interval) and poll_interval > 0):
+            raise InvalidConfiguration(f"poll_interval must be > 0 seconds, got {poll_interval}.")
+        if timeout is not None and not timeout > 0:
+            raise InvalidConfiguration(f"timeout must be > 0 seconds or None, got {timeout}.")
+        self.n_levels = int(n_levels)
+        self.poll_interval = float(poll_interval)
+        self.timeout = timeout
+        self._experiment: Any = None
+
+    def bind(self, experiment: Any) -> None:
+        """Attach the experiment whose store carries the queries and answers."""
+        self._experiment = experiment
+
+    @property
+    def level_names(self) -> list[str]:
+        if self.n_levels == len(ORDINAL_NAMES):
+            return list(ORDINAL_NAMES)
+        return [f"level {k}" for k in range(1, self.n_levels + 1)]
+
+    def _store(self):
+        store = None if self._experiment is None else self._experiment.store
+        if store is None:
+            raise InvalidConfiguration(
+                "The web operator needs a stored experiment: run it with "
+                "`gains-gym tune --operator web` (or Experiment.create(...))."
+            )
+        return store
+
+    def _query(
+        self,
+        iteration: int,
+        gains: np.ndarray,
+        previous: np.ndarray | None,
+        metrics: Mapping[str, float] | None,
+        previous_metrics: Mapping[str, float] | None,
+    ) -> dict[str, Any]:
+        experiment = self._experiment
+        config = experiment.config
+        return {
+            "query_id": f"{iteration}-{secrets.token_hex(6)}",
+            "iteration": int(iteration),
+            "state": "waiting",
+            "since": time.time(),
+            "total": None if config is None else int(config.iterations),
+            "gains": np.asarray(gains, dtype=float).tolist(),
+            "previous": None if previous is None else np.asarray(previous, dtype=float).tolist(),
+            "metrics": None if metrics is None else {k: float(v) for k, v in metrics.items()},
+            "previous_metrics": None
+            if previous_metrics is None
+            else {k: float(v) for k, v in previous_metrics.items()},
+            "asks_preference": previous is not None,
+            "n_levels": self.n_levels,
+            "level_names": self.level_names,
+            "posterior": self._posterior(),
+        }
+
+    def _posterior(self) -> dict[str, Any] | None:
+        """The tuner's utility posterior mean along each gain around its best guess."""
+        from gains_gym.plots import posterior_slices
+
+        experiment = self._experiment
+        if not experiment.history.records:
+            return None
+        best = np.asarray(experiment.history.records[-1].best, dtype=float)
+        return posterior_slices(experiment.tuner, best)
+
+    def respond(
+        self,
+        gains: np.ndarray,
+        previous: np.ndarray | None = None,
+        metrics: Mapping[str, float] | None = None,
+        *,
+        iteration: int | None = None,
+        previous_metrics: Mapping[str, float] | None = None,
+    ) -> Response:
+        """Post the query for ``iteration`` and wait for the person's committed answer.
+
+        An answer already committed for ``iteration`` (given before a crash) is used at
+        once. The true utility is unknown (NaN).
+
+        Raises:
+            InvalidConfiguration: not bound to a stored experiment, or no iteration given.
+            TimeoutError: no answer within ``timeout`` seconds.
+        """
+        if iteration is None:
+            raise InvalidConfiguration("The web operator needs the iteration of each query.")
+        store = self._store()
+        gains = np.asarray(gains, dtype=float)
+        answer = store.answer(iteration)
+        if answer is None:
+            store.set_pending(self._query(iteration, gains, previous, metrics, previous_metrics))
+            start = time.monotonic()
+            while answer is None:
+                if self.timeout is not None and time.monotonic() - start > self.timeout:
+                    raise TimeoutError(
+                        f"No answer to episode {iteration} within {self.timeout:g} s; the "
+                        f"experiment can be resumed later, nothing is lost."
+                    )
+                time.sleep(self.poll_interval)
+                answer = store.answer(iteration)
+        feedback = feedback_from_answer(answer, gains, previous)
+        total = None if self._experiment.config is None else self._experiment.config.iterations
+        next_state = "finishing" if total is not None and iteration + 1 >= total else "simulating"
+        store.set_pending(
+            {
+                "query_id": None,
+                "iteration": iteration + 1,
+                "state": next_state,
+                "since": time.time(),
+            }
+        )
+        return Response(feedback=feedback)

@@ -1,0 +1,439 @@
+"""The paper's plots, as PNG files (matplotlib, Agg canvas; no display needed).
+
+* :func:`plot_learning_curves` -- ``{tuner: (seeds, iterations)}`` -> mean with a
+  standard-error band per tuner (the paper's simulated results);
+* :func:`plot_best_guess_history` -- the tuner's best guess per iteration, per gain, in unit
+  coordinates, with the operator's ordinal labels (one experiment);
+* :func:`plot_phase_portraits`, :func:`plot_torques`, :func:`plot_tuned_vs_untuned` -- one
+  episode from its :class:`~robots.trajectory.Trajectory` (:func:`plot_episode` makes all
+  that apply);
+* :func:`plot_posterior_pairs` -- the tuner's posterior mean over pairs of gains around its
+  best guess (heatmaps).
+
+The posterior views ask the tuner for ``tuner.posterior_mean(gains)`` (physical gains
+``(n, v)`` -> utility posterior means ``(n,)``); tuners without that method have no
+posterior plot (the functions return ``None``).
+
+Trajectory ``extra`` entries read here (all optional): ``y_actual``, ``y_desired`` (``(N, p)``
+actual and desired outputs), ``dy_actual``, ``dy_desired`` (their rates), ``tuned_y`` and
+``untuned_y`` (``(N, k)`` errors of the tuned and the not-tuned output coordinates) or
+``tuned_outputs`` (names of the tuned outputs), ``actuator_names`` (``m`` names).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from itertools import combinations
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from gains_gym.errors import InvalidConfiguration
+from gains_gym.spaces import GainSpace
+
+__all__ = [
+    "mean_and_standard_error",
+    "plot_learning_curves",
+    "plot_best_guess_history",
+    "plot_phase_portraits",
+    "plot_torques",
+    "plot_tuned_vs_untuned",
+    "plot_episode",
+    "posterior_slices",
+    "posterior_pair_grid",
+    "plot_posterior_pairs",
+]
+
+DPI = 110
+
+
+def _save(fig: Figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    return path
+
+
+# ---------------------------------------------------------------------- learning curves
+def mean_and_standard_error(curves: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and standard error over seeds of ``curves`` ``(seeds, iterations)``.
+
+    NaNs are left out per iteration; the standard error is ``std(ddof=1) / sqrt(n)`` with
+    ``n`` the finite values of that iteration (0 where ``n < 2``).
+
+    Raises:
+        InvalidConfiguration: ``curves`` is not a non-empty 2-D array.
+    """
+    y = np.asarray(curves, dtype=float)
+    if y.ndim == 1:
+        y = y[None]
+    if y.ndim != 2 or y.size == 0:
+        raise InvalidConfiguration(
+            f"Learning curves must be an array (seeds, iterations), got shape {y.shape}."
+        )
+    finite = np.isfinite(y)
+    n = finite.sum(axis=0)
+    total = np.where(finite, y, 0.0).sum(axis=0)
+    mean = np.divide(total, n, out=np.full(y.shape[1], np.nan), where=n > 0)
+    dev = np.where(finite, y - mean, 0.0)
+    var = np.divide((dev**2).sum(axis=0), n - 1, out=np.zeros(y.shape[1]), where=n > 1)
+    se = np.sqrt(var) / np.sqrt(np.maximum(n, 1))
+    return mean, np.where(n > 1, se, 0.0)
+
+
+def plot_learning_curves(
+    curves: Mapping[str, Any],
+    path: str | Path,
+    *,
+    x: Sequence[float] | None = None,
+    xlabel: str = "iteration",
+    ylabel: str = "true utility of the best guess",
+    title: str | None = None,
+    optimum: float | None = None,
+) -> Path:
+    """Mean learning curve with a standard-error band, one line per tuner.
+
+    Args:
+        curves: ``{tuner name: array (seeds, iterations)}`` (a 1-D array is one seed).
+        path: PNG file to write.
+        x: x values ``(iterations,)`` (default ``1..iterations``).
+        optimum: draw this value as a dashed line (e.g. 0, the check's best utility).
+
+    Returns:
+        ``path``.
+    """
+    if not curves:
+        raise InvalidConfiguration("plot_learning_curves needs at least one curve.")
+    fig = Figure(figsize=(6.4, 4.0))
+    ax = fig.add_subplot()
+    for name, values in curves.items():
+        mean, se = mean_and_standard_error(values)
+        xs = np.arange(1, mean.size + 1) if x is None else np.asarray(x, dtype=float)
+        if xs.shape != mean.shape:
+            raise InvalidConfiguration(
+                f"x has {xs.size} values but the curves of {name!r} have {mean.size} iterations."
+            )
+        seeds = np.atleast_2d(np.asarray(values)).shape[0]
+        (line,) = ax.plot(xs, mean, label=f"{name} (n={seeds})", linewidth=1.8)
+        ax.fill_between(xs, mean - se, mean + se, color=line.get_color(), alpha=0.25, linewidth=0)
+    if optimum is not None:
+        ax.axhline(optimum, color="0.3", linestyle="--", linewidth=1, label="optimum")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    return _save(fig, path)
+
+
+def plot_best_guess_history(
+    best: Any,
+    space: GainSpace,
+    path: str | Path,
+    *,
+    levels: Sequence[float | None] | None = None,
+    n_levels: int = 3,
+    title: str | None = None,
+) -> Path:
+    """The best guess after each iteration, per gain in unit coordinates (0 = low bound,
+    1 = high bound), and the ordinal label of each episode below.
+
+    Args:
+        best: best guesses ``(iterations, v)`` in physical units.
+        levels: the ordinal label of each iteration's episode (``None`` where absent).
+    """
+    b = np.asarray(best, dtype=float)
+    if b.ndim != 2 or b.shape[1] != space.dim:
+        raise InvalidConfiguration(f"best must be (iterations, {space.dim}), got {b.shape}.")
+    xs = np.arange(1, b.shape[0] + 1)
+    rows = 2 if levels is not None else 1
+    fig = Figure(figsize=(6.8, 4.2 if rows == 1 else 5.6))
+    axes = fig.subplots(rows, 1, sharex=True, squeeze=False, height_ratios=[3, 1][:rows])[:, 0]
+    unit = space.to_unit(b)
+    for k, name in enumerate(space.names):
+        axes[0].step(xs, unit[:, k], where="post", label=name, linewidth=1.5)
+    axes[0].set_ylim(-0.05, 1.05)
+    axes[0].set_ylabel("best guess (unit coordinates)")
+    axes[0].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize="small")
+    axes[0].grid(alpha=0.3)
+    if title:
+        axes[0].set_title(title)
+    if levels is not None:
+        lv = np.array([np.nan if v is None else float(v) for v in levels])
+        axes[1].scatter(xs[: lv.size], lv, s=14, color="tab:purple")
+        axes[1].set_yticks(range(1, n_levels + 1))
+        if n_levels == 3:
+            axes[1].set_yticklabels(["very bad", "neutral", "very good"])
+        axes[1].set_ylim(0.5, n_levels + 0.5)
+        axes[1].set_ylabel("label")
+        axes[1].grid(alpha=0.3)
+    axes[-1].set_xlabel("iteration")
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------- one episode
+def _grid(n: int) -> tuple[int, int]:
+    cols = min(n, 3) if n > 1 else 1
+    return int(np.ceil(n / cols)), cols
+
+
+def plot_phase_portraits(traj: Any, path: str | Path, *, title: str | None = None) -> Path:
+    """Phase portraits of an episode's outputs, one panel per output.
+
+    With ``extra["y_actual"]`` and ``extra["y_desired"]`` (and their rates ``dy_actual``,
+    ``dy_desired``), actual and desired outputs are drawn over each other (position vs
+    rate; without rates, both against time). Otherwise the output error ``y = y_a - y_d``
+    is drawn against its rate ``dy``, the portrait converging to the origin.
+    """
+    names = list(traj.output_names)
+    rows, cols = _grid(len(names))
+    fig = Figure(figsize=(3.3 * cols, 2.8 * rows))
+    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
+    extra = getattr(traj, "extra", {}) or {}
+    ya, yd = extra.get("y_actual"), extra.get("y_desired")
+    dya, dyd = extra.get("dy_actual"), extra.get("dy_desired")
+    for k, name in enumerate(names):
+        ax = axes[k]
+        if ya is not None and yd is not None:
+            ya_k, yd_k = np.asarray(ya)[:, k], np.asarray(yd)[:, k]
+            if dya is not None and dyd is not None:
+                ax.plot(ya_k, np.asarray(dya)[:, k], label="actual", linewidth=1.2)
+                ax.plot(yd_k, np.asarray(dyd)[:, k], "--", label="desired", linewidth=1.2)
+                ax.set_xlabel(f"{name}")
+                ax.set_ylabel(f"d/dt {name}")
+            else:
+                ax.plot(traj.t, ya_k, label="actual", linewidth=1.2)
+                ax.plot(traj.t, yd_k, "--", label="desired", linewidth=1.2)
+                ax.set_xlabel("time [s]")
+                ax.set_ylabel(name)
+            if k == 0:
+                ax.legend(fontsize="x-small")
+        else:
+            ax.plot(np.asarray(traj.y)[:, k], np.asarray(traj.dy)[:, k], linewidth=1.0)
+            ax.plot([0], [0], "k+", markersize=8)
+            ax.set_xlabel(f"error {name}")
+            ax.set_ylabel("error rate")
+        ax.set_title(name, fontsize="small")
+        ax.grid(alpha=0.3)
+    for ax in axes[len(names) :]:
+        ax.set_visible(False)
+    fig.suptitle(title or "Phase portraits of the outputs")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_torques(traj: Any, path: str | Path, *, title: str | None = None) -> Path:
+    """Commanded torques ``u`` and the gait's feed-forward ``u_ff`` per actuator over time,
+    with the torque limits and the foot strikes."""
+    u = np.atleast_2d(np.asarray(traj.u, dtype=float))
+    uff = np.atleast_2d(np.asarray(traj.u_ff, dtype=float))
+    m = u.shape[1]
+    extra = getattr(traj, "extra", {}) or {}
+    names = list(extra.get("actuator_names", [f"actuator {k + 1}" for k in range(m)]))
+    limit = np.broadcast_to(np.asarray(traj.torque_limit, dtype=float), (m,))
+    rows, cols = _grid(m)
+    fig = Figure(figsize=(3.6 * cols, 2.6 * rows))
+    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False, sharex=True).ravel())
+    for k in range(m):
+        ax = axes[k]
+        ax.plot(traj.t, u[:, k], label="u (commanded)", linewidth=1.0)
+        if uff.shape == u.shape and np.isfinite(uff[:, k]).any():
+            ax.plot(traj.t, uff[:, k], "--", label="u_ff (feed-forward)", linewidth=1.0)
+        if np.isfinite(limit[k]):
+            for s in (-1, 1):
+                ax.axhline(s * limit[k], color="0.5", linestyle=":", linewidth=0.8)
+        for t_impact in np.asarray(traj.impacts, dtype=float):
+            ax.axvline(t_impact, color="0.85", linewidth=0.6, zorder=0)
+        ax.set_title(names[k], fontsize="small")
+        ax.set_ylabel("torque [N m]")
+        ax.grid(alpha=0.3)
+        if k == 0:
+            ax.legend(fontsize="x-small")
+    for ax in axes[m:]:
+        ax.set_visible(False)
+    for ax in axes[max(0, m - cols) : m]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(title or "Commanded and feed-forward torques")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _tuned_split(traj: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    extra = getattr(traj, "extra", {}) or {}
+    if "tuned_y" in extra and "untuned_y" in extra:
+        return np.atleast_2d(np.asarray(extra["tuned_y"])), np.atleast_2d(
+            np.asarray(extra["untuned_y"])
+        )
+    tuned = extra.get("tuned_outputs")
+    if tuned is None:
+        return None
+    names = list(traj.output_names)
+    mask = np.array([n in set(tuned) for n in names])
+    y, dy = np.asarray(traj.y), np.asarray(traj.dy)
+    if not mask.any() or mask.all():
+        return None
+    # eta = (y, dy) per part, as the paper's eta_t / eta_nt.
+    return np.hstack([y[:, mask], dy[:, mask]]), np.hstack([y[:, ~mask], dy[:, ~mask]])
+
+
+def plot_tuned_vs_untuned(traj: Any, path: str | Path, *, title: str | None = None) -> Path | None:
+    """Output error of the tuned coordinates ``eta_t`` (left) and the not-tuned ones
+    ``eta_nt`` (right) over time (the paper's Cassie figure).
+
+    Returns:
+        ``path``, or ``None`` when the trajectory does not say which outputs are tuned.
+    """
+    split = _tuned_split(traj)
+    if split is None:
+        return None
+    fig = Figure(figsize=(9.0, 3.2))
+    axes = fig.subplots(1, 2, sharey=True)
+    for ax, eta, name in zip(
+        axes, split, ("tuned  $\\eta_t$", "not tuned  $\\eta_{nt}$"), strict=True
+    ):
+        ax.plot(traj.t, eta, linewidth=0.8)
+        ax.plot(traj.t, np.linalg.norm(eta, axis=1), "k", linewidth=1.4, label="norm")
+        ax.set_title(name)
+        ax.set_xlabel("time [s]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="x-small")
+    axes[0].set_ylabel("output error")
+    fig.suptitle(title or "Output error: tuned vs not tuned")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_episode(traj: Any, folder: str | Path, *, prefix: str = "episode") -> dict[str, Path]:
+    """Every episode plot that applies to ``traj``, as ``{name: path}`` in ``folder``."""
+    folder = Path(folder)
+    out = {
+        "phase_portraits": plot_phase_portraits(traj, folder / f"{prefix}_phase_portraits.png"),
+        "torques": plot_torques(traj, folder / f"{prefix}_torques.png"),
+    }
+    tuned = plot_tuned_vs_untuned(traj, folder / f"{prefix}_tuned_vs_untuned.png")
+    if tuned is not None:
+        out["tuned_vs_untuned"] = tuned
+    return out
+
+
+# ---------------------------------------------------------------------- the posterior
+def _posterior_mean(tuner: Any, gains: np.ndarray) -> np.ndarray | None:
+    mean = getattr(tuner, "posterior_mean", None)
+    if not callable(mean):
+        return None
+    values = np.asarray(mean(np.asarray(gains, dtype=float)), dtype=float).reshape(-1)
+    if values.shape != (len(gains),):
+        raise InvalidConfiguration(
+            f"{type(tuner).__name__}.posterior_mean returned shape {values.shape} for "
+            f"{len(gains)} gain vectors; it must return one mean per row."
+        )
+    return values
+
+
+def posterior_slices(tuner: Any, best: Any) -> dict[str, Any] | None:
+    """The posterior mean along each gain's grid, the other gains held at ``best``.
+
+    Returns:
+        ``{"best": [...], "gains": [{"name", "values": [...], "mean": [...]}, ...]}``, or
+        ``None`` when the tuner has no ``posterior_mean``.
+    """
+    if not callable(getattr(tuner, "posterior_mean", None)):
+        return None
+    space: GainSpace = tuner.space
+    center = space.validate(best)
+    rows, spans = [], []
+    for k in range(space.dim):
+        grid = space.grid(k)
+        block = np.repeat(center[None], grid.size, axis=0)
+        block[:, k] = grid
+        rows.append(block)
+        spans.append(grid)
+    means = _posterior_mean(tuner, np.vstack(rows))
+    out, start = [], 0
+    for name, grid in zip(space.names, spans, strict=True):
+        out.append(
+            {
+                "name": name,
+                "values": grid.tolist(),
+                "mean": means[start : start + grid.size].tolist(),
+            }
+        )
+        start += grid.size
+    return {"best": center.tolist(), "gains": out}
+
+
+def posterior_pair_grid(
+    tuner: Any, best: Any, i: int, j: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Posterior mean over the grid of gains ``i`` x ``j``, the others held at ``best``.
+
+    Returns:
+        ``(values_i (d_i,), values_j (d_j,), mean (d_i, d_j))``, or ``None`` when the tuner
+        has no ``posterior_mean``.
+    """
+    if not callable(getattr(tuner, "posterior_mean", None)):
+        return None
+    space: GainSpace = tuner.space
+    center = space.validate(best)
+    gi, gj = space.grid(i), space.grid(j)
+    block = np.repeat(center[None], gi.size * gj.size, axis=0)
+    block[:, i] = np.repeat(gi, gj.size)
+    block[:, j] = np.tile(gj, gi.size)
+    mean = _posterior_mean(tuner, block)
+    return gi, gj, mean.reshape(gi.size, gj.size)
+
+
+def plot_posterior_pairs(
+    tuner: Any,
+    best: Any,
+    path: str | Path,
+    *,
+    pairs: Sequence[tuple[int, int]] | None = None,
+    max_pairs: int = 6,
+) -> Path | None:
+    """Heatmaps of the posterior mean over pairs of gains around the best guess.
+
+    Args:
+        pairs: gain positions to pair (default: consecutive pairs (0, 1), (2, 3), ..., then
+            others, up to ``max_pairs``).
+
+    Returns:
+        ``path``, or ``None`` when the tuner has no ``posterior_mean``.
+    """
+    if not callable(getattr(tuner, "posterior_mean", None)):
+        return None
+    space: GainSpace = tuner.space
+    if pairs is None:
+        chosen = [(k, k + 1) for k in range(0, space.dim - 1, 2)]
+        chosen += [p for p in combinations(range(space.dim), 2) if p not in chosen]
+        pairs = chosen[:max_pairs]
+    pairs = list(pairs)
+    center = space.validate(best)
+    rows, cols = _grid(len(pairs))
+    fig = Figure(figsize=(3.6 * cols, 3.1 * rows))
+    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
+    for ax, (i, j) in zip(axes[: len(pairs)], pairs, strict=True):
+        gi, gj, mean = posterior_pair_grid(tuner, center, i, j)
+        image = ax.imshow(
+            mean.T,
+            origin="lower",
+            aspect="auto",
+            cmap="viridis",
+            extent=(-0.5, gi.size - 0.5, -0.5, gj.size - 0.5),
+        )
+        ax.set_xticks(range(gi.size), [f"{v:.3g}" for v in gi], fontsize="x-small")
+        ax.set_yticks(range(gj.size), [f"{v:.3g}" for v in gj], fontsize="x-small")
+        bi = int(np.argmin(np.abs(gi - center[i])))
+        bj = int(np.argmin(np.abs(gj - center[j])))
+        ax.plot([bi], [bj], "r*", markersize=10)
+        ax.set_xlabel(space.names[i], fontsize="small")
+        ax.set_ylabel(space.names[j], fontsize="small")
+        fig.colorbar(image, ax=ax, fraction=0.046)
+    for ax in axes[len(pairs) :]:
+        ax.set_visible(False)
+    fig.suptitle("Posterior mean utility around the best guess (red star)")
+    fig.tight_layout()
+    return _save(fig, path)

@@ -1,0 +1,264 @@
+"""Episode videos: frames rendered offscreen by the environment, written as a short H.264
+MP4 (small, browser-playable) with the gain vector and key metrics drawn over it.
+
+Rendering uses the environment's ``render_mode="rgb_array_list"`` (MuJoCo's offscreen
+renderer): set ``MUJOCO_GL=egl`` (the default chosen here when nothing is set), or
+``osmesa`` where EGL is missing. Encoding uses imageio with the ffmpeg binary that
+``imageio-ffmpeg`` ships. Text is drawn with Pillow in matplotlib's DejaVu Sans font.
+
+Problems without a robot (``check-12``, ``check-6``) have no frames, hence no video; the
+functions say so by returning ``None``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gains_gym.errors import InvalidConfiguration, MissingDependency
+
+__all__ = [
+    "KEY_METRICS",
+    "configure_rendering",
+    "episode_frames",
+    "overlay_lines",
+    "write_video",
+    "episode_video",
+    "EpisodeRecorder",
+]
+
+#: Metrics shown on a video, in this order, when the episode has them.
+KEY_METRICS = ("speed", "steps", "tracking_rms", "torque_tv", "cost_of_transport", "fell")
+
+_FONT_CACHE: dict[int, Any] = {}
+
+
+def configure_rendering() -> str:
+    """Choose MuJoCo's offscreen backend: ``MUJOCO_GL`` if set, else EGL; returns it.
+
+    Must run before MuJoCo creates its first renderer.
+    """
+    return os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def episode_frames(env: Any) -> list[np.ndarray]:
+    """RGB frames ``(H, W, 3)`` uint8 of the environment's last episode.
+
+    ``env`` is a gains environment (or a wrapper of one) that has run an episode. Frames
+    are made from its last trajectory, so an environment built without a render mode is
+    switched to ``"rgb_array_list"`` for this call (``render_mode`` is a plain attribute
+    of Gymnasium environments) and switched back.
+
+    Returns:
+        The frames; an empty list when the environment renders none.
+    """
+    configure_rendering()
+    base = env.unwrapped
+    previous = base.render_mode
+    base.render_mode = "rgb_array_list"
+    try:
+        frames = base.render()
+    finally:
+        base.render_mode = previous
+    return [np.asarray(f, dtype=np.uint8) for f in (frames or [])]
+
+
+def _format(value: float) -> str:
+    return f"{value:.4g}" if np.isfinite(value) else str(value)
+
+
+def overlay_lines(
+    gains: Mapping[str, float],
+    metrics: Mapping[str, float] | None = None,
+    *,
+    title: str | None = None,
+    keys: Sequence[str] = KEY_METRICS,
+) -> list[str]:
+    """The text drawn on a video: a title, ``name = value`` per gain, key metrics."""
+    lines = [title] if title else []
+    lines += [f"{name} = {_format(float(v))}" for name, v in gains.items()]
+    if metrics:
+        shown = [k for k in keys if k in metrics]
+        if shown:
+            lines.append(" | ".join(f"{k} {_format(float(metrics[k]))}" for k in shown))
+    return lines
+
+
+def _font(size: int):
+    if size not in _FONT_CACHE:
+        from matplotlib import font_manager
+        from PIL import ImageFont
+
+        path = font_manager.findfont(font_manager.FontProperties(family="DejaVu Sans"))
+        _FONT_CACHE[size] = ImageFont.truetype(path, size)
+    return _FONT_CACHE[size]
+
+
+def _draw_text(frame: np.ndarray, lines: Sequence[str]) -> np.ndarray:
+    """``frame`` with ``lines`` in white on a dark translucent box, top left."""
+    if not lines:
+        return frame
+    from PIL import Image, ImageDraw
+
+    h = frame.shape[0]
+    size = max(9, int(round(h / 30)))
+    font = _font(size)
+    image = Image.fromarray(frame).convert("RGBA")
+    layer = Image.new("RGBA", image.size, (0, 0, 0, 0))
+    draw = ImageDraw.Draw(layer)
+    pad, step = 4, int(size * 1.25)
+    width = max(draw.textlength(line, font=font) for line in lines)
+    draw.rectangle((0, 0, width + 2 * pad, len(lines) * step + 2 * pad), fill=(0, 0, 0, 150))
+    for k, line in enumerate(lines):
+        draw.text((pad, pad + k * step), line, font=font, fill=(255, 255, 255, 255))
+    return np.asarray(Image.alpha_composite(image, layer).convert("RGB"))
+
+
+def _even(frame: np.ndarray) -> np.ndarray:
+    """Pad to even height and width (H.264 with 4:2:0 chroma needs them)."""
+    h, w = frame.shape[:2]
+    return np.pad(frame, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
+
+
+def _shrink(frame: np.ndarray, max_width: int) -> np.ndarray:
+    h, w = frame.shape[:2]
+    if w <= max_width:
+        return frame
+    from PIL import Image
+
+    new = (max_width, max(2, int(round(h * max_width / w))))
+    return np.asarray(Image.fromarray(frame).resize(new, Image.Resampling.BILINEAR))
+
+
+def write_video(
+    frames: Sequence[np.ndarray],
+    path: str | Path,
+    *,
+    fps: float = 30.0,
+    lines: Sequence[str] = (),
+    max_width: int = 640,
+    crf: int = 28,
+) -> Path:
+    """Encode ``frames`` (``(H, W, 3)`` uint8, same size) as an H.264 MP4 at ``path``.
+
+    Args:
+        fps: frames per second of the video (the episode plays in real time when this is
+            the rate the frames were sampled at).
+        lines: text drawn on every frame (see :func:`overlay_lines`).
+        max_width: frames wider than this are scaled down [pixels].
+        crf: x264 quality (lower is better and larger; 28 keeps a 10 s clip well under
+            1 MB at 640 pixels).
+
+    Raises:
+        InvalidConfiguration: no frames, frames of different sizes or not RGB.
+        MissingDependency: imageio or its ffmpeg binary is missing.
+    """
+    if len(frames) == 0:
+        raise InvalidConfiguration("write_video needs at least one frame.")
+    if not (np.isfinite(fps) and fps > 0):
+        raise InvalidConfiguration(f"fps must be > 0, got {fps}.")
+    try:
+        import imageio.v2 as imageio
+        import imageio_ffmpeg  # noqa: F401  (the ffmpeg binary)
+    except ImportError as exc:
+        raise MissingDependency(
+            "Writing videos needs imageio and imageio-ffmpeg: pip install imageio imageio-ffmpeg"
+        ) from exc
+    first = np.asarray(frames[0])
+    if first.ndim != 3 or first.shape[2] != 3:
+        raise InvalidConfiguration(f"Frames must be (H, W, 3) RGB, got shape {first.shape}.")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".part" + path.suffix)
+    writer = imageio.get_writer(
+        tmp,
+        format="FFMPEG",
+        fps=float(fps),
+        codec="libx264",
+        pixelformat="yuv420p",
+        quality=None,
+        macro_block_size=2,
+        ffmpeg_log_level="error",
+        output_params=["-crf", str(int(crf)), "-preset", "veryfast", "-movflags", "+faststart"],
+    )
+    try:
+        for frame in frames:
+            f = np.asarray(frame, dtype=np.uint8)
+            if f.shape != first.shape:
+                raise InvalidConfiguration(
+                    f"All frames must have the shape of the first, {first.shape}; got {f.shape}."
+                )
+            writer.append_data(_even(_draw_text(_shrink(f, max_width), lines)))
+    except BaseException:
+        writer.close()
+        tmp.unlink(missing_ok=True)
+        raise
+    writer.close()
+    tmp.replace(path)  # a half-written file never carries the final name
+    return path
+
+
+def episode_video(
+    env: Any,
+    path: str | Path,
+    *,
+    gains: Mapping[str, float],
+    metrics: Mapping[str, float] | None = None,
+    title: str | None = None,
+    fps: float | None = None,
+) -> Path | None:
+    """The video of ``env``'s last episode at ``path``, gains and metrics overlaid.
+
+    Args:
+        fps: default: the environment's ``metadata["render_fps"]`` (real time).
+
+    Returns:
+        ``path``, or ``None`` when the environment renders no frames.
+    """
+    frames = episode_frames(env)
+    if not frames:
+        return None
+    rate = float(fps or env.unwrapped.metadata.get("render_fps", 30))
+    lines = overlay_lines(gains, metrics, title=title)
+    return write_video(frames, path, fps=rate, lines=lines)
+
+
+class EpisodeRecorder:
+    """An experiment recorder (``Experiment(recorder=...)``) that writes each episode's video.
+
+    Args:
+        problem: the experiment's problem; only problems with an environment (``.env``)
+            have videos, others get none.
+        folder: where ``iteration_XXXX.mp4`` files go.
+        rerun: run the episode again before rendering (needed when episodes were
+            evaluated in a batch, so the environment's last episode is another one; the
+            episode is seeded by its iteration, so it is the same episode).
+    """
+
+    def __init__(self, problem: Any, folder: str | Path, *, rerun: bool = False):
+        self.problem = problem
+        self.folder = Path(folder)
+        self.rerun = bool(rerun)
+
+    @property
+    def has_video(self) -> bool:
+        return getattr(self.problem, "env", None) is not None
+
+    def __call__(self, iteration: int, gains: np.ndarray, evaluation: Any) -> dict[str, Path]:
+        if not self.has_video:
+            return {}
+        if self.rerun:
+            self.problem.evaluate(gains, iteration=iteration)
+        space = self.problem.space
+        path = episode_video(
+            self.problem.env,
+            self.folder / f"iteration_{iteration:04d}.mp4",
+            gains=space.as_dict(gains),
+            metrics=evaluation.metrics,
+            title=f"episode {iteration + 1}",
+        )
+        return {} if path is None else {"video": path}

@@ -1,0 +1,318 @@
+// The operator's page: polls /api/state, shows the episodes, sends answers to /api/answer.
+"use strict";
+
+const POLL_MS = 600;
+const COLORS = ["#2f6fd6", "#d6542f", "#2fa86b", "#9b4fd6", "#d6a62f", "#2fb8d6",
+                "#d62f8a", "#6b7d2f", "#7d4a2f", "#4a4a4a", "#8fa0ff", "#ff8f8f"];
+const $ = (selector) => document.querySelector(selector);
+
+let state = null;
+let shownQuery = null;      // query_id whose episodes and form are on screen
+let answeredQuery = null;   // query_id this page has had accepted
+let lastPosterior = null;
+let historyKey = null;
+let failures = 0;
+
+function fmt(x) {
+  if (x === null || x === undefined) return "–";
+  if (typeof x !== "number") return String(x);
+  return Math.abs(x) >= 1e4 || (Math.abs(x) < 1e-3 && x !== 0) ? x.toExponential(3) : +x.toPrecision(4) + "";
+}
+
+function el(tag, attrs = {}, children = []) {
+  const node = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (k === "text") node.textContent = v; else node.setAttribute(k, v);
+  }
+  for (const c of children) node.append(c);
+  return node;
+}
+
+function svgEl(tag, attrs = {}) {
+  const node = document.createElementNS("http://www.w3.org/2000/svg", tag);
+  for (const [k, v] of Object.entries(attrs)) node.setAttribute(k, v);
+  return node;
+}
+
+function names(n) {
+  return state && state.space ? state.space.names : Array.from({length: n}, (_, k) => `a${k + 1}`);
+}
+
+function gainsTable(table, gains, other) {
+  table.replaceChildren();
+  if (!gains) return;
+  const labels = names(gains.length);
+  gains.forEach((v, k) => {
+    const changed = other && Math.abs(other[k] - v) > 1e-12;
+    table.append(el("tr", {}, [el("td", {text: labels[k]}),
+      el("td", {class: "v" + (changed ? " changed" : ""), text: fmt(v)})]));
+  });
+}
+
+function metricsTable(metrics) {
+  const table = el("table", {class: "metrics"});
+  for (const [k, v] of Object.entries(metrics || {})) {
+    table.append(el("tr", {}, [el("td", {text: k}), el("td", {class: "v", text: fmt(v)})]));
+  }
+  return table;
+}
+
+function media(container, video, metrics, emptyText) {
+  container.replaceChildren();
+  if (video) {
+    container.append(el("video", {src: video, controls: "", autoplay: "", muted: "", loop: "",
+                                  playsinline: "", preload: "auto"}));
+  } else if (metrics) {
+    container.append(el("p", {class: "muted", text: "No video for this problem; the episode's metrics:"}),
+                     metricsTable(metrics));
+  } else {
+    container.append(el("div", {class: "none", text: emptyText}));
+  }
+  const v = container.querySelector("video");
+  if (v) { v.muted = true; v.play().catch(() => {}); }
+}
+
+function showEpisodes(q) {
+  const i = q.iteration;
+  $("#current .num").textContent = `(${i + 1})`;
+  media($("#current .media"), q.video, q.metrics, "no episode");
+  gainsTable($("#current .gains"), q.gains, q.previous);
+  $("#previous .num").textContent = q.previous ? `(${i})` : "";
+  media($("#previous .media"), q.previous_video, q.previous_metrics,
+        "This is the first episode.");
+  gainsTable($("#previous .gains"), q.previous, null);
+}
+
+function resetForm(q) {
+  const form = $("#questions");
+  form.reset();
+  form.dataset.queryId = q.query_id;
+  form.dataset.iteration = q.iteration;
+  const asks = !!q.asks_preference;
+  $("#q-preference").hidden = !asks;
+  $("#first-note").hidden = asks;
+  const levels = $("#levels");
+  levels.replaceChildren();
+  const labels = q.level_names || [];
+  for (let k = 1; k <= labels.length; k++) {  // worst first, as the question reads
+    levels.append(el("label", {}, [
+      el("input", {type: "radio", name: "level", value: String(k), id: `level-${k}`}),
+      " " + labels[k - 1].charAt(0).toUpperCase() + labels[k - 1].slice(1)]));
+  }
+  $("#message").textContent = "";
+  $("#message").className = "";
+  updateSubmit();
+}
+
+function chosen(name) {
+  const input = document.querySelector(`input[name="${name}"]:checked`);
+  return input ? input.value : null;
+}
+
+function updateSubmit() {
+  const q = state && state.query;
+  const asks = q && q.asks_preference;
+  $("#submit").disabled = !(chosen("level") && (!asks || chosen("preference")));
+}
+
+async function submitAnswer(event) {
+  event.preventDefault();
+  const q = state && state.query;
+  if (!q || q.state !== "waiting") return;
+  const answer = {
+    query_id: q.query_id,
+    iteration: q.iteration,
+    preference: q.asks_preference ? chosen("preference") : null,
+    level: Number(chosen("level")),
+  };
+  $("#submit").disabled = true;
+  const message = $("#message");
+  message.className = "";
+  message.textContent = "Sending…";
+  try {
+    const reply = await fetch("/api/answer", {
+      method: "POST", headers: {"Content-Type": "application/json"}, body: JSON.stringify(answer),
+    });
+    const body = await reply.json().catch(() => ({}));
+    if (reply.ok && body.accepted) {
+      answeredQuery = q.query_id;
+      message.className = "ok";
+      message.textContent = "Answer saved.";
+      render();
+    } else {
+      message.className = "error";
+      message.textContent = body.error || `The server refused the answer (${reply.status}).`;
+      updateSubmit();
+    }
+  } catch (err) {
+    message.className = "error";
+    message.textContent = "The server cannot be reached; your answer was not saved. Try again.";
+    updateSubmit();
+  }
+}
+
+function showBusy(q) {
+  const total = state.experiment.iterations;
+  const next = q ? q.iteration + 1 : state.completed + 1;
+  const elapsed = q && q.since ? Math.max(0, Date.now() / 1000 - q.since) : 0;
+  const expected = state.expected_seconds;
+  let text;
+  if (q && q.state === "finishing") text = "Answer saved. Finishing the experiment…";
+  else text = `Answer saved. Simulating episode ${next} of ${total}… ${elapsed.toFixed(0)} s`;
+  if (expected && !(q && q.state === "finishing")) text += ` (about ${expected.toFixed(0)} s per episode)`;
+  $("#busy-text").textContent = text;
+  const fraction = expected ? Math.min(0.95, elapsed / expected) : 0.5;
+  $("#busy-bar").style.width = `${(100 * fraction).toFixed(0)}%`;
+}
+
+function notice(text) {
+  const box = $("#notice");
+  box.textContent = text;
+  box.hidden = !text;
+}
+
+function render() {
+  if (!state) return;
+  const e = state.experiment;
+  $("#experiment").textContent =
+    `${e.problem} · tuner ${e.tuner} · operator ${e.operator} · seed ${e.seed}`;
+  const total = e.iterations || 1;
+  $("#iter-bar").style.width = `${(100 * state.completed / total).toFixed(1)}%`;
+  $("#iter-text").textContent = `${state.completed} / ${e.iterations} episodes answered`;
+
+  const q = state.query;
+  const waiting = q && q.state === "waiting" && q.query_id !== answeredQuery;
+  if (waiting) {
+    notice("");
+    if (shownQuery !== q.query_id) {
+      shownQuery = q.query_id;
+      showEpisodes(q);
+      resetForm(q);
+    }
+    $("#episodes").hidden = false;
+    $("#questions").hidden = false;
+    $("#busy").hidden = true;
+  } else {
+    $("#questions").hidden = true;
+    if (state.finished) {
+      $("#busy").hidden = true;
+      notice(`The experiment is finished: ${state.completed} episodes. Its results are in ${state.path}.`);
+    } else if (!state.running && !(q && q.state === "waiting")) {
+      $("#busy").hidden = true;
+      notice(`No process runs this experiment now. Continue it with: gains-gym resume ${state.path}`);
+    } else if (e.operator !== "web") {
+      $("#busy").hidden = true;
+      notice(`This experiment is answered by the ${e.operator} operator; the page only shows its progress.`);
+    } else {
+      notice("");
+      $("#busy").hidden = false;
+      showBusy(q);
+    }
+  }
+  if (q && q.posterior) lastPosterior = q.posterior;
+  const key = `${state.history.length}`;
+  if (key !== historyKey) {
+    historyKey = key;
+    drawHistory();
+    drawBestTable();
+  }
+  drawPosterior();
+}
+
+function drawHistory() {
+  const box = $("#history-chart");
+  box.replaceChildren();
+  const h = state.history;
+  if (!h.length || !state.space) { box.append(el("p", {class: "muted", text: "No episode answered yet."})); return; }
+  const W = 760, H = 260, L = 40, R = 150, T = 10, B = 70;
+  const svg = svgEl("svg", {viewBox: `0 0 ${W} ${H}`, role: "img", "aria-label": "best guess per iteration"});
+  const n = h.length, xs = (i) => L + (n === 1 ? 0.5 : i / (n - 1)) * (W - L - R);
+  const top = H - B, ys = (u) => T + (1 - u) * (top - T);
+  const low = state.space.low, high = state.space.high;
+  svg.append(svgEl("line", {x1: L, y1: top, x2: W - R, y2: top, stroke: "#ccc"}));
+  for (const u of [0, 0.5, 1]) {
+    const t = svgEl("text", {x: L - 6, y: ys(u) + 4, "text-anchor": "end"}); t.textContent = u; svg.append(t);
+  }
+  state.space.names.forEach((name, k) => {
+    const pts = h.filter((r) => r.best).map((r, i) =>
+      `${xs(i).toFixed(1)},${ys((r.best[k] - low[k]) / (high[k] - low[k])).toFixed(1)}`);
+    const color = COLORS[k % COLORS.length];
+    svg.append(svgEl("polyline", {points: pts.join(" "), fill: "none", stroke: color, "stroke-width": 1.8}));
+    if (n <= 40) {
+      for (const pt of pts) {
+        const [cx, cy] = pt.split(",");
+        svg.append(svgEl("circle", {cx, cy, r: 2.5, fill: color}));
+      }
+    }
+    const t = svgEl("text", {x: W - R + 8, y: T + 12 + 14 * k, fill: COLORS[k % COLORS.length]});
+    t.textContent = name; t.style.fill = COLORS[k % COLORS.length]; svg.append(t);
+  });
+  // Labels: one dot per episode in a band below (higher is better).
+  const band = (level) => top + 12 + (3 - level) * 14;
+  h.forEach((r, i) => {
+    if (r.level) svg.append(svgEl("circle", {cx: xs(i), cy: band(r.level), r: 3.5, fill: "#9b4fd6"}));
+  });
+  const lab = svgEl("text", {x: L - 6, y: band(2) + 4, "text-anchor": "end"}); lab.textContent = "label"; svg.append(lab);
+  const ax = svgEl("text", {x: (W - R + L) / 2, y: H - 4, "text-anchor": "middle"});
+  ax.textContent = `episode (1 … ${n})`; svg.append(ax);
+  box.append(svg);
+}
+
+function drawBestTable() {
+  const h = state.history;
+  const last = h.length ? h[h.length - 1] : null;
+  gainsTable($("#best-table"), last && last.best, null);
+}
+
+function drawPosterior() {
+  const box = $("#posterior");
+  const p = lastPosterior;
+  const key = p ? JSON.stringify(p.best) + p.gains.map((g) => g.mean.join()).join() : "none";
+  if (box.dataset.key === key) return;
+  box.dataset.key = key;
+  box.replaceChildren();
+  if (!p) {
+    $("#posterior-note").textContent = "This tuner has no utility posterior to show (or no episode is answered yet).";
+    return;
+  }
+  $("#posterior-note").textContent = "The tuner's posterior mean, moving one gain with the others at the best guess (dot).";
+  const all = p.gains.flatMap((g) => g.mean).filter((v) => v !== null);
+  const lo = Math.min(...all), hi = Math.max(...all), span = hi - lo || 1;
+  p.gains.forEach((g, k) => {
+    const W = 180, H = 110, M = 12;
+    const svg = svgEl("svg", {viewBox: `0 0 ${W} ${H}`, width: W, height: H});
+    const n = g.values.length, xs = (i) => M + (n === 1 ? 0.5 : i / (n - 1)) * (W - 2 * M);
+    const ys = (v) => M + (1 - (v - lo) / span) * (H - 2 * M - 10);
+    svg.append(svgEl("polyline", {points: g.mean.map((v, i) => `${xs(i)},${ys(v)}`).join(" "),
+                                  fill: "none", stroke: COLORS[k % COLORS.length], "stroke-width": 2}));
+    const b = g.values.reduce((best, v, i) => Math.abs(v - p.best[k]) < Math.abs(g.values[best] - p.best[k]) ? i : best, 0);
+    svg.append(svgEl("circle", {cx: xs(b), cy: ys(g.mean[b]), r: 4, fill: "#d62f2f"}));
+    const t0 = svgEl("text", {x: M, y: H - 2}); t0.textContent = fmt(g.values[0]); svg.append(t0);
+    const t1 = svgEl("text", {x: W - M, y: H - 2, "text-anchor": "end"}); t1.textContent = fmt(g.values[n - 1]); svg.append(t1);
+    box.append(el("figure", {}, [svg, el("figcaption", {text: g.name})]));
+  });
+}
+
+async function poll() {
+  try {
+    const reply = await fetch("/api/state", {cache: "no-store"});
+    if (!reply.ok) throw new Error(`state ${reply.status}`);
+    state = await reply.json();
+    failures = 0;
+    render();
+  } catch (err) {
+    failures += 1;
+    if (failures >= 3) {
+      $("#questions").hidden = true;
+      $("#busy").hidden = true;
+      notice("The server does not answer. If the experiment finished, its results are in its folder; " +
+             "otherwise continue it with gains-gym resume.");
+    }
+  } finally {
+    setTimeout(poll, POLL_MS);
+  }
+}
+
+document.addEventListener("change", updateSubmit);
+$("#questions").addEventListener("submit", submitAnswer);
+poll();

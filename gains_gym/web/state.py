@@ -1,0 +1,107 @@
+"""What the page shows, read from an experiment's store as one JSON-ready dict."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+from urllib.parse import quote
+
+import numpy as np
+
+from gains_gym.store import ExperimentStore
+
+__all__ = ["experiment_state", "artifact_url"]
+
+
+def artifact_url(iteration: int, name: str) -> str:
+    """The page's URL of an artifact the store registered."""
+    return f"/artifacts/{int(iteration)}/{quote(name)}"
+
+
+def _finite(value: Any) -> float | None:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+def _history(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    out = []
+    for r in records:
+        feedback = r.get("feedback") or {}
+        pref = feedback.get("preference")
+        ordinal = feedback.get("ordinal")
+        out.append(
+            {
+                "iteration": int(r["iteration"]),
+                "gains": r.get("gains"),
+                "best": r.get("best"),
+                "level": None if ordinal is None else ordinal.get("level"),
+                "preference": None if pref is None else pref.get("outcome"),
+                "utility": _finite(r.get("utility")),
+                "best_utility": _finite(r.get("best_utility")),
+                "score": _finite(r.get("score")),
+            }
+        )
+    return out
+
+
+def _expected_seconds(records: list[dict[str, Any]]) -> float | None:
+    """Median seconds from one answer to the next query (tell, ask, episode, video)."""
+    spans = []
+    for r in records[-10:]:
+        t = r.get("timings") or {}
+        span = sum(float(t.get(k, 0.0)) for k in ("tell", "best", "ask", "evaluate", "record"))
+        if span > 0:
+            spans.append(span)
+    return float(np.median(spans)) if spans else None
+
+
+def experiment_state(store: ExperimentStore) -> dict[str, Any]:
+    """The experiment as the page sees it.
+
+    Returns:
+        ``experiment`` (problem, tuner, operator, iterations, seed), ``space`` (gain names,
+        bounds, units) or ``None``, ``completed`` (recorded iterations), ``finished``,
+        ``running`` (a live process runs it), ``query`` (the pending query with the URLs of
+        this and the previous episode's videos, or ``None``), ``history`` (per iteration:
+        gains, best guess, label, preference, utilities), ``posterior`` (the tuner's
+        posterior mean along each gain, when the tuner has one), ``expected_seconds``.
+    """
+    config = dict(store.config.get("experiment", {}))
+    records = store.records()
+    total = config.get("iterations")
+    space = store.get_meta("space")
+    pending = store.pending()
+    query = None
+    if pending is not None:
+        query = dict(pending)
+        i = int(pending["iteration"])
+        for key, it in (("video", i), ("previous_video", i - 1)):
+            path = store.artifact_path(it, "video") if it >= 0 else None
+            query[key] = artifact_url(it, "video") if path is not None and path.is_file() else None
+        if query.get("previous") is None and 0 < i <= len(records):
+            query["previous"] = records[i - 1]["gains"]
+    completed = len(records)
+    return {
+        "experiment": {
+            k: config.get(k) for k in ("problem", "tuner", "operator", "iterations", "seed")
+        },
+        "path": str(store.path),
+        "space": None
+        if space is None
+        else {
+            "names": [g["name"] for g in space["gains"]],
+            "low": [g["low"] for g in space["gains"]],
+            "high": [g["high"] for g in space["gains"]],
+            "units": [g.get("unit", "") for g in space["gains"]],
+        },
+        "completed": completed,
+        "finished": total is not None and completed >= int(total),
+        "running": store.runner() is not None,
+        "query": query,
+        "history": _history(records),
+        "posterior": None if pending is None else pending.get("posterior"),
+        "expected_seconds": _expected_seconds(records),
+    }
