@@ -54,12 +54,12 @@
                     size="0.02"/>
               <body name="left_tarsus" pos="0 0 -0.43476">
                 <inertial pos="0 0 -0.15" mass="1.03" diaginertia="0.0145659 0.0145659 0.000274667"/>
-                <joint name="left_tarsus" type="hinge" axis="0 -1 0" limited="true" range="50 170" damping="0.1"/>
+                <joint name="left_tarsus" type="hinge" axis="0 -1 0" limited="true" range="50 170" damping="0.1" armature="0.01"/>
                 <geom class="visual" type="capsule" fromto="0 0 0 -0.04 0 -0.408"
                       size="0.018"/>
                 <body name="left_heel_spring" pos="-0.03 0 0.01">
                   <inertial pos="0 0 -0.05" mass="0.13" diaginertia="0.000112667 0.000112667 8.66667e-06"/>
-                  <joint name="left_heel_spring" type="hinge" axis="0 -1 0" limited="true" range="-20 20" stiffness="2000.0" damping="4.0"/>
+                  <joint name="left_heel_spring" type="hinge" axis="0 -1 0" limited="true" range="-20 20" stiffness="2000.0" damping="4.0" armature="0.01"/>
                 </body>
                 <body name="left_foot" pos="-0.04 0 -0.408">
                   <inertial pos="0.0274561 0 -0.0230177" mass="0.15" diaginertia="2.25e-05 0.00025625 0.00025625"/>
@@ -101,12 +101,12 @@
                     size="0.02"/>
               <body name="right_tarsus" pos="0 0 -0.43476">
                 <inertial pos="0 0 -0.15" mass="1.03" diaginertia="0.0145659 0.0145659 0.000274667"/>
-                <joint name="right_tarsus" type="hinge" axis="0 -1 0" limited="true" range="50 170" damping="0.1"/>
+                <joint name="right_tarsus" type="hinge" axis="0 -1 0" limited="true" range="50 170" damping="0.1" armature="0.01"/>
                 <geom class="visual" type="capsule" fromto="0 0 0 -0.04 0 -0.408"
                       size="0.018"/>
                 <body name="right_heel_spring" pos="-0.03 0 0.01">
                   <inertial pos="0 0 -0.05" mass="0.13" diaginertia="0.000112667 0.000112667 8.66667e-06"/>
-                  <joint name="right_heel_spring" type="hinge" axis="0 -1 0" limited="true" range="-20 20" stiffness="2000.0" damping="4.0"/>
+                  <joint name="right_heel_spring" type="hinge" axis="0 -1 0" limited="true" range="-20 20" stiffness="2000.0" damping="4.0" armature="0.01"/>
                 </body>
                 <body name="right_foot" pos="-0.04 0 -0.408">
                   <inertial pos="0.0274561 0 -0.0230177" mass="0.15" diaginertia="2.25e-05 0.00025625 0.00025625"/>
@@ -140,8 +140,8 @@
     </fixed>
   </tendon>
   <equality>
-    <tendon name="left_achilles_rod" tendon1="left_achilles" polycoef="0.226892803 0 0 0 0" solref="0.004 1"/>
-    <tendon name="right_achilles_rod" tendon1="right_achilles" polycoef="0.226892803 0 0 0 0" solref="0.004 1"/>
+    <tendon name="left_achilles_rod" tendon1="left_achilles" polycoef="0.226892803 0 0 0 0" solref="0.004 1" solimp="0.99 0.995 0.001"/>
+    <tendon name="right_achilles_rod" tendon1="right_achilles" polycoef="0.226892803 0 0 0 0" solref="0.004 1" solimp="0.99 0.995 0.001"/>
   </equality>
   <actuator>
     <motor name="left_hip_roll_motor" joint="left_hip_roll" gear="25" ctrllimited="true" ctrlrange="-4.5 4.5"/>

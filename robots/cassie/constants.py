@@ -71,6 +71,10 @@ SPRING_STIFFNESS = {"shin": 2300.0, "heel_spring": 2000.0}
 SPRING_DAMPING = {"shin": 4.6, "heel_spring": 4.0}
 #: Damping of the passive tarsus joint [N m s / rad].
 TARSUS_DAMPING = 0.1
+#: Armature of the tarsus and heel-spring joints [kg m^2]: the rod and spring assembly's
+#: inertia seen at the joints (a choice; it keeps the stiff closure equality stable at the
+#: 0.5 ms timestep, where the 0.13 kg heel-spring link alone would make it soft or unstable).
+PASSIVE_ARMATURE = 0.01
 
 #: Joint ranges of the LEFT leg [deg]; the right leg mirrors hip roll and yaw through its
 #: axes, so the same numbers hold in its own joint coordinates.

@@ -92,6 +92,9 @@ class CassieDynamics:
         return int(self.model.joints[jid].idx_q)
 
     def frame_id(self, name: str) -> int:
+        """Id of a body frame (bodies share names with their joints) or a site frame."""
+        if self.model.existFrame(name, pin.FrameType.BODY):
+            return int(self.model.getFrameId(name, pin.FrameType.BODY))
         return int(self.model.getFrameId(name))
 
     # ------------------------------------------------------------------ dynamics

@@ -138,7 +138,10 @@ def _leg(leg: str) -> str:
         return {"armature": C.ARMATURE[j], "damping": C.MOTOR_DAMPING}
 
     def spring(j):
-        return {"stiffness": C.SPRING_STIFFNESS[j], "damping": C.SPRING_DAMPING[j]}
+        out = {"stiffness": C.SPRING_STIFFNESS[j], "damping": C.SPRING_DAMPING[j]}
+        if j == "heel_spring":
+            out["armature"] = C.PASSIVE_ARMATURE
+        return out
 
     n = lambda j: joint_name(leg, j)  # noqa: E731
     hip = np.array(C.HIP_ROLL_POS) * np.array([1.0, s, 1.0])
@@ -172,7 +175,8 @@ def _leg(leg: str) -> str:
                     size="0.02"/>
               <body name="{leg}_tarsus" pos="{_fmt(tarsus_pos)}">
                 {_inertial(M["tarsus"], _planar(0.15, 0.0), (0.04, 0.04, 0.41))}
-                {_joint(n("tarsus"), sag, R["tarsus"], damping=C.TARSUS_DAMPING)}
+                {_joint(n("tarsus"), sag, R["tarsus"], damping=C.TARSUS_DAMPING,
+                         armature=C.PASSIVE_ARMATURE)}
                 <geom class="visual" type="capsule" fromto="0 0 0 {_fmt(foot_pos)}"
                       size="0.018"/>
                 <body name="{leg}_heel_spring" pos="{_fmt(_planar(-0.01, -0.03))}">
@@ -220,7 +224,7 @@ def build_mjcf() -> str:
         )
         equalities.append(
             f'    <tendon name="{leg}_achilles_rod" tendon1="{leg}_achilles" '
-            f'polycoef="{C.TARSUS_OFFSET:.9g} 0 0 0 0" solref="0.004 1"/>'
+            f'polycoef="{C.TARSUS_OFFSET:.9g} 0 0 0 0" solref="0.004 1" solimp="0.99 0.995 0.001"/>'
         )
     nl = "\n"
     return f"""<mujoco model="cassie_gains_gym">

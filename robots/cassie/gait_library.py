@@ -1,0 +1,284 @@
+"""Cassie's gait library: optimized walking gaits on a velocity grid, interpolated bilinearly.
+
+The library holds, for each grid velocity ``(vx, vy)``, one left-stance step designed by
+:mod:`robots.cassie.gait_optimizer`: the Bézier coefficients of the nine outputs, the
+nominal torques and stance-foot forces at the collocation nodes, the nominal pelvis
+velocity, and the initial state. A right-stance step at ``(vx, vy)`` is the mirror of the
+left-stance gait at ``(vx, -vy)``.
+
+Regenerate the package data file (the paper's grid, 171 gaits) with::
+
+    nice python -m robots.cassie.gait_library generate
+
+which solves the ``vy = 0`` row outward from standing still, then each ``+-vy`` pair
+outward from its inner neighbour (warm starts), checkpointing every solved problem to
+``--checkpoint`` so that an interrupted run resumes. ``--vx-step``/``--vy-step`` give a
+coarser sub-grid with the same command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import pickle
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gains_gym.errors import InvalidConfiguration
+from robots.control.bezier import bezier
+
+__all__ = ["Gait", "GaitLibrary", "LIBRARY_PATH", "PAPER_VX", "PAPER_VY", "generate"]
+
+LIBRARY_PATH = Path(__file__).with_name("data") / "gait_library.npz"
+PAPER_VX = np.round(np.arange(-0.6, 1.2 + 1e-9, 0.1), 2)
+PAPER_VY = np.round(np.arange(-0.4, 0.4 + 1e-9, 0.1), 2)
+
+
+@dataclass(frozen=True)
+class Gait:
+    """One (interpolated) left-stance gait.
+
+    Attributes:
+        velocity: ``(vx, vy)`` it was made for [m/s].
+        step_time: ``T`` [s].
+        alpha: Bézier coefficients of the nine outputs ``(9, M + 1)``.
+        u: nominal motor torques at the nodes ``(N + 1, 10)`` [N m] (stance leg first).
+        f: nominal stance-foot forces ``(N + 1, 5)`` [N] (toe x, y, z; heel y, z).
+        pelvis_velocity: nominal pelvis ``(vx, vy)`` at the nodes ``(N + 1, 2)`` [m/s].
+        q0, v0: rigid initial state ``(16,)`` each.
+    """
+
+    velocity: tuple[float, float]
+    step_time: float
+    alpha: np.ndarray
+    u: np.ndarray
+    f: np.ndarray
+    pelvis_velocity: np.ndarray
+    q0: np.ndarray
+    v0: np.ndarray
+
+    def desired(self, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``y_d, ydot_d, yddot_d`` (9,) each at phase ``tau`` in [0, 1] (time rates)."""
+        s = float(np.clip(tau, 0.0, 1.0))
+        y, dy, ddy = bezier(self.alpha, s, order=2)
+        T = self.step_time
+        return y, dy / T, ddy / T**2
+
+    def at_nodes(self, arr: np.ndarray, tau: float) -> np.ndarray:
+        """Linear interpolation of a node series ``(N + 1, k)`` at phase ``tau``."""
+        n = arr.shape[0] - 1
+        s = float(np.clip(tau, 0.0, 1.0)) * n
+        i = min(int(s), n - 1)
+        w = s - i
+        return (1 - w) * arr[i] + w * arr[i + 1]
+
+
+class GaitLibrary:
+    """Gaits on a rectilinear ``(vx, vy)`` grid with bilinear interpolation.
+
+    Args:
+        data: arrays as saved by :meth:`save` (``vx``, ``vy``, ``alpha``, ``u``, ``f``,
+            ``pelvis_velocity``, ``q0``, ``v0``, ``step_time``, ``success``).
+    """
+
+    FIELDS = ("alpha", "u", "f", "pelvis_velocity", "q0", "v0")
+
+    def __init__(self, data: dict[str, np.ndarray]):
+        missing = [k for k in ("vx", "vy", "step_time", *self.FIELDS) if k not in data]
+        if missing:
+            raise InvalidConfiguration(f"Gait library data lacks {missing}.")
+        self.vx = np.asarray(data["vx"], dtype=float)
+        self.vy = np.asarray(data["vy"], dtype=float)
+        self.step_time = float(data["step_time"])
+        self.arrays = {k: np.asarray(data[k], dtype=float) for k in self.FIELDS}
+        self.success = np.asarray(data.get("success", np.ones((len(self.vx), len(self.vy)))))
+        for k, a in self.arrays.items():
+            if a.shape[:2] != (len(self.vx), len(self.vy)):
+                raise InvalidConfiguration(f"Gait library field {k} has shape {a.shape}.")
+
+    @classmethod
+    def load(cls, path: str | Path = LIBRARY_PATH) -> GaitLibrary:
+        path = Path(path)
+        if not path.exists():
+            raise InvalidConfiguration(
+                f"No gait library at {path}; generate it with "
+                "`nice python -m robots.cassie.gait_library generate`."
+            )
+        with np.load(path) as z:
+            return cls({k: z[k] for k in z.files})
+
+    def save(self, path: str | Path = LIBRARY_PATH) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(
+            path, vx=self.vx, vy=self.vy, step_time=self.step_time, success=self.success,
+            **self.arrays,
+        )
+        return path
+
+    @property
+    def size(self) -> int:
+        return len(self.vx) * len(self.vy)
+
+    def gait(self, vx: float, vy: float) -> Gait:
+        """The bilinear interpolation of the four grid gaits around ``(vx, vy)`` (clipped)."""
+        x = float(np.clip(vx, self.vx[0], self.vx[-1]))
+        y = float(np.clip(vy, self.vy[0], self.vy[-1]))
+        i, wx = _bracket(self.vx, x)
+        j, wy = _bracket(self.vy, y)
+        i1, j1 = min(i + 1, len(self.vx) - 1), min(j + 1, len(self.vy) - 1)
+        out = {}
+        for k, a in self.arrays.items():
+            out[k] = (
+                (1 - wx) * (1 - wy) * a[i, j]
+                + wx * (1 - wy) * a[i1, j]
+                + (1 - wx) * wy * a[i, j1]
+                + wx * wy * a[i1, j1]
+            )
+        return Gait(velocity=(x, y), step_time=self.step_time, **out)
+
+
+def _bracket(grid: np.ndarray, x: float) -> tuple[int, float]:
+    if len(grid) == 1:
+        return 0, 0.0
+    i = int(np.clip(np.searchsorted(grid, x, side="right") - 1, 0, len(grid) - 2))
+    w = (x - grid[i]) / (grid[i + 1] - grid[i])
+    return i, float(np.clip(w, 0.0, 1.0))
+
+
+# ---------------------------------------------------------------------- generation
+def _order(vx: np.ndarray) -> list[int]:
+    """Indices of ``vx`` from the one nearest 0 outward, alternating sides."""
+    return sorted(range(len(vx)), key=lambda i: (abs(vx[i]), vx[i] < 0))
+
+
+def generate(
+    vx: np.ndarray = PAPER_VX,
+    vy: np.ndarray = PAPER_VY,
+    checkpoint: str | Path = "gait_checkpoints",
+    out: str | Path = LIBRARY_PATH,
+    log=print,
+) -> GaitLibrary:
+    """Optimize every gait of the grid (warm-started from neighbours) and save the library.
+
+    ``vy`` must be symmetric about 0 (each ``+-vy`` pair is one periodic problem).
+    """
+    from robots.cassie.gait_optimizer import GaitOptimizer
+
+    vx = np.round(np.asarray(vx, dtype=float), 4)
+    vy = np.round(np.asarray(vy, dtype=float), 4)
+    if not np.allclose(np.sort(vy), np.sort(-vy)):
+        raise InvalidConfiguration(f"vy grid must be symmetric about 0, got {vy}.")
+    ck = Path(checkpoint)
+    ck.mkdir(parents=True, exist_ok=True)
+    opt = GaitOptimizer()
+    steps: dict[tuple[float, float], object] = {}
+    ok: dict[tuple[float, float], bool] = {}
+
+    def key_path(a, b):
+        return ck / f"gait_vx{a:+.2f}_vy{b:+.2f}.pkl"
+
+    def solve(pairs, guess_keys):
+        keys = [(float(a), float(b)) for a, b in pairs]
+        if all(key_path(*k).exists() for k in keys):
+            for k in keys:
+                with open(key_path(*k), "rb") as fh:
+                    steps[k], ok[k] = pickle.load(fh)
+            return
+        guesses = [opt.guess_from(steps[g]) if g in steps else None for g in guess_keys]
+        guesses = [g if g is not None else opt.initial_guess(k) for g, k in zip(guesses, keys)]
+        t0 = time.perf_counter()
+        res = opt.solve(keys, guesses=guesses)
+        if not res.success:  # retry from the crude guess
+            res2 = opt.solve(keys)
+            if res2.success or res2.cost < res.cost:
+                res = res2
+        log(
+            f"{keys}: {res.status} cost {res.cost:.4f} iters {res.iterations} "
+            f"{time.perf_counter() - t0:.1f} s"
+        )
+        for k, s in zip(keys, res.steps):
+            steps[k], ok[k] = s, res.success
+            with open(key_path(*k), "wb") as fh:
+                pickle.dump((s, res.success), fh)
+
+    t_start = time.perf_counter()
+    pos_vy = sorted(float(b) for b in vy if b > 0)
+    for i in _order(vx):
+        a = float(vx[i])
+        j = i - 1 if a > 0 else i + 1  # the neighbour toward 0, solved before
+        inner = float(vx[j]) if 0 <= j < len(vx) and abs(a) > 1e-9 else a
+        solve([(a, 0.0)], [(inner, 0.0)])
+        prev = 0.0
+        for b in pos_vy:
+            solve([(a, b), (a, -b)], [(a, prev), (a, -prev)])
+            prev = b
+    log(f"generation took {time.perf_counter() - t_start:.0f} s")
+    lib = assemble(steps, ok, vx, vy, opt.opt.step_time)
+    lib.save(out)
+    log(f"saved {lib.size} gaits ({int(lib.success.sum())} converged) to {out}")
+    return lib
+
+
+def load_checkpoints(checkpoint: str | Path) -> tuple[dict, dict]:
+    """Solved steps of a checkpoint folder: ``({(vx, vy): StepSolution}, {(vx, vy): ok})``."""
+    steps, ok = {}, {}
+    for p in sorted(Path(checkpoint).glob("gait_vx*_vy*.pkl")):
+        name = p.stem.split("_")
+        key = (float(name[1][2:]), float(name[2][2:]))
+        with open(p, "rb") as fh:
+            steps[key], ok[key] = pickle.load(fh)
+    return steps, ok
+
+
+def assemble(steps: dict, ok: dict, vx, vy, step_time: float) -> GaitLibrary:
+    """A library from solved steps keyed by ``(vx, vy)`` (every grid point present)."""
+    data = {"vx": np.asarray(vx, float), "vy": np.asarray(vy, float), "step_time": step_time}
+    shape = (len(vx), len(vy))
+    fields = {k: [] for k in GaitLibrary.FIELDS}
+    success = np.zeros(shape, dtype=bool)
+    from robots.cassie.gait_optimizer import fit_outputs
+
+    for i, a in enumerate(vx):
+        for j, b in enumerate(vy):
+            s = steps[(float(a), float(b))]
+            fit_outputs(s)
+            success[i, j] = ok[(float(a), float(b))]
+            fields["alpha"].append(s.alpha)
+            fields["u"].append(s.u)
+            fields["f"].append(s.f)
+            fields["pelvis_velocity"].append(s.v[:, :2])
+            fields["q0"].append(s.q[0])
+            fields["v0"].append(s.v[0])
+    for k, lst in fields.items():
+        arr = np.array(lst)
+        data[k] = arr.reshape(shape + arr.shape[1:])
+    data["success"] = success
+    return GaitLibrary(data)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m robots.cassie.gait_library")
+    sub = parser.add_subparsers(dest="cmd", required=True)
+    g = sub.add_parser("generate", help="optimize the gait grid and save the library")
+    g.add_argument("--vx-min", type=float, default=-0.6)
+    g.add_argument("--vx-max", type=float, default=1.2)
+    g.add_argument("--vx-step", type=float, default=0.1)
+    g.add_argument("--vy-max", type=float, default=0.4)
+    g.add_argument("--vy-step", type=float, default=0.1)
+    g.add_argument("--checkpoint", default="gait_checkpoints")
+    g.add_argument("--out", default=str(LIBRARY_PATH))
+    args = parser.parse_args(argv)
+    vx = np.round(np.arange(args.vx_min, args.vx_max + 1e-9, args.vx_step), 4)
+    vyp = np.round(np.arange(0.0, args.vy_max + 1e-9, args.vy_step), 4)
+    vy = np.concatenate([-vyp[:0:-1], vyp])
+    generate(vx, vy, checkpoint=args.checkpoint, out=args.out,
+             log=lambda s: print(s, flush=True))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
