@@ -128,8 +128,13 @@ class CassieController:
             name = f"{leg}_sole"
             if not m.existFrame(name):
                 m.addFrame(
-                    pin.Frame(name, fr.parentJoint, fid, pin.SE3(R_sole, sole["centre"]),
-                              pin.FrameType.OP_FRAME)
+                    pin.Frame(
+                        name,
+                        fr.parentJoint,
+                        fid,
+                        pin.SE3(R_sole, sole["centre"]),
+                        pin.FrameType.OP_FRAME,
+                    )
                 )
             self.sole_frame[leg] = m.getFrameId(name)
         self.dyn.data = m.createData()
@@ -201,9 +206,7 @@ class CassieController:
         pitch = float(np.arcsin(np.clip(-R[2, 0], -1.0, 1.0)))
         roll = float(np.arctan2(R[2, 1], R[2, 2]))
         yaw = float(np.arctan2(R[1, 0], R[0, 0]))
-        rates, rates_dot, Einv = (
-            np.array(a) for a in self._euler_fn(pitch, roll, v[3:6])
-        )
+        rates, rates_dot, Einv = (np.array(a) for a in self._euler_fn(pitch, roll, v[3:6]))
         rates, rates_dot = rates.ravel(), rates_dot.ravel()
         s = 1.0 if self.stance == 0 else -1.0
         st, sw = (C.LEGS[0], C.LEGS[1]) if self.stance == 0 else (C.LEGS[1], C.LEGS[0])
@@ -275,9 +278,7 @@ class CassieController:
         pin.computeJointJacobians(m, d, q)
         pin.updateFramePlacement(m, d, fid)
         J6 = pin.getFrameJacobian(m, d, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        acc = pin.getFrameClassicalAcceleration(
-            m, d, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        )
+        acc = pin.getFrameClassicalAcceleration(m, d, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         R = d.oMf[fid].rotation
         lat = R[:, 1]
         J = np.zeros((N_LAMBDA, m.nv))
@@ -305,8 +306,9 @@ class CassieController:
         J_h, Jdv_h = self.holonomic(q, v)
         y, dy, J_y, Jdv_y, yaw = self.outputs(q, v)
         c, s = np.cos(yaw), np.sin(yaw)
-        v_head = np.array([c * v_world_xy[0] + s * v_world_xy[1],
-                           -s * v_world_xy[0] + c * v_world_xy[1]])
+        v_head = np.array(
+            [c * v_world_xy[0] + s * v_world_xy[1], -s * v_world_xy[0] + c * v_world_xy[1]]
+        )
         y_d, dy_d, ddy_d = self.desired(tau, v_head)
         eta = np.concatenate([y - y_d, dy - dy_d])
         # nominal torques of the gait, stance leg first -> actual legs
@@ -319,9 +321,21 @@ class CassieController:
         toe = 5 * self.stance + 4
         u_min[toe] = u_max[toe] = 0.0  # passive stance ankle
         inp = IdClfQpInput(
-            M=M, H=H, B=self.dyn.B, J_h=J_h, Jdot_h_v=Jdv_h, J_y=J_y, Jdot_y_v=Jdv_y,
-            ydd_d=ddy_d, eta=eta, u_min=u_min, u_max=u_max, G_lam=self.G_lam,
-            qdd_ref=np.zeros(22), u_ref=u_ff, lam_ref=lam_ref,
+            M=M,
+            H=H,
+            B=self.dyn.B,
+            J_h=J_h,
+            Jdot_h_v=Jdv_h,
+            J_y=J_y,
+            Jdot_y_v=Jdv_y,
+            ydd_d=ddy_d,
+            eta=eta,
+            u_min=u_min,
+            u_max=u_max,
+            G_lam=self.G_lam,
+            qdd_ref=np.zeros(22),
+            u_ref=u_ff,
+            lam_ref=lam_ref,
         )
         qp = build_id_clf_qp(inp, self.clf, self.cfg.weights)
         res = solve(qp.problem, self.cfg.solver)
@@ -333,9 +347,17 @@ class CassieController:
             self.qp_failures += 1
             u, lam, vdot = self.u_last, np.full(N_LAMBDA, np.nan), np.nan
         info = {
-            "y": eta[:N_OUTPUTS], "dy": eta[N_OUTPUTS:], "V": qp.V, "Vdot": vdot,
-            "ok": res.found, "u_ff": u_ff, "tau": tau, "qp_time": res.solve_time, "lam": lam,
-            "qp": qp, "x": res.x,
+            "y": eta[:N_OUTPUTS],
+            "dy": eta[N_OUTPUTS:],
+            "V": qp.V,
+            "Vdot": vdot,
+            "ok": res.found,
+            "u_ff": u_ff,
+            "tau": tau,
+            "qp_time": res.solve_time,
+            "lam": lam,
+            "qp": qp,
+            "x": res.x,
         }
         return np.asarray(u, dtype=float), info
 
@@ -346,9 +368,7 @@ def _euler_rate_function() -> ca.Function:
     r = ca.SX.sym("r")
     w = ca.SX.sym("w", 3)
     sp, cp, sr, cr = ca.sin(p), ca.cos(p), ca.sin(r), ca.cos(r)
-    E = ca.vertcat(
-        ca.horzcat(-sp, 0, 1), ca.horzcat(cp * sr, cr, 0), ca.horzcat(cp * cr, -sr, 0)
-    )
+    E = ca.vertcat(ca.horzcat(-sp, 0, 1), ca.horzcat(cp * sr, cr, 0), ca.horzcat(cp * cr, -sr, 0))
     Einv = ca.inv(E)
     rates = Einv @ w  # [yaw_dot, pitch_dot, roll_dot]
     rd = ca.jacobian(rates, p) * rates[1] + ca.jacobian(rates, r) * rates[2]

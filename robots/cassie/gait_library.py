@@ -33,8 +33,8 @@ from robots.control.bezier import bezier
 __all__ = ["Gait", "GaitLibrary", "LIBRARY_PATH", "PAPER_VX", "PAPER_VY", "generate"]
 
 LIBRARY_PATH = Path(__file__).with_name("data") / "gait_library.npz"
-PAPER_VX = np.round(np.arange(-0.6, 1.2 + 1e-9, 0.1), 2)
-PAPER_VY = np.round(np.arange(-0.4, 0.4 + 1e-9, 0.1), 2)
+PAPER_VX = np.round(np.arange(-0.6, 1.2 + 1e-9, 0.1), 2) + 0.0
+PAPER_VY = np.round(np.arange(-0.4, 0.4 + 1e-9, 0.1), 2) + 0.0
 
 
 @dataclass(frozen=True)
@@ -114,7 +114,11 @@ class GaitLibrary:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(
-            path, vx=self.vx, vy=self.vy, step_time=self.step_time, success=self.success,
+            path,
+            vx=self.vx,
+            vy=self.vy,
+            step_time=self.step_time,
+            success=self.success,
             **self.arrays,
         )
         return path
@@ -168,8 +172,8 @@ def generate(
     """
     from robots.cassie.gait_optimizer import GaitOptimizer
 
-    vx = np.round(np.asarray(vx, dtype=float), 4)
-    vy = np.round(np.asarray(vy, dtype=float), 4)
+    vx = np.round(np.asarray(vx, dtype=float), 4) + 0.0  # + 0.0: no negative zeros
+    vy = np.round(np.asarray(vy, dtype=float), 4) + 0.0
     if not np.allclose(np.sort(vy), np.sort(-vy)):
         raise InvalidConfiguration(f"vy grid must be symmetric about 0, got {vy}.")
     ck = Path(checkpoint)
@@ -189,7 +193,9 @@ def generate(
                     steps[k], ok[k] = pickle.load(fh)
             return
         guesses = [opt.guess_from(steps[g]) if g in steps else None for g in guess_keys]
-        guesses = [g if g is not None else opt.initial_guess(k) for g, k in zip(guesses, keys)]
+        guesses = [
+            g if g is not None else opt.initial_guess(k) for g, k in zip(guesses, keys, strict=True)
+        ]
         t0 = time.perf_counter()
         res = opt.solve(keys, guesses=guesses)
         if not res.success:  # retry from the crude guess
@@ -200,22 +206,26 @@ def generate(
             f"{keys}: {res.status} cost {res.cost:.4f} iters {res.iterations} "
             f"{time.perf_counter() - t0:.1f} s"
         )
-        for k, s in zip(keys, res.steps):
+        for k, s in zip(keys, res.steps, strict=True):
             steps[k], ok[k] = s, res.success
             with open(key_path(*k), "wb") as fh:
                 pickle.dump((s, res.success), fh)
 
     t_start = time.perf_counter()
     pos_vy = sorted(float(b) for b in vy if b > 0)
-    for i in _order(vx):
+    order = _order(vx)
+    # the vy = 0 row outward from standing still, then each +-vy pair outward in |vy|
+    for i in order:
         a = float(vx[i])
         j = i - 1 if a > 0 else i + 1  # the neighbour toward 0, solved before
         inner = float(vx[j]) if 0 <= j < len(vx) and abs(a) > 1e-9 else a
         solve([(a, 0.0)], [(inner, 0.0)])
-        prev = 0.0
-        for b in pos_vy:
+    prev = 0.0
+    for b in pos_vy:
+        for i in order:
+            a = float(vx[i])
             solve([(a, b), (a, -b)], [(a, prev), (a, -prev)])
-            prev = b
+        prev = b
     log(f"generation took {time.perf_counter() - t_start:.0f} s")
     lib = assemble(steps, ok, vx, vy, opt.opt.step_time)
     lib.save(out)
@@ -272,11 +282,10 @@ def main(argv: list[str] | None = None) -> int:
     g.add_argument("--checkpoint", default="gait_checkpoints")
     g.add_argument("--out", default=str(LIBRARY_PATH))
     args = parser.parse_args(argv)
-    vx = np.round(np.arange(args.vx_min, args.vx_max + 1e-9, args.vx_step), 4)
-    vyp = np.round(np.arange(0.0, args.vy_max + 1e-9, args.vy_step), 4)
+    vx = np.round(np.arange(args.vx_min, args.vx_max + 1e-9, args.vx_step), 4) + 0.0
+    vyp = np.round(np.arange(0.0, args.vy_max + 1e-9, args.vy_step), 4) + 0.0
     vy = np.concatenate([-vyp[:0:-1], vyp])
-    generate(vx, vy, checkpoint=args.checkpoint, out=args.out,
-             log=lambda s: print(s, flush=True))
+    generate(vx, vy, checkpoint=args.checkpoint, out=args.out, log=lambda s: print(s, flush=True))
     return 0
 
 

@@ -40,7 +40,7 @@ import numpy as np
 from scipy.special import comb
 
 from robots.cassie import constants as C
-from robots.cassie.outputs import N_OUTPUTS, outputs_left_stance
+from robots.cassie.outputs import outputs_left_stance
 from robots.cassie.rigid_model import N_RIGID, RigidCassie
 
 __all__ = ["GaitOptions", "StepSolution", "GaitOptimizer", "mirror16", "bernstein"]
@@ -186,15 +186,27 @@ class GaitOptimizer:
         u = np.zeros((N + 1, 10))
         mg = C.TOTAL_MASS * C.GRAVITY
         f = np.tile([0.0, 0.0, mg / 2, 0.0, mg / 2], (N + 1, 1))
-        return {"q": q, "v": v, "a": a, "u": u, "f": f, "v_post": v[0].copy(),
-                "impulse": np.zeros(5)}
+        return {
+            "q": q,
+            "v": v,
+            "a": a,
+            "u": u,
+            "f": f,
+            "v_post": v[0].copy(),
+            "impulse": np.zeros(5),
+        }
 
     @staticmethod
     def guess_from(step: StepSolution) -> dict[str, np.ndarray]:
         """A warm start from a solved step (a neighbour of the grid)."""
         return {
-            "q": step.q, "v": step.v, "a": step.a, "u": step.u, "f": step.f,
-            "v_post": step.v_post, "impulse": step.impulse,
+            "q": step.q,
+            "v": step.v,
+            "a": step.a,
+            "u": step.u,
+            "f": step.f,
+            "v_post": step.v_post,
+            "impulse": step.impulse,
         }
 
     # ------------------------------------------------------------------ solve
@@ -218,7 +230,8 @@ class GaitOptimizer:
         n_steps = len(velocities)
         guesses = guesses or [self.initial_guess(vel) for vel in velocities]
         opti = ca.Opti()
-        fid, fjac, fjd, fmass = self.fn["id"], self.fn["jac_feet"], self.fn["jdot_v"], self.fn["mass"]
+        fid, fjac, fjd = self.fn["id"], self.fn["jac_feet"], self.fn["jdot_v"]
+        fmass = self.fn["mass"]
         B = ca.DM(self.model.B)
         mg = C.TOTAL_MASS * C.GRAVITY
         mu = o.friction
@@ -379,7 +392,7 @@ def fit_outputs(step: StepSolution, degree: int = 6) -> None:
     z = np.hstack([step.q[:, [5, 4]], step.q[:, 6:16]])
     zd = np.hstack([step.v[:, [5, 4]], step.v[:, 6:16]])
     Y, Yd = [], []
-    for zk, zdk in zip(z, zd):
+    for zk, zdk in zip(z, zd, strict=True):
         y, J = f(zk)
         Y.append(np.array(y).ravel())
         Yd.append(np.array(J) @ zdk)

@@ -73,11 +73,12 @@ def _standing_foot_depth() -> float:
     """Depth of the foot joint below the hip roll in the standing pose [m]."""
     hp, kn = C.STANDING["hip_pitch"], C.STANDING["knee"]
     ta = C.TARSUS_OFFSET - kn
+
     # Planar chain in (forward X, up Z); a link at cumulative angle a points along
     # (sin a, -cos a) and its perpendicular along (cos a, sin a).
     def step(p, a, along, perp):
-        return p + along * np.array([np.sin(a), -np.cos(a)]) + perp * np.array(
-            [np.cos(a), np.sin(a)]
+        return (
+            p + along * np.array([np.sin(a), -np.cos(a)]) + perp * np.array([np.cos(a), np.sin(a)])
         )
 
     p = np.zeros(2)
@@ -175,8 +176,9 @@ def _leg(leg: str) -> str:
                     size="0.02"/>
               <body name="{leg}_tarsus" pos="{_fmt(tarsus_pos)}">
                 {_inertial(M["tarsus"], _planar(0.15, 0.0), (0.04, 0.04, 0.41))}
-                {_joint(n("tarsus"), sag, R["tarsus"], damping=C.TARSUS_DAMPING,
-                         armature=C.PASSIVE_ARMATURE)}
+                {
+        _joint(n("tarsus"), sag, R["tarsus"], damping=C.TARSUS_DAMPING, armature=C.PASSIVE_ARMATURE)
+    }
                 <geom class="visual" type="capsule" fromto="0 0 0 {_fmt(foot_pos)}"
                       size="0.018"/>
                 <body name="{leg}_heel_spring" pos="{_fmt(_planar(-0.01, -0.03))}">

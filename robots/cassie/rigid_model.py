@@ -107,8 +107,18 @@ class RigidCassie:
             else:
                 S[3:] = ang
             bodies.append(
-                _Body(RIGID_NAMES[k], k - 1, np.eye(3), np.zeros(3), S, k, e[k], 0.0,
-                      np.zeros(3), np.zeros((3, 3)))
+                _Body(
+                    RIGID_NAMES[k],
+                    k - 1,
+                    np.eye(3),
+                    np.zeros(3),
+                    S,
+                    k,
+                    e[k],
+                    0.0,
+                    np.zeros(3),
+                    np.zeros((3, 3)),
+                )
             )
         motor_col = {
             f"{leg}_{j}": 6 + 5 * i + k
@@ -118,8 +128,15 @@ class RigidCassie:
         pin_to_body = {1: 5}  # the pelvis sits on the roll joint
         pelvis_inertia = m.inertias[1]
         bodies[5] = _Body(
-            "pelvis", 4, np.eye(3), np.zeros(3), bodies[5].S, 5, e[5],
-            float(pelvis_inertia.mass), np.array(pelvis_inertia.lever),
+            "pelvis",
+            4,
+            np.eye(3),
+            np.zeros(3),
+            bodies[5].S,
+            5,
+            e[5],
+            float(pelvis_inertia.mass),
+            np.array(pelvis_inertia.lever),
             np.array(pelvis_inertia.inertia),
         )
         for jid in range(2, m.njoints):
@@ -213,8 +230,11 @@ class RigidCassie:
             w = R.T @ wp + Sw * dq
             vv = R.T @ (vp + ca.cross(wp, p)) + Sv * dq
             al = R.T @ alp + Sw * ddq + ca.cross(w, Sw * dq)
-            aa = R.T @ (ap + ca.cross(alp, p)) + Sv * ddq + ca.cross(w, Sv * dq) + ca.cross(
-                vv, Sw * dq
+            aa = (
+                R.T @ (ap + ca.cross(alp, p))
+                + Sv * ddq
+                + ca.cross(w, Sv * dq)
+                + ca.cross(vv, Sw * dq)
             )
             vel[i], acc[i] = (vv, w), (aa, al)
             if b.mass > 0:

@@ -144,8 +144,24 @@ def simulate(
     motor_dof = [m.joint(joint_name(leg, j)).dofadr[0] for leg in C.LEGS for j in C.MOTOR_JOINTS]
     sole = [m.geom(f"{leg}_foot_sole").id for leg in C.LEGS]
     sole_site = [(m.site(f"{leg}_toe").id, m.site(f"{leg}_heel").id) for leg in C.LEGS]
-    rec = {k: [] for k in ("t", "q", "v", "u", "u_ff", "y", "dy", "V", "Vdot", "ok", "stance",
-                           "cmd", "offset")}
+    rec = {
+        k: []
+        for k in (
+            "t",
+            "q",
+            "v",
+            "u",
+            "u_ff",
+            "y",
+            "dy",
+            "V",
+            "Vdot",
+            "ok",
+            "stance",
+            "cmd",
+            "offset",
+        )
+    }
     impacts, impact_v, step_v = [], [], []
     timing = {"dynamics": 0.0, "qp": 0.0, "simulation": 0.0}
     fell = diverged = False
@@ -216,6 +232,7 @@ def simulate(
         "tuned_y": y[:, TUNED] if len(y) else np.zeros((0, 6)),
         "untuned_y": y[:, 6:] if len(y) else np.zeros((0, 3)),
         "qp_failures": ctrl.qp_failures,
+        "tuned_outputs": OUTPUT_NAMES[TUNED],
     }
     return Trajectory(
         t=arr["t"],

@@ -8,8 +8,14 @@ import pytest
 
 from robots.cassie import constants as C
 from robots.cassie.dynamics import CassieDynamics
-from robots.cassie.model import MJCF_PATH, actuator_name, build_mjcf, joint_name, load_mujoco
-from robots.cassie.model import standing_qpos
+from robots.cassie.model import (
+    MJCF_PATH,
+    actuator_name,
+    build_mjcf,
+    joint_name,
+    load_mujoco,
+    standing_qpos,
+)
 
 
 @pytest.fixture(scope="module")

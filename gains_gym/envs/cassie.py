@@ -1,0 +1,222 @@
+"""``gains_gym/CassieGains-v0``: one episode of Cassie walking under 12 ID-CLF-QP+ gains.
+
+One step = one episode: the gains (the paper's a1..a12, bounds of ``cassie_space()``)
+set the tuned Q entries; Cassie walks in MuJoCo for ``duration`` seconds following a
+velocity-command schedule (like an operator's joystick); the observation is a vector of
+named metrics (:attr:`CassieGainsEnv.metric_names`), the reward a weighted sum of named
+terms (:data:`DEFAULT_REWARD`), and ``info`` carries every metric, the reward terms,
+timings and (optionally) the trajectory.
+
+Metrics (units):
+    ``tuned_rms`` / ``untuned_rms``: RMS of the position errors of the six tuned outputs
+    and of the three fixed ones [rad or m]; ``torque_chatter``: RMS of the second
+    difference of the torques, summed over joints [N m]; ``torque_tv``: torque total
+    variation per second [N m / s]; ``base_drift``: final distance of the pelvis from where
+    the commanded velocity would have taken it [m]; ``yaw_drift``: final heading error
+    [rad]; ``velocity_error``: RMS of step-average velocity minus command [m/s];
+    ``impact_velocity``: mean swing-foot speed at strike [m/s]; ``fell``: 0/1;
+    ``qp_failures``: failed QP ticks; ``walked_time`` [s]; ``speed``: average forward
+    speed [m/s]; ``steps``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gains_gym.envs.base import GainsEnv
+from gains_gym.errors import InvalidConfiguration
+from gains_gym.metrics import ScoreTerms, walking_metrics
+from gains_gym.spaces import cassie_space
+from robots.trajectory import Trajectory
+
+__all__ = [
+    "CassieGainsEnv",
+    "DEFAULT_REWARD",
+    "DEFAULT_UTILITY_WEIGHTS",
+    "cassie_metrics",
+    "BAD_GAINS",
+]
+
+#: The default reward: named terms over the metrics (higher is better).
+DEFAULT_REWARD = ScoreTerms(
+    {
+        "tuned_rms": -50.0,
+        "untuned_rms": -20.0,
+        "torque_chatter": -0.05,
+        "base_drift": -0.5,
+        "velocity_error": -2.0,
+        "impact_velocity": -0.5,
+        "fell": -5.0,
+        "qp_failures": -0.001,
+    },
+    offset=1.0,
+)
+
+#: The hidden utility of the default synthetic operator (for ``MetricUtility``): a person
+#: who dislikes chatter, drift, sluggish response to the joystick, hard impacts and falls
+#: (the paper's criteria), and looks at how well the tuned outputs are tracked.
+DEFAULT_UTILITY_WEIGHTS: dict[str, float] = {
+    "tuned_rms": -40.0,
+    "torque_chatter": -0.1,
+    "base_drift": -0.5,
+    "velocity_error": -3.0,
+    "impact_velocity": -0.5,
+    "fell": -3.0,
+}
+
+#: A deliberately bad corner of the paper's box: every Q entry at its lower bound.
+BAD_GAINS = cassie_space().low
+
+
+def cassie_metrics(traj: Trajectory) -> dict[str, float]:
+    """The named metrics of one Cassie episode (see the module docstring)."""
+    out = walking_metrics(traj)
+    n = len(traj.t)
+    tuned = np.asarray(traj.extra.get("tuned_y", np.zeros((0, 6))))
+    untuned = np.asarray(traj.extra.get("untuned_y", np.zeros((0, 3))))
+    out["tuned_rms"] = float(np.sqrt(np.mean(tuned**2))) if tuned.size else 0.0
+    out["untuned_rms"] = float(np.sqrt(np.mean(untuned**2))) if untuned.size else 0.0
+    if n > 2:
+        d2 = np.diff(traj.u, n=2, axis=0)
+        out["torque_chatter"] = float(np.sqrt(np.mean(np.sum(d2**2, axis=1))))
+    else:
+        out["torque_chatter"] = 0.0
+    cmd = np.asarray(traj.extra.get("command", np.zeros((n, 2))))
+    if n > 1:
+        dt = float(np.median(np.diff(traj.t)))
+        target = traj.base[0, :2] + np.cumsum(cmd, axis=0)[-1] * dt
+        out["base_drift"] = float(np.linalg.norm(traj.base[-1, :2] - target))
+        w, x, y, z = traj.q[-1, 3:7]
+        out["yaw_drift"] = float(abs(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))))
+    else:
+        out["base_drift"] = out["yaw_drift"] = 0.0
+    step_v = np.asarray(traj.extra.get("step_velocity", np.zeros((0, 2))))
+    if len(step_v) and len(traj.impacts):
+        idx = np.clip(np.searchsorted(traj.t, traj.impacts[: len(step_v)]) - 1, 0, n - 1)
+        err = step_v - cmd[idx]
+        out["velocity_error"] = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+    else:
+        out["velocity_error"] = float(np.linalg.norm(cmd[0])) if n else 0.0
+    if traj.fell or traj.diverged:
+        out["velocity_error"] = max(out["velocity_error"], 1.0)
+    for k, v in out.items():
+        if not np.isfinite(v):
+            out[k] = 1e6
+    return out
+
+
+class CassieGainsEnv(GainsEnv):
+    """Cassie under the ID-CLF-QP+ with 12 tuned Q entries; one step = one episode.
+
+    Args:
+        duration: episode length [s].
+        command: velocity command: ``(vx, vy)`` [m/s], or a
+            :class:`robots.cassie.simulate.VelocitySchedule`, or a sequence of
+            ``(t_start, vx, vy)`` segments.
+        score: the reward (default :data:`DEFAULT_REWARD`).
+        library: path of a gait library file (default: the package's).
+        render_mode: ``None``, ``"rgb_array"`` or ``"rgb_array_list"``.
+        return_trajectory: put the trajectory in ``info["trajectory"]``.
+    """
+
+    metric_names = (
+        "tuned_rms",
+        "untuned_rms",
+        "torque_chatter",
+        "torque_tv",
+        "base_drift",
+        "yaw_drift",
+        "velocity_error",
+        "impact_velocity",
+        "fell",
+        "qp_failures",
+        "walked_time",
+        "speed",
+        "steps",
+    )
+    default_utility_weights = DEFAULT_UTILITY_WEIGHTS
+
+    def __init__(
+        self,
+        *,
+        duration: float = 10.0,
+        command: Any = (0.0, 0.0),
+        score: ScoreTerms | None = None,
+        library: str | Path | None = None,
+        render_mode: str | None = None,
+        return_trajectory: bool = False,
+    ):
+        from robots.cassie.gait_library import LIBRARY_PATH, GaitLibrary
+        from robots.cassie.simulate import VelocitySchedule
+
+        super().__init__(
+            cassie_space(),
+            score or DEFAULT_REWARD,
+            render_mode=render_mode,
+            return_trajectory=return_trajectory,
+        )
+        if not np.isfinite(duration) or duration <= 0:
+            raise InvalidConfiguration(
+                f"duration must be a positive number of seconds, got {duration}."
+            )
+        self.duration = float(duration)
+        self.command = _schedule(command, VelocitySchedule)
+        self.library = GaitLibrary.load(library or LIBRARY_PATH)
+        self._model = None
+        self._dynamics = None
+
+    def _simulate(self, gains: np.ndarray) -> Trajectory:
+        from robots.cassie.dynamics import CassieDynamics
+        from robots.cassie.model import load_mujoco
+        from robots.cassie.simulate import simulate
+
+        if self._model is None:
+            self._model = load_mujoco()
+            self._dynamics = CassieDynamics()
+        return simulate(
+            gains,
+            duration=self.duration,
+            command=self.command,
+            library=self.library,
+            model=self._model,
+            dynamics=self._dynamics,
+        )
+
+    def _metrics(self, traj: Trajectory) -> dict[str, float]:
+        return cassie_metrics(traj)
+
+    def _render_frames(self, traj: Trajectory) -> list[np.ndarray]:
+        import mujoco
+
+        from robots.cassie.model import load_mujoco
+
+        m = self._model or load_mujoco()
+        d = mujoco.MjData(m)
+        frames = []
+        every = max(1, int(round(1.0 / (self.metadata["render_fps"] * m.opt.timestep))))
+        with mujoco.Renderer(m, 480, 640) as renderer:
+            for k in range(0, len(traj.t), every):
+                d.qpos[:] = traj.q[k]
+                mujoco.mj_forward(m, d)
+                renderer.update_scene(d, camera="track")
+                frames.append(renderer.render().copy())
+        return frames
+
+
+def _schedule(command: Any, cls):
+    if isinstance(command, cls):
+        return command
+    if isinstance(command, Mapping):
+        raise InvalidConfiguration("command must be (vx, vy), a VelocitySchedule or segments.")
+    arr = np.asarray(command, dtype=float)
+    if arr.shape == (2,):
+        return cls.constant(float(arr[0]), float(arr[1]))
+    if arr.ndim == 2 and arr.shape[1] == 3:
+        return cls(tuple(arr[:, 0]), tuple(map(tuple, arr[:, 1:])))
+    raise InvalidConfiguration(
+        f"command must be (vx, vy) or rows of (t_start, vx, vy); got shape {arr.shape}."
+    )
