@@ -106,10 +106,9 @@ class Progress:
         if self.tty:
             width = 30
             filled = int(width * done / self.total)
-            self.stream.write(
-                f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{self.total} {self.label}"
-                f"  {info}  {self._eta(done)}\033[K"
-            )
+            parts = [f"{done}/{self.total} {self.label}", info, self._eta(done).strip()]
+            bar = f"[{'#' * filled}{'.' * (width - filled)}]"
+            self.stream.write(f"\r{bar} " + "  ".join(p for p in parts if p) + "\033[K")
             if done >= self.total:
                 self.stream.write("\n")
             self.stream.flush()
@@ -118,11 +117,8 @@ class Progress:
         if tenth > self._tenth or done >= self.total:
             self._tenth = tenth
             pct = 100 * done // self.total
-            self.stream.write(
-                f"{done}/{self.total} {self.label} ({pct}%)  {info}  {self._eta(done)}\n".replace(
-                    "  \n", "\n"
-                )
-            )
+            parts = [f"{done}/{self.total} {self.label} ({pct}%)", info, self._eta(done).strip()]
+            self.stream.write("  ".join(p for p in parts if p) + "\n")
             self.stream.flush()
 
 

@@ -169,8 +169,8 @@ class ExperimentStore:
                 raise StoreError(
                     f"{path}: the store has no {', '.join(sorted(missing))} table; it is damaged."
                 )
-            # Stores made before answers were kept gain the (empty) table.
-            db.execute(_ANSWERS_TABLE)
+            if "answers" not in tables:  # made before answers were kept: add the table
+                db.execute(_ANSWERS_TABLE)
         except (sqlite3.DatabaseError, StoreError) as exc:
             db.close()
             if isinstance(exc, StoreError):

@@ -2,10 +2,30 @@ import json
 
 from gains_gym.cli import EXIT_ERROR, EXIT_OK, EXIT_USAGE, main
 
+#: The paper's learned AMBER gains (valid on the check-6 space too).
+PAPER_BEST = {
+    "q_knee_pos": 750,
+    "q_hip_pos": 100,
+    "q_knee_vel": 300,
+    "q_hip_vel": 100,
+    "epsilon": 0.125,
+    "w_vdot": 2,
+}
+
 
 def test_tune_writes_store_summary_and_final_gains(tmp_path, capsys):
     out = tmp_path / "run"
-    args = ["tune", "--robot", "check-6", "--tuner", "random", "--iterations", "6", "--out", str(out)]
+    args = [
+        "tune",
+        "--robot",
+        "check-6",
+        "--tuner",
+        "random",
+        "--iterations",
+        "6",
+        "--out",
+        str(out),
+    ]
     assert main(args) == EXIT_OK
     summary = json.loads((out / "summary.json").read_text())
     assert summary["iterations"] == 6 and len(summary["best_utility_curve"]) == 6
@@ -18,10 +38,28 @@ def test_tune_writes_store_summary_and_final_gains(tmp_path, capsys):
 
 
 def test_unknown_names_and_bad_options_are_usage_errors(tmp_path, capsys):
-    assert main(["tune", "--robot", "check-6", "--tuner", "prefrence", "--out", str(tmp_path / "a")]) == EXIT_USAGE
+    assert (
+        main(["tune", "--robot", "check-6", "--tuner", "prefrence", "--out", str(tmp_path / "a")])
+        == EXIT_USAGE
+    )
     assert "Did you mean 'preference'" in capsys.readouterr().err
     assert not (tmp_path / "a").exists()  # nothing is created for a failed start
-    assert main(["tune", "--robot", "check-6", "--tuner", "random", "--tuner-option", "oops", "--out", str(tmp_path / "b")]) == EXIT_USAGE
+    assert (
+        main(
+            [
+                "tune",
+                "--robot",
+                "check-6",
+                "--tuner",
+                "random",
+                "--tuner-option",
+                "oops",
+                "--out",
+                str(tmp_path / "b"),
+            ]
+        )
+        == EXIT_USAGE
+    )
 
 
 def test_resume_of_a_missing_store_fails_clearly(tmp_path, capsys):
@@ -33,3 +71,156 @@ def test_list(capsys):
     assert main(["list"]) == EXIT_OK
     out = capsys.readouterr().out
     assert "ordinal" in out and "check-12" in out and "synthetic" in out
+
+
+def test_progress_prints_a_line_every_tenth_when_not_a_terminal():
+    import io
+
+    from gains_gym.cli import Progress
+
+    stream = io.StringIO()
+    progress = Progress(50, stream=stream)
+    for done in range(1, 51):
+        progress.update(done, "best utility -0.5")
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 10 and "\r" not in stream.getvalue()
+    assert lines[0].startswith("5/50 iterations (10%)") and lines[-1].startswith("50/50")
+    resumed = io.StringIO()
+    progress = Progress(50, start=40, stream=resumed)
+    for done in range(41, 51):
+        progress.update(done)
+    lines = resumed.getvalue().splitlines()  # 10% .. 80% were passed before the resume
+    assert [line.split()[0] for line in lines] == ["45/50", "50/50"]
+
+
+def test_progress_redraws_in_place_on_a_terminal():
+    import io
+
+    from gains_gym.cli import Progress
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    stream = Tty()
+    progress = Progress(4, stream=stream)
+    for done in range(1, 5):
+        progress.update(done)
+    text = stream.getvalue()
+    assert text.count("\r") == 4 and text.endswith("\n") and text.count("\n") == 1
+
+
+def test_help_explains_every_option(capsys):
+    import pytest
+
+    from gains_gym.cli import build_parser
+
+    parser = build_parser()
+    commands = parser._subparsers._group_actions[0].choices
+    assert set(commands) == {"tune", "resume", "play", "serve", "bench", "list"}
+    for name, sub in commands.items():
+        for action in sub._actions:
+            assert action.help, f"{name} {action.option_strings or action.dest} has no help"
+    with pytest.raises(SystemExit) as info:
+        main(["--help"])
+    assert info.value.code == 0
+    assert "Exit codes" in capsys.readouterr().out
+
+
+def test_play_prints_metrics_and_says_there_is_no_video_without_a_robot(tmp_path, capsys):
+    gains = json.dumps(PAPER_BEST)
+    assert main(["play", "--robot", "check-6", "--gains", gains, "--out", str(tmp_path)]) == EXIT_OK
+    captured = capsys.readouterr()
+    assert "distance" in captured.out and "score" in captured.out
+    assert "no video" in captured.err
+    assert not list(tmp_path.iterdir())
+    # From an experiment folder: its final gains.
+    out = tmp_path / "run"
+    assert (
+        main(
+            [
+                "tune",
+                "--robot",
+                "check-6",
+                "--tuner",
+                "random",
+                "--iterations",
+                "3",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == EXIT_OK
+    )
+    assert main(["play", "--robot", "check-6", "--gains", str(out)]) == EXIT_OK
+    final = json.loads((out / "final_gains.json").read_text())
+    assert f"{final['w_vdot']:.6g}" in capsys.readouterr().out
+
+
+def test_play_refuses_bad_gains_clearly(capsys):
+    bad = json.dumps({**PAPER_BEST, "q_knee_pos": 99999})
+    assert main(["play", "--robot", "check-6", "--gains", bad]) == EXIT_ERROR
+    assert "out of bounds" in capsys.readouterr().err
+    assert main(["play", "--robot", "check-6", "--gains", "not-a-file"]) == EXIT_USAGE
+    assert main(["play", "--robot", "check-6", "--gains", '{"q_knee_pos": 1']) == EXIT_USAGE
+    assert main(["play", "--robot", "check-6", "--duration", "2"]) == EXIT_USAGE
+    assert "does not take" in capsys.readouterr().err
+
+
+def test_bench_lists_runs_and_reports_failures(tmp_path, capsys):
+    from gains_gym.cli import EXIT_BENCH_FAILED
+
+    folder = tmp_path / "benchmarks"
+    folder.mkdir()
+    (folder / "fast_thing.py").write_text(
+        '"""Prints its arguments."""\nimport sys\nprint("ARGS", sys.argv[1:])\n'
+    )
+    (folder / "broken.py").write_text('"""Always fails."""\nraise SystemExit(1)\n')
+    assert main(["bench", "--dir", str(folder)]) == EXIT_OK
+    out = capsys.readouterr().out
+    assert "fast_thing" in out and "Prints its arguments." in out and "broken" in out
+    assert main(["bench", "--dir", str(folder), "fast_thing", "--", "--quick", "3"]) == EXIT_OK
+    assert main(["bench", "--dir", str(folder), "fast_thing", "broken"]) == EXIT_BENCH_FAILED
+    assert "broken" in capsys.readouterr().out
+    assert main(["bench", "--dir", str(folder), "fast_thnig"]) == EXIT_USAGE
+    assert "Did you mean 'fast_thing'" in capsys.readouterr().err
+
+
+def test_the_project_benchmarks_are_listed(capsys):
+    assert main(["bench", "--list"]) == EXIT_OK
+    assert main(["list"]) == EXIT_OK
+    assert "benchmarks:" in capsys.readouterr().out
+
+
+def test_serve_refuses_foreign_files_and_busy_ports(tmp_path, capsys):
+    import socket
+
+    junk = tmp_path / "junk.sqlite"
+    junk.write_bytes(b"not sqlite at all" * 50)
+    assert main(["serve", str(junk), "--port", "0"]) == EXIT_ERROR
+    assert "not a gains-gym experiment store" in capsys.readouterr().err
+    out = tmp_path / "run"
+    assert (
+        main(
+            [
+                "tune",
+                "--robot",
+                "check-6",
+                "--tuner",
+                "random",
+                "--iterations",
+                "2",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == EXIT_OK
+    )
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        assert main(["serve", str(out), "--port", str(port)]) == EXIT_USAGE
+    assert "choose another --port" in capsys.readouterr().err
