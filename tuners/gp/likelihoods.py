@@ -1,0 +1,201 @@
+"""Observation likelihoods of the latent utility, as functions of scalar projections.
+
+Every observation ``k`` depends on the latent utilities ``f`` at the data points only
+through one scalar ``z_k = (A f)_k``, where ``A`` is the observation's design row (a
+preference compares two points: ``z = f(first) - f(second)``; an ordinal label or a
+measured score looks at one point: ``z = f(a)``). A likelihood gives, for arrays of
+projections ``z (m,)`` and targets ``y (m,)``:
+
+* ``log p(y_k | z_k)``,
+* its derivative ``g_k = d log p / d z_k``,
+* its negative second derivative ``w_k = -d^2 log p / d z_k^2 >= 0``.
+
+All three likelihoods are log-concave in ``z`` (``w >= 0``), which the Laplace
+approximation (:mod:`tuners.gp.laplace`) relies on. Log-sigmoids use
+:func:`scipy.special.log_expit`, so nothing overflows for large ``|z|``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.special import expit, log_expit
+
+from gains_gym.errors import InvalidConfiguration
+
+__all__ = [
+    "Likelihood",
+    "PreferenceLikelihood",
+    "OrdinalLikelihood",
+    "GaussianLikelihood",
+    "log_sigmoid_diff",
+    "default_thresholds",
+]
+
+
+def _log1mexp(x: np.ndarray) -> np.ndarray:
+    """``log(1 - exp(x))`` for ``x <= 0``, accurate near 0 and for very negative ``x``."""
+    x = np.asarray(x, dtype=float)
+    out = np.empty_like(x)
+    near = x > -np.log(2.0)
+    with np.errstate(divide="ignore"):
+        out[near] = np.log(-np.expm1(x[near]))
+        out[~near] = np.log1p(-np.exp(x[~near]))
+    return out
+
+
+def log_sigmoid_diff(upper: np.ndarray, lower: np.ndarray) -> np.ndarray:
+    """``log(sigmoid(upper) - sigmoid(lower))`` for ``upper > lower`` (``+-inf`` allowed).
+
+    Uses ``sigmoid(a) - sigmoid(b) = sigmoid(a) sigmoid(-b) (1 - exp(b - a))``, which stays
+    accurate where both sigmoids are close to 0 or to 1.
+    """
+    a = np.asarray(upper, dtype=float)
+    b = np.asarray(lower, dtype=float)
+    with np.errstate(invalid="ignore"):
+        gap = np.where(np.isinf(a) | np.isinf(b), -np.inf, b - a)
+    return log_expit(a) + log_expit(-b) + _log1mexp(gap)
+
+
+class Likelihood(ABC):
+    """Independent observations ``y_k`` of scalar projections ``z_k`` of the latent utility."""
+
+    @abstractmethod
+    def derivatives(
+        self, z: np.ndarray, y: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(log p, g, w)``, each ``(m,)``: log-likelihood and its first derivative and
+        negative second derivative with respect to ``z``."""
+
+    def log_prob(self, z: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """``log p(y_k | z_k)``, shape ``(m,)``."""
+        return self.derivatives(z, y)[0]
+
+
+class PreferenceLikelihood(Likelihood):
+    """The paper's logistic preference model with ``z = f(first) - f(second)``.
+
+    ``P(first preferred) = sigmoid(z / c_p)``. Targets ``y``: ``+1`` first preferred, ``-1``
+    second preferred, ``0`` no preference. A tie is taken as half a win for each side,
+    ``log p = (log sigmoid(z/c_p) + log sigmoid(-z/c_p)) / 2``: evidence that the two
+    utilities are close, peaked at ``z = 0`` with the same curvature as a strict answer
+    (soft-label cross entropy with target probability 1/2).
+
+    Args:
+        noise: ``c_p > 0``, the latent-utility difference at which a person is right with
+            probability ``sigmoid(1) = 0.73``.
+    """
+
+    def __init__(self, noise: float = 0.1):
+        if not np.isfinite(noise) or noise <= 0:
+            raise InvalidConfiguration(f"Preference noise c_p must be positive, got {noise!r}.")
+        self.noise = float(noise)
+
+    def derivatives(self, z, y):
+        u = np.asarray(z, dtype=float) / self.noise
+        p = (1.0 + np.asarray(y, dtype=float)) / 2.0  # target probability of "first wins"
+        logp = p * log_expit(u) + (1.0 - p) * log_expit(-u)
+        s = expit(u)
+        g = (p - s) / self.noise
+        w = s * (1.0 - s) / self.noise**2
+        return logp, g, w
+
+    def __repr__(self) -> str:
+        return f"PreferenceLikelihood(noise={self.noise:g})"
+
+
+def default_thresholds(n_levels: int, low: float = -1.0, high: float = 1.0) -> np.ndarray:
+    """``n_levels - 1`` evenly spaced thresholds from ``low`` to ``high`` (latent units).
+
+    For the paper's 3 categories this gives ``(-1, 1)``: a "neutral" action's latent utility
+    lies within one prior standard deviation of the prior mean.
+    """
+    if n_levels < 2:
+        raise InvalidConfiguration(f"n_levels must be >= 2, got {n_levels}.")
+    if n_levels == 2:
+        return np.array([(low + high) / 2.0])
+    return np.linspace(low, high, n_levels - 1)
+
+
+class OrdinalLikelihood(Likelihood):
+    """The paper's ordinal model with ``z = f(a)`` and label ``r in 1..R``:
+
+    ``P(r | f) = sigmoid((b_r - f) / c_o) - sigmoid((b_{r-1} - f) / c_o)``
+    with ``b_0 = -inf``, ``b_R = +inf``.
+
+    Args:
+        thresholds: ``(R - 1,)`` increasing finite thresholds ``b_1 .. b_{R-1}`` (latent units).
+        noise: ``c_o > 0``, the spread of the category boundaries.
+    """
+
+    def __init__(self, thresholds: Sequence[float] | np.ndarray, noise: float = 0.1):
+        b = np.asarray(thresholds, dtype=float).reshape(-1)
+        if b.size == 0 or not np.all(np.isfinite(b)) or np.any(np.diff(b) <= 0):
+            raise InvalidConfiguration(
+                f"Ordinal thresholds must be finite and strictly increasing, got {thresholds!r}."
+            )
+        if not np.isfinite(noise) or noise <= 0:
+            raise InvalidConfiguration(f"Ordinal noise c_o must be positive, got {noise!r}.")
+        self.thresholds = b
+        self.noise = float(noise)
+        self._edges = np.concatenate([[-np.inf], b, [np.inf]])
+
+    @property
+    def n_levels(self) -> int:
+        return int(self.thresholds.size + 1)
+
+    def derivatives(self, z, y):
+        f = np.asarray(z, dtype=float)
+        r = np.asarray(y, dtype=np.int64)
+        if np.any(r < 1) or np.any(r > self.n_levels):
+            raise InvalidConfiguration(
+                f"Ordinal levels must lie in 1..{self.n_levels} for thresholds "
+                f"{self.thresholds.tolist()}, got {sorted(set(r.tolist()))}."
+            )
+        c = self.noise
+        with np.errstate(invalid="ignore"):
+            z_hi = (self._edges[r] - f) / c
+            z_lo = (self._edges[r - 1] - f) / c
+        logp = log_sigmoid_diff(z_hi, z_lo)
+
+        def ratio(zk: np.ndarray) -> np.ndarray:
+            # sigmoid'(zk) / (sigmoid(z_hi) - sigmoid(z_lo)), computed in log space.
+            with np.errstate(invalid="ignore"):
+                log_dens = log_expit(zk) + log_expit(-zk)
+            out = np.exp(log_dens - logp)
+            return np.where(np.isinf(zk), 0.0, out)
+
+        q_hi, q_lo = ratio(z_hi), ratio(z_lo)
+        t_hi = np.where(np.isinf(z_hi), 0.0, 1.0 - 2.0 * expit(z_hi))
+        t_lo = np.where(np.isinf(z_lo), 0.0, 1.0 - 2.0 * expit(z_lo))
+        g = -(q_hi - q_lo) / c
+        w = ((q_hi - q_lo) ** 2 - q_hi * t_hi + q_lo * t_lo) / c**2
+        return logp, g, np.maximum(w, 0.0)
+
+    def __repr__(self) -> str:
+        return f"OrdinalLikelihood(thresholds={self.thresholds.tolist()}, noise={self.noise:g})"
+
+
+class GaussianLikelihood(Likelihood):
+    """Measured scores ``y = f(a) + N(0, noise_variance)`` (GP regression; the Laplace
+    approximation is then exact and converges in one Newton step).
+
+    Args:
+        noise_variance: variance of the measurement noise, latent units squared.
+    """
+
+    def __init__(self, noise_variance: float = 1e-2):
+        if not np.isfinite(noise_variance) or noise_variance <= 0:
+            raise InvalidConfiguration(f"noise_variance must be positive, got {noise_variance!r}.")
+        self.noise_variance = float(noise_variance)
+
+    def derivatives(self, z, y):
+        resid = np.asarray(y, dtype=float) - np.asarray(z, dtype=float)
+        s2 = self.noise_variance
+        logp = -0.5 * resid**2 / s2 - 0.5 * np.log(2.0 * np.pi * s2)
+        return logp, resid / s2, np.full(resid.shape, 1.0 / s2)
+
+    def __repr__(self) -> str:
+        return f"GaussianLikelihood(noise_variance={self.noise_variance:g})"

@@ -1,0 +1,96 @@
+"""The paper's learner with ordinal labels added to the preferences.
+
+Each ordinal label ``r`` of an action ``a`` ("very bad" .. "very good") is modelled by
+``P(r | f(a)) = sigmoid((b_r - f(a)) / c_o) - sigmoid((b_{r-1} - f(a)) / c_o)``
+(:class:`~tuners.gp.likelihoods.OrdinalLikelihood`), on top of the preference model of
+:class:`~tuners.preference.PreferenceTuner`. The number of categories ``R`` comes from the
+labels; the thresholds ``b_1 < .. < b_{R-1}`` are given in latent units (default: evenly
+from -1 to 1, i.e. ``(-1, 1)`` for 3 categories, within one prior standard deviation).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+
+from gains_gym.errors import InvalidConfiguration, InvalidFeedback
+from gains_gym.feedback import Feedback
+from gains_gym.spaces import GainSpace
+from tuners.gp.laplace import Observations, point_design
+from tuners.gp.likelihoods import OrdinalLikelihood, default_thresholds
+from tuners.preference import PreferenceTuner
+
+__all__ = ["OrdinalTuner"]
+
+
+class OrdinalTuner(PreferenceTuner):
+    """GP learner from preferences and ordinal labels.
+
+    Args:
+        space: the gain space.
+        seed: seed of the tuner's generator.
+        thresholds: ``R - 1`` increasing latent thresholds, or ``None`` for
+            :func:`~tuners.gp.likelihoods.default_thresholds` of the labels' ``R``.
+        ordinal_noise: ``c_o > 0`` of the ordinal likelihood (latent units).
+        **options: :class:`~tuners.preference.PreferenceTuner` options.
+    """
+
+    name: ClassVar[str] = "ordinal"
+    feedback_kinds: ClassVar[frozenset[str]] = frozenset({"preference", "ordinal"})
+
+    def __init__(
+        self,
+        space: GainSpace,
+        *,
+        seed: int | None = None,
+        thresholds: Sequence[float] | None = None,
+        ordinal_noise: float = 0.1,
+        **options: Any,
+    ):
+        if thresholds is not None:
+            thresholds = [float(b) for b in thresholds]
+        super().__init__(
+            space, seed=seed, thresholds=thresholds, ordinal_noise=ordinal_noise, **options
+        )
+        self._fixed_thresholds = thresholds
+        self.ordinal_noise = float(ordinal_noise)
+        if thresholds is not None:
+            # Validates the thresholds and the noise now rather than at the first label.
+            OrdinalLikelihood(thresholds, self.ordinal_noise)
+        elif not np.isfinite(self.ordinal_noise) or self.ordinal_noise <= 0:
+            raise InvalidConfiguration(f"ordinal_noise must be positive, got {ordinal_noise!r}.")
+        self.ordinal_likelihood: OrdinalLikelihood | None = None
+        self._labels: list[tuple[int, int]] = []  # (point, level)
+
+    def _record(self, feedback: Feedback, index: np.ndarray) -> None:
+        label = feedback.ordinal
+        if label is not None:
+            lik = self.ordinal_likelihood
+            if lik is None:
+                b = self._fixed_thresholds
+                if b is not None and len(b) != label.n_levels - 1:
+                    raise InvalidFeedback(
+                        f"Ordinal label with {label.n_levels} categories, but this tuner's "
+                        f"{len(b)} thresholds are for {len(b) + 1}; build it with "
+                        f"{label.n_levels - 1} thresholds (or thresholds=None)."
+                    )
+                thr = default_thresholds(label.n_levels) if b is None else b
+                lik = OrdinalLikelihood(thr, self.ordinal_noise)
+            elif label.n_levels != lik.n_levels:
+                raise InvalidFeedback(
+                    f"Ordinal label with {label.n_levels} categories after labels with "
+                    f"{lik.n_levels}; every label of one experiment must use the same scale."
+                )
+            self.ordinal_likelihood = lik
+        super()._record(feedback, index)
+        if label is not None:
+            self._labels.append((self._point(index), label.level))
+
+    def _observations(self, n: int) -> list[Observations]:
+        blocks = super()._observations(n)
+        if self._labels:
+            points, levels = (np.array(c) for c in zip(*self._labels, strict=True))
+            blocks.append(Observations(self.ordinal_likelihood, point_design(points, n), levels))
+        return blocks

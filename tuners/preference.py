@@ -1,0 +1,69 @@
+"""The paper's preference learner: a GP utility learned from pairwise preferences.
+
+Latent utility ``f`` over the grid actions (unit coordinates) with a GP prior; each
+preference ``a_i`` vs ``a_{i-1}`` is modelled by ``P(a_i > a_{i-1}) = sigmoid((f(a_i) -
+f(a_{i-1})) / c_p)``, a "no preference" answer as half a win for each side
+(:class:`~tuners.gp.likelihoods.PreferenceLikelihood`); the posterior is the Laplace
+approximation over the visited actions; the next action is chosen on LineCoSpar's subset
+(visited actions plus a random line through the current best) by Thompson sampling, or by
+another acquisition (``acquisition="eubo"`` is the strong alternative, see
+:mod:`tuners.gp.acquisitions`).
+
+Defaults (unit coordinates, latent utility with prior variance 1): RBF kernel, lengthscale
+0.5 of each gain's range, ``c_p = 0.1``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from gains_gym.feedback import Feedback
+from gains_gym.spaces import GainSpace
+from tuners.gp.laplace import Observations, pair_design
+from tuners.gp.likelihoods import PreferenceLikelihood
+from tuners.gp_tuner import GPTuner
+
+__all__ = ["PreferenceTuner"]
+
+
+class PreferenceTuner(GPTuner):
+    """GP preference learner (LineCoSpar-style subsets, Laplace posterior).
+
+    Args:
+        space: the gain space.
+        seed: seed of the tuner's generator.
+        preference_noise: ``c_p > 0`` of the logistic preference likelihood (latent units).
+        **options: the GP options of :class:`~tuners.gp_tuner.GPTuner` (kernel, lengthscale,
+            variance, acquisition, ...).
+    """
+
+    name: ClassVar[str] = "preference"
+    feedback_kinds: ClassVar[frozenset[str]] = frozenset({"preference"})
+
+    def __init__(
+        self,
+        space: GainSpace,
+        *,
+        seed: int | None = None,
+        preference_noise: float = 0.1,
+        **options: Any,
+    ):
+        super().__init__(space, seed=seed, preference_noise=preference_noise, **options)
+        self.preference_likelihood = PreferenceLikelihood(preference_noise)
+        self._pairs: list[tuple[int, int, int]] = []  # (first, second, outcome)
+
+    def _record(self, feedback: Feedback, index: np.ndarray) -> None:
+        pref = feedback.preference
+        if pref is not None:
+            first = self._point_of_gains(pref.first)
+            second = self._point_of_gains(pref.second)
+            if first != second:
+                self._pairs.append((first, second, pref.outcome))
+
+    def _observations(self, n: int) -> list[Observations]:
+        if not self._pairs:
+            return []
+        first, second, outcome = (np.array(c) for c in zip(*self._pairs, strict=True))
+        return [Observations(self.preference_likelihood, pair_design(first, second, n), outcome)]
