@@ -1,0 +1,138 @@
+"""The paper's plots: numbers behind them, and PNG files that open."""
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+
+from gains_gym import plots as P
+from gains_gym.errors import InvalidConfiguration
+from gains_gym.spaces import amber_space
+from robots.trajectory import Trajectory
+from tuners import make_tuner
+
+
+def _png(path):
+    image = imread(path)
+    assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100
+    assert image[..., :3].std() > 0.01  # not blank
+    return image
+
+
+def test_mean_and_standard_error():
+    y = np.array([[1.0, 2.0, np.nan], [3.0, 6.0, 5.0], [5.0, 10.0, np.nan]])
+    mean, se = P.mean_and_standard_error(y)
+    assert mean == pytest.approx([3.0, 6.0, 5.0])
+    assert se[0] == pytest.approx(np.std([1, 3, 5], ddof=1) / np.sqrt(3))
+    assert se[1] == pytest.approx(np.std([2, 6, 10], ddof=1) / np.sqrt(3))
+    assert se[2] == 0.0  # one finite seed: no band
+    m1, s1 = P.mean_and_standard_error([1.0, 2.0])
+    assert m1.tolist() == [1.0, 2.0] and s1.tolist() == [0.0, 0.0]
+    with pytest.raises(InvalidConfiguration):
+        P.mean_and_standard_error(np.zeros((2, 2, 2)))
+
+
+def test_learning_curves_png(tmp_path):
+    rng = np.random.default_rng(0)
+    curves = {
+        "ordinal": -np.exp(-np.arange(30) / 8)[None] + 0.05 * rng.standard_normal((10, 30)),
+        "random": -0.8 + 0.05 * rng.standard_normal((10, 30)),
+    }
+    path = P.plot_learning_curves(curves, tmp_path / "sub" / "curves.png", optimum=0.0, title="t")
+    assert path == tmp_path / "sub" / "curves.png"
+    _png(path)
+    with pytest.raises(InvalidConfiguration, match="x has"):
+        P.plot_learning_curves(curves, tmp_path / "x.png", x=np.arange(5))
+    with pytest.raises(InvalidConfiguration):
+        P.plot_learning_curves({}, tmp_path / "y.png")
+
+
+def test_best_guess_history_png(tmp_path):
+    space = amber_space()
+    best = space.index_to_value(
+        np.stack([np.minimum(np.arange(6) * 0 + k, space.levels - 1) for k in range(5)])
+    )
+    _png(P.plot_best_guess_history(best, space, tmp_path / "b.png", levels=[1, 2, None, 3, 3]))
+    with pytest.raises(InvalidConfiguration):
+        P.plot_best_guess_history(best[:, :3], space, tmp_path / "c.png")
+
+
+def _trajectory(extra=None):
+    t = np.linspace(0, 2, 400)
+    p, m = 4, 4
+    y = 0.1 * np.exp(-t)[:, None] * np.cos(5 * t[:, None] + np.arange(p))
+    dy = np.gradient(y, t, axis=0)
+    u = 10 * np.sin(3 * t[:, None] + np.arange(m))
+    return Trajectory(
+        t=t, q=np.zeros((400, 7)), v=np.zeros((400, 7)), u=u, u_ff=0.8 * u, y=y, dy=dy,
+        V=np.zeros(400), Vdot=np.zeros(400), qp_ok=np.ones(400, bool), stance=np.zeros(400, int),
+        base=np.zeros((400, 3)), joint_velocity=np.zeros((400, m)),
+        impacts=np.array([0.5, 1.0, 1.5]), impact_velocity=np.ones(3),
+        output_names=("sk", "sh", "nsh", "nsk"), torque_limit=np.full(m, 22.0), total_mass=21.6,
+        extra=extra or {},
+    )  # fmt: skip
+
+
+def test_episode_plots(tmp_path):
+    traj = _trajectory()
+    files = P.plot_episode(traj, tmp_path, prefix="ep")
+    assert set(files) == {"phase_portraits", "torques"}  # nothing says which outputs are tuned
+    for path in files.values():
+        _png(path)
+    assert P.plot_tuned_vs_untuned(traj, tmp_path / "none.png") is None
+    ya = 0.3 + traj.y
+    with_outputs = _trajectory(
+        {"y_actual": ya, "y_desired": ya - traj.y, "tuned_outputs": ("sk", "sh")}
+    )
+    files = P.plot_episode(with_outputs, tmp_path, prefix="ep2")
+    assert set(files) == {"phase_portraits", "torques", "tuned_vs_untuned"}
+    _png(files["tuned_vs_untuned"])
+    split = _trajectory({"tuned_y": traj.y[:, :2], "untuned_y": traj.y[:, 2:]})
+    _png(P.plot_tuned_vs_untuned(split, tmp_path / "split.png"))
+
+
+class QuadraticPosterior:
+    """A tuner whose posterior mean is known: ``-||u(x) - u(c)||^2`` in unit coordinates."""
+
+    def __init__(self, space, center):
+        self.space = space
+        self.center = np.asarray(center, dtype=float)
+
+    def posterior_mean(self, gains):
+        diff = self.space.to_unit(gains) - self.space.to_unit(self.center)
+        return -np.sum(diff**2, axis=1)
+
+
+def test_posterior_views_follow_the_tuner(tmp_path):
+    space = amber_space()
+    center = space.index_to_value([3, 0, 4, 1, 2, 2])
+    tuner = QuadraticPosterior(space, center)
+    best = space.index_to_value([1, 1, 1, 1, 1, 1])
+    slices = P.posterior_slices(tuner, best)
+    assert slices["best"] == pytest.approx(best.tolist())
+    for k, entry in enumerate(slices["gains"]):
+        assert entry["name"] == space.names[k] and entry["values"] == pytest.approx(
+            space.grid(k).tolist()
+        )
+        assert int(np.argmax(entry["mean"])) == [3, 0, 4, 1, 2, 2][k]
+    gi, gj, mean = P.posterior_pair_grid(tuner, best, 0, 2)
+    assert mean.shape == (4, 5) and np.unravel_index(np.argmax(mean), mean.shape) == (3, 4)
+    _png(P.plot_posterior_pairs(tuner, best, tmp_path / "pairs.png"))
+    # A tuner without a posterior: no view, no file.
+    random = make_tuner("random", space, seed=0)
+    assert P.posterior_slices(random, best) is None
+    assert P.plot_posterior_pairs(random, best, tmp_path / "none.png") is None
+    assert not (tmp_path / "none.png").exists()
+
+
+def test_a_posterior_of_the_wrong_shape_is_refused():
+    space = amber_space()
+
+    class Broken:
+        def __init__(self):
+            self.space = space
+
+        def posterior_mean(self, gains):
+            return np.zeros(3)
+
+    with pytest.raises(InvalidConfiguration, match="one mean per row"):
+        P.posterior_slices(Broken(), space.low)
