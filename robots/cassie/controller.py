@@ -23,7 +23,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 import pinocchio as pin
 
@@ -115,7 +114,6 @@ class CassieController:
         self.lib = library
         self.dyn = dynamics or CassieDynamics()
         self.out_fn = output_functions()["all"]
-        self._euler_fn = _euler_rate_function()
         m = self.dyn.model
         sole = sole_geometry()
         R_sole = np.column_stack(
@@ -206,8 +204,7 @@ class CassieController:
         pitch = float(np.arcsin(np.clip(-R[2, 0], -1.0, 1.0)))
         roll = float(np.arctan2(R[2, 1], R[2, 2]))
         yaw = float(np.arctan2(R[1, 0], R[0, 0]))
-        rates, rates_dot, Einv = (np.array(a) for a in self._euler_fn(pitch, roll, v[3:6]))
-        rates, rates_dot = rates.ravel(), rates_dot.ravel()
+        rates, rates_dot, Einv = euler_rates(pitch, roll, v[3:6])
         s = 1.0 if self.stance == 0 else -1.0
         st, sw = (C.LEGS[0], C.LEGS[1]) if self.stance == 0 else (C.LEGS[1], C.LEGS[0])
         z = np.concatenate([[s * roll, pitch], q[self.leg_q[st]], q[self.leg_q[sw]]])
@@ -362,14 +359,22 @@ class CassieController:
         return np.asarray(u, dtype=float), info
 
 
-def _euler_rate_function() -> ca.Function:
-    """``(pitch, roll, w_body) -> (euler rates, d/dt(E^-1) w, E^-1 (3, 3))``, ZYX order."""
-    p = ca.SX.sym("p")
-    r = ca.SX.sym("r")
-    w = ca.SX.sym("w", 3)
-    sp, cp, sr, cr = ca.sin(p), ca.cos(p), ca.sin(r), ca.cos(r)
-    E = ca.vertcat(ca.horzcat(-sp, 0, 1), ca.horzcat(cp * sr, cr, 0), ca.horzcat(cp * cr, -sr, 0))
-    Einv = ca.inv(E)
-    rates = Einv @ w  # [yaw_dot, pitch_dot, roll_dot]
-    rd = ca.jacobian(rates, p) * rates[1] + ca.jacobian(rates, r) * rates[2]
-    return ca.Function("euler_rates", [p, r, w], [rates, rd, Einv])
+def euler_rates(pitch: float, roll: float, w: np.ndarray):
+    """ZYX Euler rates from the body angular velocity ``w`` (3,).
+
+    Returns ``(rates, rates_dot, Einv)``: ``rates = [yaw, pitch, roll]_dot = Einv w``,
+    ``rates_dot = d/dt(Einv) w`` (the part of the Euler accelerations that does not
+    depend on ``w_dot``), and ``Einv`` (3, 3).
+    """
+    sp, cp = np.sin(pitch), np.cos(pitch)
+    sr, cr = np.sin(roll), np.cos(roll)
+    tp = sp / cp
+    Einv = np.array([[0.0, sr / cp, cr / cp], [0.0, cr, -sr], [1.0, sr * tp, cr * tp]])
+    rates = Einv @ w
+    pd, rd = rates[1], rates[2]
+    sec2 = 1.0 / cp**2
+    dE_dp = np.array(
+        [[0.0, sr * tp / cp, cr * tp / cp], [0.0, 0.0, 0.0], [0.0, sr * sec2, cr * sec2]]
+    )
+    dE_dr = np.array([[0.0, cr / cp, -sr / cp], [0.0, -sr, -cr], [0.0, cr * tp, -sr * tp]])
+    return rates, (dE_dp * pd + dE_dr * rd) @ w, Einv

@@ -26,9 +26,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.special import comb
 
 from gains_gym.errors import InvalidConfiguration
-from robots.control.bezier import bezier
+from robots.control.bezier import bezier_derivative_coefficients
 
 __all__ = ["Gait", "GaitLibrary", "LIBRARY_PATH", "PAPER_VX", "PAPER_VY", "generate"]
 
@@ -60,12 +61,25 @@ class Gait:
     q0: np.ndarray
     v0: np.ndarray
 
+    def __post_init__(self) -> None:
+        # Bézier coefficients of the phase derivatives and the binomials, computed once
+        a0 = np.asarray(self.alpha, dtype=float)
+        a1 = bezier_derivative_coefficients(a0)
+        a2 = bezier_derivative_coefficients(a1)
+        object.__setattr__(self, "_coeffs", (a0, a1, a2))
+        object.__setattr__(
+            self, "_binom", tuple(comb(a.shape[1] - 1, np.arange(a.shape[1])) for a in (a0, a1, a2))
+        )
+
     def desired(self, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``y_d, ydot_d, yddot_d`` (9,) each at phase ``tau`` in [0, 1] (time rates)."""
         s = float(np.clip(tau, 0.0, 1.0))
-        y, dy, ddy = bezier(self.alpha, s, order=2)
+        out = []
+        for a, b in zip(self._coeffs, self._binom, strict=True):
+            k = np.arange(a.shape[1])
+            out.append(a @ (b * s**k * (1.0 - s) ** (k[::-1])))
         T = self.step_time
-        return y, dy / T, ddy / T**2
+        return out[0], out[1] / T, out[2] / T**2
 
     def at_nodes(self, arr: np.ndarray, tau: float) -> np.ndarray:
         """Linear interpolation of a node series ``(N + 1, k)`` at phase ``tau``."""

@@ -78,9 +78,12 @@ class RigidCassie:
         # actuation: u (10) = motor joints left then right, columns of the 16 coordinates
         self.B = np.zeros((N_RIGID, 10))
         self.B[6:, :] = np.eye(10)
-        #: reflected rotor inertia of the 16 coordinates [kg m^2]
+        #: joint armature (rotor inertia; tarsus coupled to the knee) in the 16
+        #: coordinates, read from the Pinocchio model [kg m^2]
         self.armature = np.zeros(N_RIGID)
-        self.armature[6:] = [C.ARMATURE[j] for _ in C.LEGS for j in C.MOTOR_JOINTS]
+        arm = np.asarray(self.dyn.model.armature)
+        for b, jid in zip(self.bodies[6:], range(2, self.dyn.model.njoints), strict=True):
+            self.armature += arm[self.dyn.model.joints[jid].idx_v] * b.dcoord**2
 
     # ------------------------------------------------------------------ tree
     def _index(self, name: str) -> int:
