@@ -39,6 +39,7 @@ __all__ = [
     "DEFAULT_UTILITY_WEIGHTS",
     "cassie_metrics",
     "BAD_GAINS",
+    "PAPER_GAINS_IN_BOX",
 ]
 
 #: The default reward: named terms over the metrics (higher is better).
@@ -70,6 +71,14 @@ DEFAULT_UTILITY_WEIGHTS: dict[str, float] = {
 
 #: A deliberately bad corner of the paper's box: every Q entry at its lower bound.
 BAD_GAINS = cassie_space().low
+#: The paper's learned gains clipped into the paper's box: its learned a2 = 1700 lies
+#: below its own bound [2000, 12000], so the environment (which enforces the box) takes
+#: a2 = 2000; ``robots.cassie.simulate`` accepts the exact published vector.
+PAPER_GAINS_IN_BOX = np.clip(
+    np.array([2400, 1700, 4200, 5600, 1700, 1200, 27, 40, 120, 56, 17, 7], dtype=float),
+    cassie_space().low,
+    cassie_space().high,
+)
 
 
 def cassie_metrics(traj: Trajectory) -> dict[str, float]:
@@ -121,6 +130,9 @@ class CassieGainsEnv(GainsEnv):
         library: path of a gait library file (default: the package's).
         render_mode: ``None``, ``"rgb_array"`` or ``"rgb_array_list"``.
         return_trajectory: put the trajectory in ``info["trajectory"]``.
+        timings_in_info: keep the wall-clock split in ``info["timings"]`` (off by default so
+            that an episode's ``info`` is deterministic, as Gymnasium's checker requires;
+            ``env.last_trajectory.timings`` always has it).
     """
 
     metric_names = (
@@ -149,6 +161,7 @@ class CassieGainsEnv(GainsEnv):
         library: str | Path | None = None,
         render_mode: str | None = None,
         return_trajectory: bool = False,
+        timings_in_info: bool = False,
     ):
         from robots.cassie.gait_library import LIBRARY_PATH, GaitLibrary
         from robots.cassie.simulate import VelocitySchedule
@@ -164,10 +177,19 @@ class CassieGainsEnv(GainsEnv):
                 f"duration must be a positive number of seconds, got {duration}."
             )
         self.duration = float(duration)
+        self.timings_in_info = bool(timings_in_info)
         self.command = _schedule(command, VelocitySchedule)
         self.library = GaitLibrary.load(library or LIBRARY_PATH)
         self._model = None
         self._dynamics = None
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        if not self.timings_in_info:
+            info.pop("timings", None)
+            if "trajectory" in info:
+                info["trajectory"].pop("timings", None)
+        return obs, reward, terminated, truncated, info
 
     def _simulate(self, gains: np.ndarray) -> Trajectory:
         from robots.cassie.dynamics import CassieDynamics
