@@ -9,7 +9,6 @@ from gymnasium.utils.env_checker import check_env
 
 import gains_gym  # noqa: F401
 from gains_gym.envs.cassie import (
-    BAD_GAINS,
     DEFAULT_UTILITY_WEIGHTS,
     PAPER_GAINS_IN_BOX,
     CassieGainsEnv,
