@@ -11,8 +11,8 @@
   best guess (heatmaps).
 
 The posterior views ask the tuner for ``tuner.posterior_mean(gains)`` (physical gains
-``(n, v)`` -> utility posterior means ``(n,)``); tuners without that method have no
-posterior plot (the functions return ``None``).
+``(n, v)`` -> utility posterior means ``(n,)``; see :func:`posterior_mean_function`);
+tuners without a posterior have no posterior plot (the functions return ``None``).
 
 Trajectory ``extra`` entries read here (all optional): ``y_actual``, ``y_desired`` (``(N, p)``
 actual and desired outputs), ``dy_actual``, ``dy_desired`` (their rates), ``tuned_y`` and
@@ -41,6 +41,7 @@ __all__ = [
     "plot_torques",
     "plot_tuned_vs_untuned",
     "plot_episode",
+    "posterior_mean_function",
     "posterior_slices",
     "posterior_pair_grid",
     "plot_posterior_pairs",
@@ -320,9 +321,28 @@ def plot_episode(traj: Any, folder: str | Path, *, prefix: str = "episode") -> d
 
 
 # ---------------------------------------------------------------------- the posterior
-def _posterior_mean(tuner: Any, gains: np.ndarray) -> np.ndarray | None:
+def posterior_mean_function(tuner: Any) -> Any:
+    """``f(gains (n, v)) -> (n,)``, the tuner's utility posterior mean, or ``None``.
+
+    A tuner's own ``posterior_mean`` is used when it has one; the project's GP tuners
+    (:class:`tuners.gp_tuner.GPTuner`) otherwise give theirs through ``posterior().mean``
+    over unit coordinates.
+    """
     mean = getattr(tuner, "posterior_mean", None)
-    if not callable(mean):
+    if callable(mean):
+        return mean
+    try:
+        from tuners.gp_tuner import GPTuner
+    except ImportError:
+        return None
+    if isinstance(tuner, GPTuner):
+        return lambda gains: tuner.posterior().mean(tuner.space.to_unit(gains))
+    return None
+
+
+def _posterior_mean(tuner: Any, gains: np.ndarray) -> np.ndarray | None:
+    mean = posterior_mean_function(tuner)
+    if mean is None:
         return None
     values = np.asarray(mean(np.asarray(gains, dtype=float)), dtype=float).reshape(-1)
     if values.shape != (len(gains),):
@@ -340,7 +360,7 @@ def posterior_slices(tuner: Any, best: Any) -> dict[str, Any] | None:
         ``{"best": [...], "gains": [{"name", "values": [...], "mean": [...]}, ...]}``, or
         ``None`` when the tuner has no ``posterior_mean``.
     """
-    if not callable(getattr(tuner, "posterior_mean", None)):
+    if posterior_mean_function(tuner) is None:
         return None
     space: GainSpace = tuner.space
     center = space.validate(best)
@@ -374,7 +394,7 @@ def posterior_pair_grid(
         ``(values_i (d_i,), values_j (d_j,), mean (d_i, d_j))``, or ``None`` when the tuner
         has no ``posterior_mean``.
     """
-    if not callable(getattr(tuner, "posterior_mean", None)):
+    if posterior_mean_function(tuner) is None:
         return None
     space: GainSpace = tuner.space
     center = space.validate(best)
@@ -403,7 +423,7 @@ def plot_posterior_pairs(
     Returns:
         ``path``, or ``None`` when the tuner has no ``posterior_mean``.
     """
-    if not callable(getattr(tuner, "posterior_mean", None)):
+    if posterior_mean_function(tuner) is None:
         return None
     space: GainSpace = tuner.space
     if pairs is None:

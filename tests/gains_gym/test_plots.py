@@ -6,6 +6,7 @@ from matplotlib.image import imread
 
 from gains_gym import plots as P
 from gains_gym.errors import InvalidConfiguration
+from gains_gym.feedback import Feedback, OrdinalLabel
 from gains_gym.spaces import amber_space
 from robots.trajectory import Trajectory
 from tuners import make_tuner
@@ -117,6 +118,16 @@ def test_posterior_views_follow_the_tuner(tmp_path):
     gi, gj, mean = P.posterior_pair_grid(tuner, best, 0, 2)
     assert mean.shape == (4, 5) and np.unravel_index(np.argmax(mean), mean.shape) == (3, 4)
     _png(P.plot_posterior_pairs(tuner, best, tmp_path / "pairs.png"))
+    # The project's GP tuners have one too.
+    ordinal = make_tuner("ordinal", space, seed=0)
+    for gains in (best, center):
+        ordinal.tell(
+            Feedback(tuple(gains), ordinal=OrdinalLabel(tuple(gains), 3 if gains is center else 1))
+        )
+    slices = P.posterior_slices(ordinal, best)
+    means = np.concatenate([g["mean"] for g in slices["gains"]])
+    assert means.shape == (int(space.levels.sum()),) and np.all(np.isfinite(means))
+    assert np.ptp(means) > 0
     # A tuner without a posterior: no view, no file.
     random = make_tuner("random", space, seed=0)
     assert P.posterior_slices(random, best) is None

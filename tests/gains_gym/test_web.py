@@ -181,27 +181,8 @@ def browser():
 
 def test_a_person_answers_a_five_episode_experiment_through_the_page(tmp_path, browser):
     out = tmp_path / "run"
-    served = ServingProcess(
-        [
-            "tune",
-            "--robot",
-            "check-6",
-            "--tuner",
-            "random",
-            "--operator",
-            "web",
-            "--iterations",
-            "5",
-            "--seed",
-            "2",
-            "--port",
-            "0",
-            "--linger",
-            "3",
-            "--out",
-            str(out),
-        ]
-    )
+    args = "tune --robot check-6 --tuner ordinal --operator web --iterations 5 --seed 2"
+    served = ServingProcess([*args.split(), "--port", "0", "--linger", "3", "--out", str(out)])
     page = browser.new_page()
     problems: list[str] = []
     page.on("pageerror", lambda exc: problems.append(str(exc)))
@@ -276,6 +257,8 @@ def test_a_person_answers_a_five_episode_experiment_through_the_page(tmp_path, b
             previous_query = query["query_id"]
         page.locator("#notice", has_text="finished").wait_for(timeout=30_000)
         assert "5 / 5" in page.locator("#iter-text").inner_text()
+        # The ordinal tuner's posterior mean along each of the 6 gains.
+        assert page.locator("#posterior figure").count() == 6
         assert page.locator("#history-chart svg polyline").count() == 6  # one line per gain
     except BaseException:
         served.kill()
@@ -301,25 +284,8 @@ def test_a_human_experiment_resumes_with_every_answer_kept(tmp_path):
     """Kill the tuning process right after an answer is committed; `gains-gym serve`
     resumes it, uses the committed answer without asking again, and goes on."""
     out = tmp_path / "run"
-    args = [
-        "tune",
-        "--robot",
-        "check-6",
-        "--tuner",
-        "random",
-        "--operator",
-        "web",
-        "--iterations",
-        "4",
-        "--seed",
-        "5",
-        "--port",
-        "0",
-        "--linger",
-        "0",
-        "--out",
-        str(out),
-    ]
+    args = "tune --robot check-6 --tuner random --operator web --iterations 4 --seed 5"
+    args = [*args.split(), "--port", "0", "--linger", "0", "--out", str(out)]
     served = ServingProcess(args)
     try:
         given = []
