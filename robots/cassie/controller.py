@@ -68,8 +68,19 @@ class ControllerConfig:
     Attributes:
         epsilon: RES-CLF convergence parameter [s].
         weights: QP cost weights.
-        kp_x, kd_x, kp_y, kd_y: foot placement gains [rad / (m/s)].
+        kp_x, kd_x, kp_y, kd_y: foot placement gains [rad / (m/s)]: ``kp`` on the
+            previous step's average velocity error to the command, ``kd`` on the
+            instantaneous velocity error to the gait's nominal one. The published sagittal
+            ``kp_x = 0.09, kd_x = 0.18`` let the speed decay step by step, a larger
+            ``kp_x`` alone (0.3) made a growing 8-step oscillation; ``kp_x = 0.15``,
+            ``kd_x = 0.45`` holds it. Lateral: the published 0.085, with ``kd_y = 0.2``
+            to damp the slow lateral oscillation.
+        ki_x, ki_y: integral of the step-average velocity error (per step) [rad/(m/s)]:
+            the gait follows the walked velocity, so without it a steady speed error
+            remains; ``max_integral`` clamps the sum [m/s].
         max_step_offset: clamp of the sagittal / lateral foot placement offsets [rad].
+        max_turn: clamp of the heading correction per step [rad]: the stance hip yaw
+            turns the pelvis back to the commanded heading (0) over each step.
         solver: QP solver name.
         min_swing_phase: phase before which a swing-foot touch is not a strike [-].
         strike_force: swing-foot normal force that counts as a strike [N].
@@ -81,11 +92,15 @@ class ControllerConfig:
             holonomic=100.0, output=1.4, vdot=1.4, qdd=1e-4, u=1e-4, lam=1e-6
         )
     )
-    kp_x: float = 0.09
-    kd_x: float = 0.18
+    kp_x: float = 0.15
+    kd_x: float = 0.45
     kp_y: float = 0.085
-    kd_y: float = 0.1
+    kd_y: float = 0.2
+    ki_x: float = 0.1
+    ki_y: float = 0.05
+    max_integral: float = 1.0
     max_step_offset: tuple[float, float] = (0.25, 0.15)
+    max_turn: float = 0.15
     solver: str = DEFAULT_SOLVER
     min_swing_phase: float = 0.5
     strike_force: float = 30.0
@@ -174,6 +189,9 @@ class CassieController:
         self.qp_failures = 0
         self.step_start_xy = None
         self.offset = np.zeros(2)
+        self.turn = 0.0
+        self.heading = 0.0
+        self.integral = np.zeros(2)
 
     def _gait_for(self, v: np.ndarray) -> Gait:
         s = 1.0 if self.stance == 0 else -1.0
@@ -187,8 +205,13 @@ class CassieController:
             self.v_prev_step = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]]) / (
                 t - self.t_step
             )
+            lim = self.cfg.max_integral
+            self.integral = np.clip(self.integral + self.v_prev_step - self.command, -lim, lim)
         self.step_start_xy = np.array(pelvis_xy, dtype=float)
         self.stance = 1 - self.stance
+        s = 1.0 if self.stance == 0 else -1.0
+        err = float(np.arctan2(np.sin(yaw - self.heading), np.cos(yaw - self.heading)))
+        self.turn = float(np.clip(s * err, -self.cfg.max_turn, self.cfg.max_turn))
         self.t_step = t
         self.gait = self._gait_for(self.v_prev_step)
 
@@ -237,8 +260,8 @@ class CassieController:
         err_prev = self.v_prev_step - self.command
         err_now = np.array([v_pelvis[0] - v_nom[0], s * v_pelvis[1] - v_nom[1]])
         cfg = self.cfg
-        dx = cfg.kp_x * err_prev[0] + cfg.kd_x * err_now[0]
-        dyl = cfg.kp_y * s * err_prev[1] + cfg.kd_y * err_now[1]
+        dx = cfg.kp_x * err_prev[0] + cfg.kd_x * err_now[0] + cfg.ki_x * self.integral[0]
+        dyl = s * (cfg.kp_y * err_prev[1] + cfg.ki_y * self.integral[1]) + cfg.kd_y * err_now[1]
         self.offset = np.array(
             [
                 np.clip(-dx, -cfg.max_step_offset[0], cfg.max_step_offset[0]),
@@ -251,7 +274,7 @@ class CassieController:
         b = 3 * ts**2 - 2 * ts**3
         db = (6 * ts - 6 * ts**2) / T
         ddb = (6 - 12 * ts) / T**2
-        for idx, off in ((4, self.offset[0]), (5, self.offset[1])):
+        for idx, off in ((4, self.offset[0]), (5, self.offset[1]), (6, self.turn)):
             y[idx] += b * off
             dy[idx] += db * off
             ddy[idx] += ddb * off

@@ -166,7 +166,7 @@ def simulate(
     timing = {"dynamics": 0.0, "qp": 0.0, "simulation": 0.0}
     fell = diverged = False
     frame_every = max(1, int(round(1.0 / 30.0 / dt)))
-    prev_sw_pos = None
+    vel6 = np.zeros(6)
     for k in range(n):
         t = k * dt
         ctrl.command = command(t)
@@ -179,7 +179,8 @@ def simulate(
         d.ctrl[act] = u / gear
         sw = 1 - ctrl.stance
         toe, heel = sole_site[sw]
-        sw_pos = 0.5 * (d.site_xpos[toe] + d.site_xpos[heel])
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, toe, vel6, 0)
+        toe_speed = float(np.linalg.norm(vel6[3:]))
         t2 = time.perf_counter()
         mujoco.mj_step(m, d)
         timing["simulation"] += time.perf_counter() - t2
@@ -208,17 +209,12 @@ def simulate(
             break
         t_next = t + dt
         tau = (t_next - ctrl.t_step) / ctrl.gait.step_time
-        sw_now = 0.5 * (d.site_xpos[toe] + d.site_xpos[heel])
         if tau > ctrl.cfg.min_swing_phase and _foot_force(m, d, sole[sw]) > ctrl.cfg.strike_force:
-            vel = (sw_now - (prev_sw_pos if prev_sw_pos is not None else sw_pos)) / dt
             impacts.append(t_next)
-            impact_v.append(float(np.linalg.norm(vel)))
+            impact_v.append(toe_speed)
             yaw = float(np.arctan2(R[1, 0], R[0, 0]))
             ctrl.switch_stance(t_next, d.qpos[:2].copy(), yaw)
             step_v.append(ctrl.v_prev_step.copy())
-            prev_sw_pos = None
-        else:
-            prev_sw_pos = sw_pos
         if tau > 2.5:
             fell = True
             break
