@@ -126,9 +126,21 @@ class CassieController:
     ):
         self.cfg = config or ControllerConfig()
         self.clf = ResClf.from_gains(q_diagonal(gains), self.cfg.epsilon)
+        self._P_eps = self.clf.P_eps
         self.lib = library
         self.dyn = dynamics or CassieDynamics()
         self.out_fn = output_functions()["all"]
+        # low-overhead evaluation of the outputs through CasADi's buffer interface
+        self._z = np.zeros(12)
+        self._zd = np.zeros(12)
+        self._y = np.zeros(N_OUTPUTS)
+        self._Jz = np.zeros(N_OUTPUTS * 12)
+        self._jd = np.zeros(N_OUTPUTS)
+        self._out_buf, self._out_eval = self.out_fn.buffer()
+        for i, a in enumerate((self._z, self._zd)):
+            self._out_buf.set_arg(i, memoryview(a))
+        for i, a in enumerate((self._y, self._Jz, self._jd)):
+            self._out_buf.set_res(i, memoryview(a))
         m = self.dyn.model
         sole = sole_geometry()
         R_sole = np.column_stack(
@@ -156,6 +168,10 @@ class CassieController:
         }
         self.leg_v = {
             leg: np.array([self.dyn.v_index(leg, j) for j in C.MOTOR_JOINTS]) for leg in C.LEGS
+        }
+        self.spring_v = {
+            leg: (self.dyn.v_index(leg, "shin"), self.dyn.v_index(leg, "heel_spring"))
+            for leg in C.LEGS
         }
         self.u_max = np.array([C.JOINT_TORQUE_LIMIT[j] for _ in C.LEGS for j in C.MOTOR_JOINTS])
         mu, ell = C.CONTROL_FRICTION, C.FOOT_HALF_LENGTH
@@ -244,8 +260,11 @@ class CassieController:
     def outputs(self, q: np.ndarray, v: np.ndarray):
         """Actual outputs ``y (9)``, ``ydot (9)``, ``J_y (9, 22)``, ``Jdot_y v (9)``, yaw."""
         z, zd, A, Adv, yaw = self._reduced(q, v)
-        y, Jz, jd = (np.array(a) for a in self.out_fn(z, zd))
-        y, jd = y.ravel(), jd.ravel()
+        self._z[:] = z
+        self._zd[:] = zd
+        self._out_eval()
+        y, jd = self._y.copy(), self._jd.copy()
+        Jz = self._Jz.reshape(N_OUTPUTS, 12, order="F")
         J = Jz @ A
         return y, J @ v, J, Jz @ Adv + jd, yaw
 
@@ -309,8 +328,8 @@ class CassieController:
         Jdv[:3] = acc.linear
         Jdv[3] = lat @ acc.angular
         Jdv[4] = acc.angular[2]
-        J[5, self.dyn.v_index(leg, "shin")] = 1.0
-        J[6, self.dyn.v_index(leg, "heel_spring")] = 1.0
+        J[5, self.spring_v[leg][0]] = 1.0
+        J[6, self.spring_v[leg][1]] = 1.0
         J[7:] = self.dyn.closure
         return J, Jdv
 
@@ -357,7 +376,7 @@ class CassieController:
             u_ref=u_ff,
             lam_ref=lam_ref,
         )
-        qp = build_id_clf_qp(inp, self.clf, self.cfg.weights)
+        qp = build_id_clf_qp(inp, self.clf, self.cfg.weights, P_eps=self._P_eps)
         res = solve(qp.problem, self.cfg.solver)
         if res.found:
             qdd, u, lam = split_solution(qp, res.x)

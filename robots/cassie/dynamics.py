@@ -24,14 +24,25 @@ from robots.cassie.model import MJCF_PATH, joint_name
 __all__ = ["CassieDynamics", "mujoco_to_pinocchio"]
 
 
+def quaternion_matrix(w: float, x: float, y: float, z: float) -> np.ndarray:
+    """Rotation matrix (3, 3) of a unit quaternion ``(w, x, y, z)``."""
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
 def mujoco_to_pinocchio(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """MuJoCo ``(qpos (23,), qvel (22,))`` -> Pinocchio ``(q (23,), v (22,))``."""
     q = np.array(qpos, dtype=float)
-    q[3:7] = qpos[[4, 5, 6, 3]]
-    w, x, y, z = qpos[3:7]
-    R = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+    quat = qpos[3:7] / np.linalg.norm(qpos[3:7])
+    q[3:6] = quat[1:]
+    q[6] = quat[0]
     v = np.array(qvel, dtype=float)
-    v[:3] = R.T @ qvel[:3]
+    v[:3] = quaternion_matrix(*quat).T @ qvel[:3]
     return q, v
 
 
@@ -62,6 +73,7 @@ class CassieDynamics:
             self.model = pin.buildModelFromMJCF(str(MJCF_PATH))
         self.data = self.model.createData()
         nv = self.model.nv
+        self._lower = np.tril_indices(nv, -1)
         self.motor_v = np.array(
             [self.v_index(leg, j) for leg in C.LEGS for j in C.MOTOR_JOINTS], dtype=int
         )
@@ -107,7 +119,8 @@ class CassieDynamics:
     def mass_and_bias(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``M (22, 22)`` with armature and ``h = C v + g - passive`` ``(22,)``."""
         M = pin.crba(self.model, self.data, q)
-        M = np.triu(M) + np.triu(M, 1).T
+        low = self._lower
+        M[low] = M.T[low]
         h = pin.nonLinearEffects(self.model, self.data, q, v) - self.passive(q, v)
         return M, h
 

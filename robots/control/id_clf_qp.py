@@ -95,8 +95,13 @@ class IdClfQp:
         return float(self.vdot_row @ x + self.vdot_const)
 
 
-def build_id_clf_qp(inp: IdClfQpInput, clf: ResClf, w: IdClfQpWeights) -> IdClfQp:
-    """Assemble the ID-CLF-QP+ for one tick (see the module docstring)."""
+def build_id_clf_qp(
+    inp: IdClfQpInput, clf: ResClf, w: IdClfQpWeights, P_eps: np.ndarray | None = None
+) -> IdClfQp:
+    """Assemble the ID-CLF-QP+ for one tick (see the module docstring).
+
+    ``P_eps`` may pass ``clf.P_eps`` computed once (it is constant for fixed gains).
+    """
     n = inp.M.shape[0]
     m = inp.B.shape[1]
     h = inp.J_h.shape[0]
@@ -113,7 +118,7 @@ def build_id_clf_qp(inp: IdClfQpInput, clf: ResClf, w: IdClfQpWeights) -> IdClfQ
     P[sq, sq] += 2 * w.output * inp.J_y.T @ inp.J_y
     q[sq] += 2 * w.output * inp.J_y.T @ c
     # Vdot = 2 eta' Pe (F eta + G e_dd), e_dd = J_y qdd + c
-    Pe = clf.P_eps
+    Pe = clf.P_eps if P_eps is None else P_eps
     eta = inp.eta
     Pe_eta = Pe @ eta
     V = float(eta @ Pe_eta)
@@ -122,12 +127,9 @@ def build_id_clf_qp(inp: IdClfQpInput, clf: ResClf, w: IdClfQpWeights) -> IdClfQ
     vdot_const = float(2.0 * Pe_eta[:p] @ eta[p:] + 2.0 * Pe_eta[p:] @ c)
     q += w.vdot * vdot_row
     # regularization
-    P[sq, sq] += 2 * w.qdd * np.eye(n)
-    q[sq] -= 2 * w.qdd * inp.qdd_ref
-    P[su, su] += 2 * w.u * np.eye(m)
-    q[su] -= 2 * w.u * inp.u_ref
-    P[sl, sl] += 2 * w.lam * np.eye(h)
-    q[sl] -= 2 * w.lam * inp.lam_ref
+    diag = np.concatenate([np.full(n, w.qdd), np.full(m, w.u), np.full(h, w.lam)])
+    P[np.diag_indices(nx)] += 2 * diag
+    q -= 2 * diag * np.concatenate([inp.qdd_ref, inp.u_ref, inp.lam_ref])
     # dynamics: M qdd - B u - J_h' lambda = -H
     A = np.hstack([inp.M, -inp.B, -inp.J_h.T])
     b = -inp.H
@@ -137,9 +139,7 @@ def build_id_clf_qp(inp: IdClfQpInput, clf: ResClf, w: IdClfQpWeights) -> IdClfQ
     ub = np.full(nx, np.inf)
     lb[su] = inp.u_min
     ub[su] = inp.u_max
-    problem = qpsolvers.Problem(
-        P=0.5 * (P + P.T), q=q, G=G, h=np.zeros(G.shape[0]), A=A, b=b, lb=lb, ub=ub
-    )
+    problem = qpsolvers.Problem(P=P, q=q, G=G, h=np.zeros(G.shape[0]), A=A, b=b, lb=lb, ub=ub)
     return IdClfQp(problem, n, m, h, V, vdot_row, vdot_const)
 
 
