@@ -96,7 +96,9 @@ def output_functions() -> dict[str, ca.Function]:
     return {
         "y": ca.Function("cassie_outputs", [z], [y]),
         "J": ca.Function("cassie_output_jacobian", [z], [J]),
-        "all": ca.Function("cassie_output_all", [z, zd], [y, J, jd]),
+        "all": ca.Function(
+            "cassie_output_all", [z, zd], [ca.densify(y), ca.densify(J), ca.densify(jd)]
+        ),
     }
 
 
