@@ -727,6 +727,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from gains_gym.video import configure_rendering
+
+    configure_rendering()  # before anything imports MuJoCo
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     extra: list[str] = []

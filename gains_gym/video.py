@@ -2,8 +2,8 @@
 MP4 (small, browser-playable) with the gain vector and key metrics drawn over it.
 
 Rendering uses the environment's ``render_mode="rgb_array_list"`` (MuJoCo's offscreen
-renderer): set ``MUJOCO_GL=egl`` (the default chosen here when nothing is set), or
-``osmesa`` where EGL is missing. Encoding uses imageio with the ffmpeg binary that
+renderer) with ``MUJOCO_GL=egl``, or ``osmesa`` where EGL is missing (see
+:func:`configure_rendering`). Encoding uses imageio with the ffmpeg binary that
 ``imageio-ffmpeg`` ships. Text is drawn with Pillow in matplotlib's DejaVu Sans font.
 
 Problems without a robot (``check-12``, ``check-6``) have no frames, hence no video; the
@@ -37,12 +37,26 @@ KEY_METRICS = ("speed", "steps", "tracking_rms", "torque_tv", "cost_of_transport
 _FONT_CACHE: dict[int, Any] = {}
 
 
-def configure_rendering() -> str:
-    """Choose MuJoCo's offscreen backend: ``MUJOCO_GL`` if set, else EGL; returns it.
+def configure_rendering() -> str | None:
+    """Choose MuJoCo's offscreen OpenGL backend and return it: ``MUJOCO_GL`` when set,
+    else EGL when ``libEGL`` is installed, else OSMesa when ``libOSMesa`` is, else ``None``.
 
-    Must run before MuJoCo creates its first renderer.
+    MuJoCo reads ``MUJOCO_GL`` when it is first imported, so this must run before that
+    (``gains-gym`` and this module call it on start); a program that imports MuJoCo itself
+    should set ``MUJOCO_GL=egl`` in its environment.
     """
-    return os.environ.setdefault("MUJOCO_GL", "egl")
+    if os.environ.get("MUJOCO_GL"):
+        return os.environ["MUJOCO_GL"]
+    import ctypes.util
+
+    for backend, library in (("egl", "EGL"), ("osmesa", "OSMesa")):
+        if ctypes.util.find_library(library):
+            os.environ["MUJOCO_GL"] = backend
+            return backend
+    return None
+
+
+configure_rendering()
 
 
 def episode_frames(env: Any) -> list[np.ndarray]:
@@ -56,12 +70,20 @@ def episode_frames(env: Any) -> list[np.ndarray]:
     Returns:
         The frames; an empty list when the environment renders none.
     """
-    configure_rendering()
+    import mujoco
+
     base = env.unwrapped
     previous = base.render_mode
     base.render_mode = "rgb_array_list"
     try:
         frames = base.render()
+    except mujoco.FatalError as exc:
+        raise MissingDependency(
+            f"MuJoCo cannot render offscreen ({exc}). Set MUJOCO_GL=egl (or osmesa) in the "
+            f"environment before Python starts; EGL needs libegl1 and libgl1-mesa-dri "
+            f"(Debian), OSMesa needs libosmesa6. MUJOCO_GL is now "
+            f"{os.environ.get('MUJOCO_GL', 'unset')!r}."
+        ) from exc
     finally:
         base.render_mode = previous
     return [np.asarray(f, dtype=np.uint8) for f in (frames or [])]
