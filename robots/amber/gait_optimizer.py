@@ -64,6 +64,7 @@ class GaitOptions:
         clearance: swing-foot height at mid-step [m] (a ``(4 s (1 - s))^2`` profile).
         strike_velocity: allowed swing-foot vertical velocity at the strike ``(min, max)``
             [m/s] (negative: moving down).
+        strike_forward_velocity: allowed swing-foot horizontal velocity at the strike [m/s].
         max_multiplier: bound on the zero-dynamics Poincaré multiplier (< 1: stable).
         torso_pitch: bound on the torso angle from vertical [rad].
         knee_range: knee range used by the gait [rad] (inside the joint limits).
@@ -81,7 +82,8 @@ class GaitOptions:
     min_normal_force: float = 40.0
     clearance: float = 0.04
     strike_velocity: tuple[float, float] = (-0.6, -0.05)
-    max_multiplier: float = 0.6
+    strike_forward_velocity: tuple[float, float] = (-0.5, 0.5)
+    max_multiplier: float = 0.85
     torso_pitch: float = 0.3
     knee_range: tuple[float, float] = (0.05, 1.3)
     hip_limit: float = 1.2
@@ -90,7 +92,14 @@ class GaitOptions:
     def __post_init__(self) -> None:
         if self.degree < 3 or self.nodes < 8:
             raise InvalidConfiguration("Gait needs degree >= 3 and nodes >= 8.")
-        for name in ("step_time", "speed", "hip_travel", "strike_velocity", "knee_range"):
+        for name in (
+            "step_time",
+            "speed",
+            "hip_travel",
+            "strike_velocity",
+            "strike_forward_velocity",
+            "knee_range",
+        ):
             lo, hi = getattr(self, name)
             if not lo < hi:
                 raise InvalidConfiguration(f"GaitOptions.{name} must be (low, high), got {lo, hi}.")
@@ -278,6 +287,8 @@ def optimize_gait(
     opti.subject_to(
         opti.bounded(options.strike_velocity[0], foot_v_end[1], options.strike_velocity[1])
     )
+    lo, hi = options.strike_forward_velocity
+    opti.subject_to(opti.bounded(lo, foot_v_end[0], hi))
     opti.subject_to(impulse[1] >= 0)
     opti.subject_to(impulse[0] <= mu * impulse[1])
     opti.subject_to(-impulse[0] <= mu * impulse[1])

@@ -92,6 +92,17 @@ def build_mjcf(params: AmberParameters = DEFAULT_PARAMETERS) -> str:
         rgb2="0.7 0.72 0.75",
     )
     ET.SubElement(asset, "material", name="grid", texture="grid", texrepeat="8 8")
+    ET.SubElement(
+        asset,
+        "texture",
+        name="sky",
+        type="skybox",
+        builtin="gradient",
+        width="64",
+        height="64",
+        rgb1="0.55 0.7 0.85",
+        rgb2="0.95 0.95 0.97",
+    )
 
     world = ET.SubElement(root, "worldbody")
     ET.SubElement(world, "light", pos="0 -2 3", dir="0 0.6 -1", directional="true")
@@ -108,7 +119,7 @@ def build_mjcf(params: AmberParameters = DEFAULT_PARAMETERS) -> str:
     )
     torso = ET.SubElement(world, "body", name="torso", pos="0 0 0")
     ET.SubElement(
-        torso, "camera", name="side", mode="trackcom", pos="0 -3 0.1", xyaxes="1 0 0 0 0 1"
+        torso, "camera", name="side", mode="trackcom", pos="0 -2.3 0.0", xyaxes="1 0 0 0 0 1"
     )
     ET.SubElement(torso, "joint", name="x", type="slide", axis="1 0 0")
     ET.SubElement(torso, "joint", name="z", type="slide", axis="0 0 1")

@@ -11,12 +11,13 @@
   <asset>
     <texture name="grid" type="2d" builtin="checker" width="256" height="256" rgb1="0.82 0.84 0.86" rgb2="0.7 0.72 0.75" />
     <material name="grid" texture="grid" texrepeat="8 8" />
+    <texture name="sky" type="skybox" builtin="gradient" width="64" height="64" rgb1="0.55 0.7 0.85" rgb2="0.95 0.95 0.97" />
   </asset>
   <worldbody>
     <light pos="0 -2 3" dir="0 0.6 -1" directional="true" />
     <geom name="floor" type="plane" size="0 0 0.05" material="grid" contype="1" conaffinity="1" friction="0.6 0.005 0.0001" />
     <body name="torso" pos="0 0 0">
-      <camera name="side" mode="trackcom" pos="0 -3 0.1" xyaxes="1 0 0 0 0 1" />
+      <camera name="side" mode="trackcom" pos="0 -2.3 0.0" xyaxes="1 0 0 0 0 1" />
       <joint name="x" type="slide" axis="1 0 0" />
       <joint name="z" type="slide" axis="0 0 1" />
       <joint name="pitch" type="hinge" axis="0 1 0" />

@@ -1,0 +1,240 @@
+"""``gains_gym/AmberGains-v0``: one episode of AMBER-3M walking under six CLF-QP+ gains.
+
+One step = one episode: the gains (the paper's a1..a6, bounds of ``amber_space()``) set
+``Q(a)``, ``epsilon`` and ``w_Vdot`` of the CLF-QP+; AMBER walks on flat ground in MuJoCo
+for ``duration`` seconds from ``initial_state`` (default: just after a foot strike on
+the optimized gait's periodic orbit), through realistic sensing and actuation
+(:class:`robots.amber.hardware.HardwareModel`). The observation is the vector of named
+metrics :attr:`AmberGainsEnv.metric_names`; the reward is :data:`DEFAULT_REWARD`, a sum of
+named terms; ``info`` holds every metric, the reward terms, the gains and (on request)
+the trajectory.
+
+Metrics (units), beyond :func:`gains_gym.metrics.walking_metrics`:
+    ``torque_chatter``: RMS over time of the torques' second difference, summed over the
+    joints [N m] (white-noise-like chatter scores high, smooth walking low);
+    ``speed_error``: ``|speed - gait speed|`` [m/s]; ``walked_fraction``: share of the
+    episode walked before a fall [-].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import fields, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gains_gym.envs.base import GainsEnv
+from gains_gym.errors import InvalidConfiguration, UnknownName
+from gains_gym.metrics import ScoreTerms, walking_metrics
+from gains_gym.spaces import amber_space
+from robots.trajectory import Trajectory
+
+__all__ = [
+    "AmberGainsEnv",
+    "DEFAULT_REWARD",
+    "DEFAULT_UTILITY_WEIGHTS",
+    "PAPER_GAINS",
+    "amber_metrics",
+]
+
+#: The paper's learned best gains for AMBER (inside the paper's box).
+PAPER_GAINS = np.array([750.0, 100.0, 300.0, 100.0, 0.125, 2.0])
+
+#: Default reward: named terms over the metrics; higher is better, about 0.5 for a good
+#: walk, below -4 for a fall.
+DEFAULT_REWARD = ScoreTerms(
+    {
+        "tracking_rms": -20.0,  # 0.05 rad RMS error costs 1
+        "torque_chatter": -0.05,  # 20 N m of second-difference RMS costs 1
+        "saturation_fraction": -2.0,  # at a torque limit half of the time costs 1
+        "speed_error": -1.0,  # [m/s]
+        "fell": -5.0,
+        "qp_failures": -0.001,  # per failed tick
+    },
+    offset=1.0,
+)
+
+#: Hidden utility of the default synthetic operator (for ``MetricUtility``): a person who
+#: wants AMBER to walk without falling, to track its gait well and not to chatter, as in
+#: the paper's AMBER experiment. A full walk earns 0.5 (``walked_fraction``), so the paper's
+#: learned gains score about -0.3 ("very good" under the synthetic operator's default
+#: thresholds -1.2, -0.6), the stiffest corner of the box about -1.4 and falls below -2.
+DEFAULT_UTILITY_WEIGHTS: dict[str, float] = {
+    "fell": -2.0,
+    "walked_fraction": 0.5,
+    "tracking_rms": -30.0,
+    "torque_chatter": -0.1,
+    "saturation_fraction": -1.0,
+}
+
+
+def amber_metrics(traj: Trajectory, *, duration: float, gait_speed: float) -> dict[str, float]:
+    """Named metrics of one AMBER episode (see the module docstring)."""
+    out = walking_metrics(traj)
+    n = len(traj.t)
+    if n > 2:
+        d2 = np.diff(traj.u, n=2, axis=0)
+        out["torque_chatter"] = float(np.sqrt(np.mean(np.sum(d2**2, axis=1))))
+    else:
+        out["torque_chatter"] = 0.0
+    out["speed_error"] = abs(out["speed"] - gait_speed)
+    out["walked_fraction"] = min(out["walked_time"] / duration, 1.0) if duration > 0 else 0.0
+    if traj.fell or traj.diverged:
+        out["walked_fraction"] = min(out["walked_fraction"], 0.999)
+    for k, v in out.items():
+        if not np.isfinite(v):
+            out[k] = 1e6
+    return out
+
+
+def _dataclass_option(value: Any, cls, name: str, presets: Mapping[str, Any] | None = None):
+    if value is None:
+        return cls()
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, str) and presets is not None:
+        if value not in presets:
+            raise UnknownName(name, value, presets)
+        return presets[value]
+    if isinstance(value, Mapping):
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(value) - known)
+        if unknown:
+            raise UnknownName(f"{name} option", unknown[0], known)
+        return replace(cls(), **dict(value))
+    raise InvalidConfiguration(
+        f"{name} must be a {cls.__name__}, a mapping of its fields or None; got {value!r}."
+    )
+
+
+class AmberGainsEnv(GainsEnv):
+    """AMBER-3M under the CLF-QP+ with the paper's six gains; one step = one episode.
+
+    Args:
+        duration: episode length [s] (default 10).
+        initial_state: a :class:`robots.amber.simulate.InitialState`, or a mapping of its
+            fields (``{"velocity_scale": 0.95}``), or None for the default.
+        hardware: a :class:`robots.amber.hardware.HardwareModel`, a mapping of its fields,
+            ``"realistic"`` (the default) or ``"ideal"`` (exact sensing, no delay, no
+            plant mismatch).
+        torque_limit: actuator bound [N m].
+        solver: ``qpsolvers`` solver of the CLF-QP+ (default PIQP).
+        gait: path of a gait JSON file (default: the package's optimized gait).
+        score: the reward (default :data:`DEFAULT_REWARD`).
+        render_mode: ``None``, ``"rgb_array"`` or ``"rgb_array_list"``.
+        return_trajectory: put the trajectory in ``info["trajectory"]``.
+        timings_in_info: keep the wall-clock split in ``info["timings"]`` (off by default
+            so that ``info`` is deterministic, as Gymnasium's checker requires;
+            ``env.last_trajectory.timings`` always has it).
+    """
+
+    metric_names = (
+        "rms_stance_knee",
+        "rms_stance_hip",
+        "rms_swing_hip",
+        "rms_swing_knee",
+        "tracking_rms",
+        "mean_V",
+        "torque_tv",
+        "torque_chatter",
+        "peak_torque",
+        "saturation_fraction",
+        "steps",
+        "speed",
+        "speed_error",
+        "cost_of_transport",
+        "step_time_std",
+        "impact_velocity",
+        "walked_time",
+        "walked_fraction",
+        "fell",
+        "diverged",
+        "qp_failures",
+    )
+    default_utility_weights = DEFAULT_UTILITY_WEIGHTS
+
+    def __init__(
+        self,
+        *,
+        duration: float = 10.0,
+        initial_state: Any = None,
+        hardware: Any = "realistic",
+        torque_limit: float = 22.0,
+        solver: str = "piqp",
+        gait: str | Path | None = None,
+        score: ScoreTerms | None = None,
+        render_mode: str | None = None,
+        return_trajectory: bool = False,
+        timings_in_info: bool = False,
+    ):
+        import qpsolvers
+
+        from robots.amber.dynamics import AmberDynamics
+        from robots.amber.gait import load_gait
+        from robots.amber.hardware import IDEAL, HardwareModel
+        from robots.amber.simulate import InitialState, SimulationConfig
+
+        super().__init__(
+            amber_space(),
+            score or DEFAULT_REWARD,
+            render_mode=render_mode,
+            return_trajectory=return_trajectory,
+        )
+        if solver not in qpsolvers.available_solvers:
+            raise UnknownName("QP solver", solver, qpsolvers.available_solvers)
+        hw = _dataclass_option(
+            hardware, HardwareModel, "hardware", {"realistic": HardwareModel(), "ideal": IDEAL}
+        )
+        self.config = SimulationConfig(
+            duration=float(duration), torque_limit=float(torque_limit), hardware=hw, solver=solver
+        )
+        self.initial_state = _dataclass_option(initial_state, InitialState, "initial_state")
+        self.gait = load_gait(gait) if gait is not None else load_gait()
+        self.timings_in_info = bool(timings_in_info)
+        self._dynamics = AmberDynamics()
+
+    @property
+    def duration(self) -> float:
+        return self.config.duration
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        if not self.timings_in_info:
+            info.pop("timings", None)
+            if "trajectory" in info:
+                info["trajectory"].pop("timings", None)
+        return obs, reward, terminated, truncated, info
+
+    def _simulate(self, gains: np.ndarray) -> Trajectory:
+        from robots.amber.simulate import simulate
+
+        seed = int(self.np_random.integers(0, 2**31 - 1))
+        return simulate(
+            gains,
+            self.config,
+            gait=self.gait,
+            init=self.initial_state,
+            seed=seed,
+            dynamics=self._dynamics,
+        )
+
+    def _metrics(self, traj: Trajectory) -> dict[str, float]:
+        return amber_metrics(traj, duration=self.duration, gait_speed=self.gait.speed)
+
+    def _render_frames(self, traj: Trajectory) -> list[np.ndarray]:
+        import mujoco
+
+        from robots.amber.model import load_mujoco
+
+        m, d = load_mujoco()
+        frames = []
+        every = max(1, int(round(1.0 / (self.metadata["render_fps"] * m.opt.timestep))))
+        with mujoco.Renderer(m, 480, 640) as renderer:
+            for k in range(0, len(traj.t), every):
+                d.qpos[:] = traj.q[k]
+                mujoco.mj_forward(m, d)
+                renderer.update_scene(d, camera="side")
+                frames.append(renderer.render().copy())
+        return frames

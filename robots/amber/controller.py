@@ -1,0 +1,109 @@
+"""AMBER's CLF-QP+ controller with the paper's gain parameterization.
+
+Gains ``a = [a1, ..., a6]`` (:func:`gains_gym.spaces.amber_space`) give
+``Q = diag(Q1, Q2)``, ``Q1 = diag(a1, a2, a2, a1)``, ``Q2 = diag(a3, a4, a4, a3)`` in the
+output order (stance knee, stance hip, swing hip, swing knee), ``epsilon = a5`` and
+``w_Vdot = a6``. The QP is :class:`robots.control.clf_qp.ClfQpPlus`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from gains_gym.errors import InvalidGains
+from robots.amber.coordinates import actuated_indices
+from robots.amber.dynamics import AmberDynamics
+from robots.amber.gait import Gait
+from robots.amber.outputs import AmberOutputs, OutputState
+from robots.control.clf import ResClf
+from robots.control.clf_qp import ClfQpPlus
+from robots.control.qp import DEFAULT_SOLVER
+
+__all__ = ["AmberController", "ControlStep", "q_diagonal"]
+
+
+def q_diagonal(gains: np.ndarray) -> np.ndarray:
+    """``diag(Q)`` (8,) from the six AMBER gains."""
+    a1, a2, a3, a4 = (float(g) for g in gains[:4])
+    return np.array([a1, a2, a2, a1, a3, a4, a4, a3])
+
+
+@dataclass
+class ControlStep:
+    """What one control tick produced.
+
+    Attributes:
+        u: torques in MuJoCo actuator order (left hip, left knee, right hip, right knee)
+            [N m] (4,).
+        outputs: the output state (y, dy, tau, Lie derivatives).
+        V, Vdot: CLF value and the planned ``Vdot``.
+        found: whether the QP solved (False: last torque, clipped).
+        dynamics_time, qp_time: seconds in the dynamics/outputs and in the QP (build + solve).
+    """
+
+    u: np.ndarray
+    outputs: OutputState
+    V: float
+    Vdot: float
+    found: bool
+    dynamics_time: float
+    qp_time: float
+
+
+class AmberController:
+    """CLF-QP+ on the four joint outputs of AMBER-3M.
+
+    Args:
+        gait: the HZD gait to track.
+        gains: the six gains (physical values, validated by the caller's GainSpace).
+        torque_limit: symmetric torque bound [N m].
+        dynamics: Pinocchio model (a new one when None).
+        solver: ``qpsolvers`` solver.
+    """
+
+    def __init__(
+        self,
+        gait: Gait,
+        gains: np.ndarray,
+        *,
+        torque_limit: float = 22.0,
+        dynamics: AmberDynamics | None = None,
+        solver: str = DEFAULT_SOLVER,
+    ):
+        gains = np.asarray(gains, dtype=float)
+        if gains.shape != (6,) or not np.all(np.isfinite(gains)):
+            raise InvalidGains(f"AMBER needs 6 finite gains, got {gains!r}.")
+        self.gains = gains
+        self.dynamics = dynamics or AmberDynamics()
+        self.outputs = AmberOutputs(gait, self.dynamics)
+        self.clf = ResClf.from_gains(q_diagonal(gains), float(gains[4]))
+        lim = np.full(4, float(torque_limit))
+        self.qp = ClfQpPlus(self.clf, float(gains[5]), -lim, lim, solver)
+        self._act = (actuated_indices(0) - 3, actuated_indices(1) - 3)
+        self._last = np.zeros(4)  # last torque in output order
+        self._eta = np.zeros(8)
+
+    def reset(self) -> None:
+        self._last[:] = 0.0
+
+    def step(self, q: np.ndarray, v: np.ndarray, stance: int) -> ControlStep:
+        """One tick: outputs from ``(q, v)`` (measured qpos/qvel, (7,)) and the QP torque."""
+        t0 = time.perf_counter()
+        out = self.outputs.evaluate(q, v, stance)
+        eta = self._eta
+        eta[:4] = out.y
+        eta[4:] = out.dy
+        t1 = time.perf_counter()
+        sol = self.qp.solve(eta, out.lf2y, out.lglfy, fallback=self._last)
+        t2 = time.perf_counter()
+        self._last[:] = sol.u
+        u = np.empty(4)
+        u[self._act[stance]] = sol.u
+        return ControlStep(u, out, sol.V, sol.Vdot, sol.found, t1 - t0, t2 - t1)
+
+    def swap_stance(self) -> None:
+        """After a strike the legs swap roles: the last torque is relabeled to match."""
+        self._last[:] = self._last[::-1]

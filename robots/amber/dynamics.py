@@ -1,0 +1,128 @@
+"""Controller dynamics of AMBER-3M from Pinocchio, with the stance foot as a holonomic constraint.
+
+The model is built from the same MJCF file as the simulation (armature included). For
+the floating planar coordinates ``q = qpos`` (7), ``v = qvel`` (7):
+
+    D(q) qdd + H(q, v) = B u + J(q)' lambda,      J(q) qdd + Jdot(q, v) v = 0,
+
+with ``J`` the stance foot's ``(x, z)`` Jacobian (2, 7) and ``B`` (7, 4) selecting the
+actuated joints. Eliminating ``lambda`` gives ``qdd = a(x) + N(q) B u`` with
+``N = D^-1 - D^-1 J' (J D^-1 J')^-1 J D^-1`` and ``a = -N H - D^-1 J' (J D^-1 J')^-1 Jdot v``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from robots.amber.model import FOOT_SITES, MJCF_PATH
+
+__all__ = ["AmberDynamics", "ConstrainedDynamics"]
+
+
+@dataclass
+class ConstrainedDynamics:
+    """Terms of the stance-constrained dynamics at one state (arrays are reused per call).
+
+    Attributes:
+        H: bias forces (7,). J: stance foot Jacobian (2, 7). Jdv: ``Jdot v`` of the
+        stance foot (2,). Dinv: ``D^-1`` (7, 7). N: constrained inverse inertia (7, 7).
+        drift: ``qdd`` at ``u = 0`` (7,). foot: stance foot position ``(x, z)`` [m] (2,).
+    """
+
+    H: np.ndarray
+    J: np.ndarray
+    Jdv: np.ndarray
+    Dinv: np.ndarray
+    N: np.ndarray
+    drift: np.ndarray
+    foot: np.ndarray
+
+    def qdd(self, tau: np.ndarray) -> np.ndarray:
+        """Constrained acceleration for generalized joint forces ``tau`` (7,)."""
+        return self.drift + self.N @ tau
+
+    def force(self, tau: np.ndarray) -> np.ndarray:
+        """Stance foot force ``lambda`` (2,) [N] for generalized forces ``tau`` (7,).
+
+        From ``J qdd + Jdot v = 0``: ``lambda = (J D^-1 J')^-1 (-Jdot v - J D^-1 (tau - H))``.
+        """
+        JDJ = self.J @ self.Dinv @ self.J.T
+        return np.linalg.solve(JDJ, -self.Jdv - self.J @ self.Dinv @ (tau - self.H))
+
+
+class AmberDynamics:
+    """Pinocchio model of AMBER-3M and its stance-constrained dynamics.
+
+    Args:
+        mjcf_path: the MJCF file (default: the package model).
+    """
+
+    def __init__(self, mjcf_path: str | Path = MJCF_PATH):
+        self.model = pin.buildModelFromMJCF(str(mjcf_path))
+        self.data = self.model.createData()
+        self.foot_frames = tuple(self.model.getFrameId(name) for name in FOOT_SITES)
+        nv = self.model.nv
+        self._zero = np.zeros(nv)
+        self._frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self._lower = np.tril_indices(nv, -1)
+        self.terms = ConstrainedDynamics(
+            H=np.zeros(nv),
+            J=np.zeros((2, nv)),
+            Jdv=np.zeros(2),
+            Dinv=np.zeros((nv, nv)),
+            N=np.zeros((nv, nv)),
+            drift=np.zeros(nv),
+            foot=np.zeros(2),
+        )
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """``D(q)`` (7, 7), symmetric, armature included."""
+        M = pin.crba(self.model, self.data, q).copy()
+        M[self._lower] = M.T[self._lower]
+        return M
+
+    def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``H(q, v)`` (7,): Coriolis, centrifugal and gravity forces."""
+        return pin.nonLinearEffects(self.model, self.data, q, v).copy()
+
+    def foot_position(self, q: np.ndarray, leg: int) -> np.ndarray:
+        """World position ``(x, z)`` of foot ``leg``'s sphere centre [m] (2,)."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.foot_frames[leg]].translation[[0, 2]].copy()
+
+    def compute(self, q: np.ndarray, v: np.ndarray, stance: int) -> ConstrainedDynamics:
+        """Evaluate the constrained dynamics at ``(q, v)`` with foot ``stance`` on the ground.
+
+        The returned object is reused by the next call.
+        """
+        m, d, t = self.model, self.data, self.terms
+        fid = self.foot_frames[stance]
+        pin.forwardKinematics(m, d, q, v, self._zero)
+        pin.computeJointJacobians(m, d)
+        pin.updateFramePlacement(m, d, fid)
+        J6 = pin.getFrameJacobian(m, d, fid, self._frame)
+        acc = pin.getFrameClassicalAcceleration(m, d, fid, self._frame).linear
+        J = t.J
+        J[0] = J6[0]
+        J[1] = J6[2]
+        t.Jdv[0] = acc[0]
+        t.Jdv[1] = acc[2]
+        pos = d.oMf[fid].translation
+        t.foot[0] = pos[0]
+        t.foot[1] = pos[2]
+        Dinv = t.Dinv
+        Dinv[:] = pin.computeMinverse(m, d, q)
+        Dinv[self._lower] = Dinv.T[self._lower]
+        t.H[:] = pin.nonLinearEffects(m, d, q, v)
+        DJt = Dinv @ J.T  # (7, 2)
+        (a, b), (c, e) = (J @ DJt).tolist()
+        det = a * e - b * c
+        K = DJt @ np.array([[e, -b], [-c, a]]) / det  # D^-1 J' (J D^-1 J')^-1, (7, 2)
+        np.subtract(Dinv, K @ DJt.T, out=t.N)
+        np.add(t.N @ t.H, K @ t.Jdv, out=t.drift)
+        np.negative(t.drift, out=t.drift)
+        return t

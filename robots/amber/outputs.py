@@ -1,0 +1,120 @@
+"""AMBER's outputs ``y = y_a - y_d(tau, alpha)`` and their Lie derivatives.
+
+``y_a`` are the four actuated joints ``[stance knee, stance hip, swing hip, swing knee]``,
+``y_d`` the gait's Bézier curves at the phase ``tau = (x_hip - x_foot - p_min) / (p_max -
+p_min)`` (clamped to ``[0, 1]``). With the stance-constrained dynamics
+``qdd = a(x) + N B u`` (:mod:`robots.amber.dynamics`),
+
+    ydd = L_f^2 y + L_g L_f y u,
+    L_f^2 y = J_y a - y_d' Jdot_tau v - y_d'' taudot^2,   L_g L_f y = J_y N B,
+
+with ``J_y = S - y_d' J_tau`` (4, 7), ``S`` the joint selection and ``J_tau`` the phase
+Jacobian (7,).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import comb
+
+from robots.amber.coordinates import actuated_indices
+from robots.amber.dynamics import AmberDynamics
+from robots.amber.gait import Gait
+from robots.amber.model import QPOS_X
+
+__all__ = ["AmberOutputs", "OutputState", "BezierPolynomial"]
+
+
+class BezierPolynomial:
+    """Fast evaluation of a Bézier curve (p, M+1) and its first two derivatives.
+
+    The curve is converted once to the monomial basis; each call costs three small
+    matrix-vector products. Agrees with :func:`robots.control.bezier.bezier`.
+    """
+
+    def __init__(self, alpha: np.ndarray):
+        alpha = np.asarray(alpha, dtype=float)
+        m = alpha.shape[1] - 1
+        # Bernstein b_k(s) = C(m,k) s^k (1-s)^(m-k) = sum_j C(m,k) C(m-k,j-k) (-1)^(j-k) s^j
+        T = np.zeros((m + 1, m + 1))
+        for k in range(m + 1):
+            for j in range(k, m + 1):
+                T[k, j] = comb(m, k) * comb(m - k, j - k) * (-1) ** (j - k)
+        self.c0 = alpha @ T  # (p, m+1) monomial coefficients
+        j = np.arange(m + 1)
+        self.c1 = self.c0[:, 1:] * j[1:]
+        self.c2 = self.c1[:, 1:] * j[1:-1]
+        self.m = m
+        self._pow = np.ones(m + 1)
+
+    def __call__(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        pw = self._pow
+        for i in range(1, self.m + 1):
+            pw[i] = pw[i - 1] * s
+        return self.c0 @ pw, self.c1 @ pw[:-1], self.c2 @ pw[:-2]
+
+
+@dataclass
+class OutputState:
+    """Outputs and Lie derivatives at one state.
+
+    Attributes:
+        tau: phase (unclamped); tau_dot: its rate [1/s].
+        y, dy: output error and rate (4,) [rad, rad/s].
+        lf2y: (4,); lglfy: (4, 4) (columns: the outputs' joints).
+        y_d: desired outputs (4,) [rad].
+    """
+
+    tau: float
+    tau_dot: float
+    y: np.ndarray
+    dy: np.ndarray
+    lf2y: np.ndarray
+    lglfy: np.ndarray
+    y_d: np.ndarray
+
+
+class AmberOutputs:
+    """Evaluates :class:`OutputState` from ``(qpos, qvel)`` and the stance leg.
+
+    Args:
+        gait: the HZD gait (``alpha``, ``p_min``, ``p_max``).
+        dynamics: the Pinocchio model (shared with whoever else needs it).
+    """
+
+    def __init__(self, gait: Gait, dynamics: AmberDynamics):
+        self.gait = gait
+        self.dynamics = dynamics
+        self.curve = BezierPolynomial(gait.alpha)
+        self.dp = gait.p_max - gait.p_min
+        self._idx = (actuated_indices(0), actuated_indices(1))
+        self._e_x = np.zeros(7)
+        self._e_x[QPOS_X] = 1.0
+        self._zero4 = np.zeros(4)
+
+    def evaluate(self, q: np.ndarray, v: np.ndarray, stance: int) -> OutputState:
+        t = self.dynamics.compute(q, v, stance)
+        return self.from_terms(q, v, stance, t)
+
+    def from_terms(self, q, v, stance, t) -> OutputState:
+        """Outputs from already computed :class:`ConstrainedDynamics` terms ``t``."""
+        idx = self._idx[stance]
+        g = self.gait
+        j_tau = (self._e_x - t.J[0]) / self.dp
+        tau = (q[QPOS_X] - t.foot[0] - g.p_min) / self.dp
+        tau_dot = float(j_tau @ v)
+        jdv_tau = -t.Jdv[0] / self.dp
+        if 0.0 <= tau <= 1.0:
+            yd, dyd, ddyd = self.curve(tau)
+        else:
+            yd, _, _ = self.curve(min(max(tau, 0.0), 1.0))
+            dyd = ddyd = self._zero4
+        y = q[idx] - yd
+        dy = v[idx] - dyd * tau_dot
+        # J_y = S - y_d' J_tau applied without forming it.
+        Nb = t.N[:, idx]  # (7, 4)
+        lf2y = t.drift[idx] - dyd * (j_tau @ t.drift + jdv_tau) - ddyd * tau_dot**2
+        lglfy = Nb[idx] - np.outer(dyd, j_tau @ Nb)
+        return OutputState(tau, tau_dot, y, dy, lf2y, lglfy, yd)

@@ -1,0 +1,291 @@
+"""Walk AMBER-3M in MuJoCo under the CLF-QP+ and record a :class:`Trajectory`.
+
+One control tick per simulation step (2 kHz against MuJoCo's 0.5 ms step). Each tick:
+the sensors read the true state (:mod:`robots.amber.hardware`), the controller computes a
+torque from the measurement, the torque reaches the motors after ``delay_ticks`` ticks,
+MuJoCo steps. The stance leg switches when the swing foot touches the floor late in the
+step (phase ``>= strike_phase``). The episode stops early on a fall (hip below
+``fall_height``, torso pitch beyond ``max_pitch``, or a body other than a foot touching
+the floor) or on divergence (non-finite state); both are recorded, never raised.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from gains_gym.errors import InvalidConfiguration
+from robots.amber.constants import DEFAULT_PARAMETERS
+from robots.amber.controller import AmberController
+from robots.amber.coordinates import actuated_indices
+from robots.amber.dynamics import AmberDynamics
+from robots.amber.gait import OUTPUT_NAMES, Gait, load_gait
+from robots.amber.hardware import HardwareModel, Sensors, apply_plant
+from robots.amber.model import (
+    FOOT_GEOMS,
+    FOOT_SITES,
+    QPOS_PITCH,
+    QPOS_X,
+    QPOS_Z,
+    load_mujoco,
+    set_torque_limit,
+)
+from robots.control.qp import DEFAULT_SOLVER
+from robots.trajectory import Trajectory
+
+__all__ = ["SimulationConfig", "InitialState", "simulate", "initial_state"]
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Where an episode starts: a sample of the gait's periodic orbit, perturbed.
+
+    Attributes:
+        index: orbit sample (0: just after a foot strike).
+        velocity_scale: factor on the orbit's velocities (1: on the orbit).
+        position_noise: std of a seeded perturbation of the joint angles [rad].
+        velocity_noise: std of a seeded perturbation of the joint rates [rad/s].
+        qpos, qvel: an explicit MuJoCo state (7,) instead (with ``stance``).
+        stance: the stance leg of an explicit state (0 left, 1 right).
+    """
+
+    index: int = 0
+    velocity_scale: float = 1.0
+    position_noise: float = 0.0
+    velocity_noise: float = 0.0
+    qpos: tuple[float, ...] | None = None
+    qvel: tuple[float, ...] | None = None
+    stance: int = 0
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Episode settings.
+
+    Attributes:
+        duration: simulated time [s].
+        torque_limit: actuator bound [N m] (the plant's ``ctrlrange`` and the QP's bounds).
+        hardware: sensing/actuation/plant deviations.
+        solver: ``qpsolvers`` solver of the CLF-QP+.
+        fall_height: the hip below this height is a fall [m].
+        max_pitch: torso pitch beyond this is a fall [rad].
+        strike_phase: least phase at which a swing-foot contact counts as a strike.
+        min_step_time: least time between two strikes [s] (a debounce: a foot dragging
+            on the floor does not switch the stance leg at every tick).
+    """
+
+    duration: float = 10.0
+    torque_limit: float = DEFAULT_PARAMETERS.torque_limit
+    hardware: HardwareModel = field(default_factory=HardwareModel)
+    solver: str = DEFAULT_SOLVER
+    fall_height: float = 0.55
+    max_pitch: float = 1.0
+    strike_phase: float = 0.5
+    min_step_time: float = 0.15
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise InvalidConfiguration(f"duration must be positive [s], got {self.duration}.")
+        if not self.torque_limit > 0:
+            raise InvalidConfiguration("torque_limit must be positive [N m].")
+
+
+def initial_state(
+    gait: Gait, init: InitialState, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """MuJoCo ``(qpos, qvel, stance)`` of an :class:`InitialState`."""
+    if init.qpos is not None:
+        qpos = np.asarray(init.qpos, dtype=float)
+        qvel = np.zeros(7) if init.qvel is None else np.asarray(init.qvel, dtype=float)
+        if qpos.shape != (7,) or qvel.shape != (7,):
+            raise InvalidConfiguration("An explicit initial qpos/qvel must have shape (7,).")
+        return qpos, qvel, int(init.stance)
+    n = len(gait.samples["s"])
+    if not 0 <= init.index < n - 1:
+        raise InvalidConfiguration(f"Initial orbit sample must be in [0, {n - 2}].")
+    stance = 0
+    q = gait.samples["q"][init.index].copy()
+    qd = gait.samples["qd"][init.index] * init.velocity_scale
+    q[1:] += rng.normal(0.0, init.position_noise, 4) if init.position_noise else 0.0
+    qd = qd + (rng.normal(0.0, init.velocity_noise, 5) if init.velocity_noise else 0.0)
+    from robots.amber.coordinates import pinned_to_mujoco
+
+    qpos, qvel = pinned_to_mujoco(q, qd, stance)
+    return qpos, qvel, stance
+
+
+def _nominal_torque(gait: Gait):
+    """``tau -> u_ff`` (4,) in output order: linear interpolation of the orbit samples."""
+    s = gait.samples["s"]
+    u = gait.samples["u"]
+    n = len(s) - 1
+    if not np.allclose(s, np.linspace(0.0, 1.0, n + 1)):
+        raise InvalidConfiguration("Gait samples must lie on a uniform phase grid.")
+
+    def at(tau: float) -> np.ndarray:
+        x = min(max(tau, 0.0), 1.0) * n
+        i = min(int(x), n - 1)
+        w = x - i
+        return (1.0 - w) * u[i] + w * u[i + 1]
+
+    return at
+
+
+def simulate(
+    gains: np.ndarray,
+    config: SimulationConfig | None = None,
+    *,
+    gait: Gait | None = None,
+    init: InitialState | None = None,
+    seed: int = 0,
+    dynamics: AmberDynamics | None = None,
+) -> Trajectory:
+    """Run one episode with the CLF-QP+ gains ``gains`` (6,); never raises for a bad walk."""
+    config = config or SimulationConfig()
+    gait = gait or load_gait()
+    init = init or InitialState()
+    rng = np.random.default_rng(seed)
+    hw = config.hardware
+
+    m, d = load_mujoco()
+    set_torque_limit(m, config.torque_limit)
+    apply_plant(m, hw)
+    dt = m.opt.timestep
+    n_ticks = int(round(config.duration / dt))
+    ctrl = AmberController(
+        gait, gains, torque_limit=config.torque_limit, dynamics=dynamics, solver=config.solver
+    )
+    sensors = Sensors(hw, dt, rng)
+    qpos0, qvel0, stance = initial_state(gait, init, rng)
+    # Put the stance foot on the floor at x = 0.
+    d.qpos[:] = qpos0
+    d.qvel[:] = qvel0
+    mujoco.mj_forward(m, d)
+    foot_ids = [m.geom(g).id for g in FOOT_GEOMS]
+    site_ids = [m.site(s).id for s in FOOT_SITES]
+    floor_id = m.geom("floor").id
+    u_nominal = _nominal_torque(gait)
+    act = (actuated_indices(0) - 3, actuated_indices(1) - 3)  # output -> actuator order
+
+    rec = {
+        "t": np.zeros(n_ticks),
+        "q": np.zeros((n_ticks, 7)),
+        "v": np.zeros((n_ticks, 7)),
+        "u": np.zeros((n_ticks, 4)),
+        "u_ff": np.zeros((n_ticks, 4)),
+        "y": np.zeros((n_ticks, 4)),
+        "dy": np.zeros((n_ticks, 4)),
+        "V": np.zeros(n_ticks),
+        "Vdot": np.zeros(n_ticks),
+        "qp_ok": np.zeros(n_ticks, dtype=bool),
+        "stance": np.zeros(n_ticks, dtype=np.int64),
+        "tau": np.zeros(n_ticks),
+    }
+    pending = [np.zeros(4) for _ in range(hw.delay_ticks)]
+    impacts: list[float] = []
+    impact_speed: list[float] = []
+    fell = diverged = False
+    reason = ""
+    t_dyn = t_qp = t_sim = 0.0
+    jacp = np.zeros((3, 7))
+    last_strike = -np.inf
+    t_start = time.perf_counter()
+    n = 0
+    for k in range(n_ticks):
+        ts = time.perf_counter()
+        q_meas, v_meas = sensors.measure(d.qpos, d.qvel)
+        t_sim += time.perf_counter() - ts
+        try:
+            step = ctrl.step(q_meas, v_meas, stance)
+        except np.linalg.LinAlgError:
+            diverged, reason = True, "singular dynamics"
+            break
+        t_dyn += step.dynamics_time
+        t_qp += step.qp_time
+        ts = time.perf_counter()
+        tau = step.outputs.tau
+        # Record the state this tick acted on.
+        rec["t"][k] = d.time
+        rec["q"][k] = d.qpos
+        rec["v"][k] = d.qvel
+        rec["y"][k] = step.outputs.y
+        rec["dy"][k] = step.outputs.dy
+        rec["V"][k] = step.V
+        rec["Vdot"][k] = step.Vdot
+        rec["qp_ok"][k] = step.found
+        rec["stance"][k] = stance
+        rec["tau"][k] = tau
+        rec["u_ff"][k, act[stance]] = u_nominal(tau)
+        if pending:
+            pending.append(step.u)
+            applied = pending.pop(0)
+        else:
+            applied = step.u
+        np.clip(applied, -config.torque_limit, config.torque_limit, out=d.ctrl)
+        rec["u"][k] = d.ctrl
+        v_before = d.qvel.copy()
+        mujoco.mj_step(m, d)
+        n = k + 1
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            diverged, reason = True, "non-finite state"
+            t_sim += time.perf_counter() - ts
+            break
+        swing_contact = False
+        for i in range(d.ncon):
+            c = d.contact[i]
+            other = c.geom2 if c.geom1 == floor_id else c.geom1
+            if other == foot_ids[1 - stance]:
+                swing_contact = True
+            elif other != foot_ids[stance]:
+                fell, reason = True, f"{m.geom(other).name} touched the floor"
+        if d.qpos[QPOS_Z] < config.fall_height:
+            fell, reason = True, "hip too low"
+        if abs(d.qpos[QPOS_PITCH]) > config.max_pitch:
+            fell, reason = True, "torso pitched over"
+        if (
+            swing_contact
+            and tau >= config.strike_phase
+            and d.time - last_strike >= config.min_step_time
+            and not fell
+        ):
+            mujoco.mj_jacSite(m, d, jacp, None, site_ids[1 - stance])
+            impact_speed.append(float(np.linalg.norm(jacp @ v_before)))
+            impacts.append(float(d.time))
+            last_strike = d.time
+            stance = 1 - stance
+            ctrl.swap_stance()
+        t_sim += time.perf_counter() - ts
+        if fell:
+            break
+    wall = time.perf_counter() - t_start
+    sl = slice(0, max(n, 1))
+    base = np.zeros((sl.stop, 3))
+    base[:, 0] = rec["q"][sl, QPOS_X]
+    base[:, 2] = rec["q"][sl, QPOS_Z]
+    return Trajectory(
+        t=rec["t"][sl],
+        q=rec["q"][sl],
+        v=rec["v"][sl],
+        u=rec["u"][sl],
+        u_ff=rec["u_ff"][sl],
+        y=rec["y"][sl],
+        dy=rec["dy"][sl],
+        V=rec["V"][sl],
+        Vdot=rec["Vdot"][sl],
+        qp_ok=rec["qp_ok"][sl],
+        stance=rec["stance"][sl],
+        base=base,
+        joint_velocity=rec["v"][sl, 3:7],
+        impacts=np.asarray(impacts),
+        impact_velocity=np.asarray(impact_speed),
+        output_names=OUTPUT_NAMES,
+        torque_limit=np.full(4, config.torque_limit),
+        total_mass=float(m.body_subtreemass[0]),
+        fell=fell,
+        diverged=diverged,
+        timings={"dynamics": t_dyn, "qp": t_qp, "simulation": t_sim, "total": wall},
+        extra={"tau": rec["tau"][sl], "end_reason": reason, "seed": seed},
+    )

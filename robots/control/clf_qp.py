@@ -1,0 +1,149 @@
+"""The paper's CLF-QP+: a QP over torques that tracks outputs and rewards CLF decrease.
+
+    u* = argmin_u  || L_f^2 y + L_g L_f y u ||^2 + w_Vdot * Vdot(x, u)
+         s.t.      u_min <= u <= u_max
+
+with ``Vdot = L_f V + L_g V u`` of the RES-CLF ``V = eta' I_eps P I_eps eta``
+(:class:`robots.control.clf.ResClf`). In ``qpsolvers`` form (``1/2 u'Pu + q'u``):
+``P = 2 A'A`` and ``q = 2 A'b + w L_g V'`` with ``A = L_g L_f y``, ``b = L_f^2 y``.
+
+:meth:`ClfQpPlus.build` returns the QP as a :class:`qpsolvers.Problem` value (its arrays
+are reused between calls, so a controller builds it at 2 kHz without allocating);
+:meth:`ClfQpPlus.solve` builds it and solves it with :func:`robots.control.qp.solve`.
+
+Decrease condition. Without active bounds the solution gives ``ydd = nu`` with
+``nu = -w G' P xi``, ``xi = I_eps eta``, and, by the CARE,
+``Vdot = -(1/eps) xi'Q xi + (1/eps - 2 w) |G' P xi|^2``. Hence
+``Vdot <= -(gamma / eps) V`` whenever ``w >= 1 / (2 eps)``; for smaller ``w`` the QP
+still feeds back like a PD on the outputs (stiffness ``w sqrt(Q_pos) / eps``) but does
+not enforce the RES-CLF rate. The paper's box holds gains on both sides of that line.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import qpsolvers
+
+from gains_gym.errors import InvalidConfiguration
+from robots.control.clf import ResClf
+from robots.control.qp import DEFAULT_SOLVER, QPResult, solve
+
+__all__ = ["ClfQpPlus", "ClfQpSolution"]
+
+
+@dataclass(frozen=True)
+class ClfQpSolution:
+    """One CLF-QP+ solve.
+
+    Attributes:
+        u: torque (m,) [N m]: the QP solution, or the fallback when ``found`` is False.
+        found: whether the QP solved.
+        V: CLF value at ``eta``.
+        Vdot: ``L_f V + L_g V u`` at the returned ``u``.
+        solve_time: seconds spent in the QP solver call.
+        build_time: seconds spent building the QP.
+    """
+
+    u: np.ndarray
+    found: bool
+    V: float
+    Vdot: float
+    solve_time: float
+    build_time: float
+
+
+class ClfQpPlus:
+    """CLF-QP+ for ``p`` relative-degree-two outputs and ``m`` inputs.
+
+    Args:
+        clf: the RES-CLF (``P``, ``epsilon``).
+        w_vdot: weight of ``Vdot`` in the cost, ``> 0``.
+        u_min, u_max: torque bounds (m,) [N m].
+        solver: ``qpsolvers`` solver name.
+    """
+
+    def __init__(
+        self,
+        clf: ResClf,
+        w_vdot: float,
+        u_min: np.ndarray,
+        u_max: np.ndarray,
+        solver: str = DEFAULT_SOLVER,
+    ):
+        u_min = np.asarray(u_min, dtype=float).copy()
+        u_max = np.asarray(u_max, dtype=float).copy()
+        if not (np.isfinite(w_vdot) and w_vdot > 0):
+            raise InvalidConfiguration(f"w_vdot must be a positive number, got {w_vdot}.")
+        if u_min.shape != u_max.shape or u_min.ndim != 1 or np.any(u_min >= u_max):
+            raise InvalidConfiguration("Torque bounds need u_min < u_max, both of shape (m,).")
+        self.clf = clf
+        self.w_vdot = float(w_vdot)
+        self.u_min = u_min
+        self.u_max = u_max
+        self.solver = solver
+        m = u_min.size
+        self._P = np.zeros((m, m))
+        self._q = np.zeros(m)
+        self._problem = qpsolvers.Problem(self._P, self._q, lb=self.u_min, ub=self.u_max)
+        self._Pe = clf.P_eps
+        self._p = clf.n_outputs
+        self.lfv = 0.0
+        self.lgv = np.zeros(m)
+
+    @property
+    def n_inputs(self) -> int:
+        return self.u_min.size
+
+    def build(self, eta: np.ndarray, lf2y: np.ndarray, lglfy: np.ndarray) -> qpsolvers.Problem:
+        """The QP at one state.
+
+        Args:
+            eta: ``[y, ydot]`` (2p,).
+            lf2y: ``L_f^2 y`` (p,).
+            lglfy: ``L_g L_f y`` (p, m).
+
+        Returns:
+            The (reused) ``qpsolvers.Problem``; :attr:`lfv` and :attr:`lgv` hold
+            ``L_f V`` and ``L_g V`` (m,) of this state.
+        """
+        p = self._p
+        w = 2.0 * (self._Pe @ eta)  # dV/d eta
+        self.lfv = float(w[:p] @ eta[p:] + w[p:] @ lf2y)
+        self.lgv = w[p:] @ lglfy
+        np.matmul(lglfy.T, lglfy, out=self._P)
+        self._P *= 2.0
+        np.matmul(lglfy.T, lf2y, out=self._q)
+        self._q *= 2.0
+        self._q += self.w_vdot * self.lgv
+        return self._problem
+
+    def solve(
+        self,
+        eta: np.ndarray,
+        lf2y: np.ndarray,
+        lglfy: np.ndarray,
+        fallback: np.ndarray | None = None,
+    ) -> ClfQpSolution:
+        """Build and solve; a failed solve returns ``fallback`` clipped to the bounds
+        (zeros when ``fallback`` is None) with ``found=False``."""
+        t0 = time.perf_counter()
+        problem = self.build(eta, lf2y, lglfy)
+        t1 = time.perf_counter()
+        res: QPResult = solve(problem, self.solver)
+        if res.found:
+            u = np.clip(res.x, self.u_min, self.u_max)
+        else:
+            base = np.zeros(self.n_inputs) if fallback is None else fallback
+            u = np.clip(base, self.u_min, self.u_max)
+        V = float(eta @ self._Pe @ eta)
+        return ClfQpSolution(
+            u=u,
+            found=res.found,
+            V=V,
+            Vdot=self.lfv + float(self.lgv @ u),
+            solve_time=res.solve_time,
+            build_time=t1 - t0,
+        )
