@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from gains_gym.errors import InvalidConfiguration
+from gains_gym.errors import InvalidConfiguration, InvalidGains, UnknownName
 from gains_gym.feedback import Feedback
 from gains_gym.spaces import GainSpace
 from tuners.base import Tuner
@@ -53,6 +53,15 @@ class GPTuner(Tuner):
         n_random: uniform grid actions added to the subset.
         local_steps: hill-climbing moves per start for pointwise acquisitions (0: none).
         jitter: diagonal jitter of the prior covariance, relative to ``variance``.
+        learn: names of hyperparameters to fit by maximizing the Laplace evidence
+            (``"lengthscale"`` -- a common factor on every gain's lengthscale --,
+            ``"variance"`` and the subclass's noise parameters, e.g. ``"preference_noise"``).
+        learn_after: first number of feedback records at which to learn.
+        learn_every: learn again after every this many feedback records.
+        learn_factor: each learning step tries every named hyperparameter multiplied and
+            divided by this factor and keeps what raises the evidence (coordinate ascent on a
+            log grid), within ``learn_range`` times the configured value either way.
+        learn_range: see ``learn_factor``.
         **config: subclass options, stored for :meth:`get_state`.
     """
 
@@ -72,8 +81,14 @@ class GPTuner(Tuner):
         n_random: int = 0,
         local_steps: int = 0,
         jitter: float = 1e-6,
+        learn: list[str] | tuple[str, ...] = (),
+        learn_after: int = 10,
+        learn_every: int = 5,
+        learn_factor: float = 1.25,
+        learn_range: float = 4.0,
         **config: Any,
     ):
+        learn = [str(n) for n in learn]
         acquisition_options = dict(acquisition_options or {})
         if isinstance(lengthscale, np.ndarray):
             lengthscale = lengthscale.tolist()
@@ -91,6 +106,11 @@ class GPTuner(Tuner):
             n_random=n_random,
             local_steps=local_steps,
             jitter=jitter,
+            learn=learn,
+            learn_after=learn_after,
+            learn_every=learn_every,
+            learn_factor=learn_factor,
+            learn_range=learn_range,
             **config,
         )
         self.kernel = make_kernel(kernel, space.dim, lengthscale, variance, bias)
@@ -102,6 +122,22 @@ class GPTuner(Tuner):
         if not np.isfinite(jitter) or jitter <= 0:
             raise InvalidConfiguration(f"jitter must be positive, got {jitter!r}.")
         self.jitter = float(jitter)
+        for name, value in (("learn_after", learn_after), ("learn_every", learn_every)):
+            if isinstance(value, bool) or int(value) != value or value < 1:
+                raise InvalidConfiguration(f"{name} must be an integer >= 1, got {value!r}.")
+        if not (np.isfinite(learn_factor) and learn_factor > 1):
+            raise InvalidConfiguration(f"learn_factor must be > 1, got {learn_factor!r}.")
+        if not (np.isfinite(learn_range) and learn_range >= 1):
+            raise InvalidConfiguration(f"learn_range must be >= 1, got {learn_range!r}.")
+        for name in learn:
+            if name not in self._learnable():
+                raise UnknownName("learnable hyperparameter", name, self._learnable())
+        self.learn = learn
+        self.learn_after = int(learn_after)
+        self.learn_every = int(learn_every)
+        self.learn_factor = float(learn_factor)
+        self.learn_range = float(learn_range)
+        self._initial: dict[str, float] = {}
         self._index_of: dict[tuple[int, ...], int] = {}
         self._points: list[np.ndarray] = []
         self._posterior: LaplacePosterior | None = None
@@ -138,6 +174,31 @@ class GPTuner(Tuner):
     def _prior_mean(self) -> float:
         return 0.0
 
+    def _get_hyperparameter(self, name: str) -> float:
+        """Current value of a learnable hyperparameter (subclasses add their own)."""
+        if name == "lengthscale":
+            return float(np.exp(np.mean(np.log(self.kernel.lengthscales))))
+        if name == "variance":
+            return self.kernel.variance
+        raise UnknownName("learnable hyperparameter", name, self._learnable())
+
+    def _set_hyperparameter(self, name: str, value: float) -> None:
+        if name == "lengthscale":
+            scale = value / self._get_hyperparameter("lengthscale")
+            self.kernel = self.kernel.with_params(lengthscales=self.kernel.lengthscales * scale)
+        elif name == "variance":
+            self.kernel = self.kernel.with_params(variance=value)
+        else:
+            raise UnknownName("learnable hyperparameter", name, self._learnable())
+
+    def _learnable(self) -> tuple[str, ...]:
+        return ("lengthscale", "variance")
+
+    @property
+    def hyperparameters(self) -> dict[str, float]:
+        """Current values of the learnable hyperparameters."""
+        return {name: self._get_hyperparameter(name) for name in self._learnable()}
+
     def _best_value(self, posterior: LaplacePosterior) -> float | None:
         """The value EI improves on: the best posterior mean at a visited action."""
         if posterior.X.shape[0] == 0:
@@ -148,7 +209,32 @@ class GPTuner(Tuner):
     def _observe(self, feedback: Feedback, index: np.ndarray) -> None:
         self._record(feedback, index)
         self._point(index)
-        self._posterior = self._fit(self._posterior)
+        told = self.n_told + 1  # the base class appends the feedback after this hook
+        if (
+            self.learn
+            and told >= self.learn_after
+            and (told - self.learn_after) % self.learn_every == 0
+        ):
+            self._posterior = self._learn_hyperparameters(self._fit(self._posterior))
+        else:
+            self._posterior = self._fit(self._posterior)
+
+    def _learn_hyperparameters(self, posterior: LaplacePosterior) -> LaplacePosterior:
+        """One sweep of coordinate ascent of the Laplace evidence over ``self.learn``."""
+        for name in self.learn:
+            start = self._initial.setdefault(name, self._get_hyperparameter(name))
+            current = self._get_hyperparameter(name)
+            for factor in (self.learn_factor, 1.0 / self.learn_factor):
+                trial = current * factor
+                if not start / self.learn_range <= trial <= start * self.learn_range:
+                    continue
+                self._set_hyperparameter(name, trial)
+                candidate = self._fit(posterior)
+                if candidate.log_evidence > posterior.log_evidence:
+                    posterior, current = candidate, trial
+                    break
+                self._set_hyperparameter(name, current)
+        return posterior
 
     def _fit(self, previous: LaplacePosterior | None) -> LaplacePosterior:
         """The posterior given every feedback so far; Newton starts from ``previous``.
@@ -171,6 +257,22 @@ class GPTuner(Tuner):
         if self._posterior is None:
             self._posterior = self._fit(None)
         return self._posterior
+
+    def _unit_points(self, gains: Any) -> np.ndarray:
+        x = np.asarray(gains, dtype=float)
+        rows = x.reshape(1, -1) if x.ndim == 1 else x
+        if rows.ndim != 2:
+            raise InvalidGains(f"gains must have shape (v,) or (n, v), got {x.shape}.")
+        return self.space.to_unit(np.stack([self.space.validate(r) for r in rows]))
+
+    def predict(self, gains: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Posterior mean and variance of the latent utility at physical ``gains``
+        ``(n, v)`` (any in-bounds values, not only grid points), each ``(n,)``."""
+        return self.posterior().predict(self._unit_points(gains))
+
+    def posterior_mean(self, gains: Any) -> np.ndarray:
+        """Posterior mean of the latent utility at physical ``gains`` ``(n, v)``, ``(n,)``."""
+        return self.posterior().mean(self._unit_points(gains))
 
     def _best_index(self) -> np.ndarray:
         if not self._points:

@@ -63,6 +63,20 @@ class MetricBOTuner(GPTuner):
         self.likelihood = GaussianLikelihood(noise_variance)
         self._scores: list[tuple[int, float]] = []
 
+    def _learnable(self) -> tuple[str, ...]:
+        return (*super()._learnable(), "noise_variance")
+
+    def _get_hyperparameter(self, name: str) -> float:
+        if name == "noise_variance":
+            return self.likelihood.noise_variance
+        return super()._get_hyperparameter(name)
+
+    def _set_hyperparameter(self, name: str, value: float) -> None:
+        if name == "noise_variance":
+            self.likelihood = GaussianLikelihood(value)
+        else:
+            super()._set_hyperparameter(name, value)
+
     def _record(self, feedback: Feedback, index: np.ndarray) -> None:
         if feedback.metrics is not None:
             score = float(feedback.metrics.score)

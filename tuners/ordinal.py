@@ -64,6 +64,24 @@ class OrdinalTuner(PreferenceTuner):
         self.ordinal_likelihood: OrdinalLikelihood | None = None
         self._labels: list[tuple[int, int]] = []  # (point, level)
 
+    def _learnable(self) -> tuple[str, ...]:
+        return (*super()._learnable(), "ordinal_noise")
+
+    def _get_hyperparameter(self, name: str) -> float:
+        if name == "ordinal_noise":
+            return self.ordinal_noise
+        return super()._get_hyperparameter(name)
+
+    def _set_hyperparameter(self, name: str, value: float) -> None:
+        if name == "ordinal_noise":
+            self.ordinal_noise = float(value)
+            if self.ordinal_likelihood is not None:
+                self.ordinal_likelihood = OrdinalLikelihood(
+                    self.ordinal_likelihood.thresholds, self.ordinal_noise
+                )
+        else:
+            super()._set_hyperparameter(name, value)
+
     def _record(self, feedback: Feedback, index: np.ndarray) -> None:
         label = feedback.ordinal
         if label is not None:

@@ -35,6 +35,8 @@ class PreferenceTuner(GPTuner):
         space: the gain space.
         seed: seed of the tuner's generator.
         preference_noise: ``c_p > 0`` of the logistic preference likelihood (latent units).
+        preference_lapse: probability ``eps`` of an answer that is wrong whatever the
+            utilities (:class:`~tuners.gp.likelihoods.PreferenceLikelihood`).
         **options: the GP options of :class:`~tuners.gp_tuner.GPTuner` (kernel, lengthscale,
             variance, acquisition, ...).
     """
@@ -48,11 +50,34 @@ class PreferenceTuner(GPTuner):
         *,
         seed: int | None = None,
         preference_noise: float = 0.1,
+        preference_lapse: float = 0.0,
         **options: Any,
     ):
-        super().__init__(space, seed=seed, preference_noise=preference_noise, **options)
-        self.preference_likelihood = PreferenceLikelihood(preference_noise)
+        super().__init__(
+            space,
+            seed=seed,
+            preference_noise=preference_noise,
+            preference_lapse=preference_lapse,
+            **options,
+        )
+        self.preference_likelihood = PreferenceLikelihood(preference_noise, preference_lapse)
         self._pairs: list[tuple[int, int, int]] = []  # (first, second, outcome)
+
+    def _learnable(self) -> tuple[str, ...]:
+        return (*super()._learnable(), "preference_noise")
+
+    def _get_hyperparameter(self, name: str) -> float:
+        if name == "preference_noise":
+            return self.preference_likelihood.noise
+        return super()._get_hyperparameter(name)
+
+    def _set_hyperparameter(self, name: str, value: float) -> None:
+        if name == "preference_noise":
+            self.preference_likelihood = PreferenceLikelihood(
+                value, self.preference_likelihood.lapse
+            )
+        else:
+            super()._set_hyperparameter(name, value)
 
     def _record(self, feedback: Feedback, index: np.ndarray) -> None:
         pref = feedback.preference

@@ -77,33 +77,57 @@ class Likelihood(ABC):
 class PreferenceLikelihood(Likelihood):
     """The paper's logistic preference model with ``z = f(first) - f(second)``.
 
-    ``P(first preferred) = sigmoid(z / c_p)``. Targets ``y``: ``+1`` first preferred, ``-1``
-    second preferred, ``0`` no preference. A tie is taken as half a win for each side,
-    ``log p = (log sigmoid(z/c_p) + log sigmoid(-z/c_p)) / 2``: evidence that the two
-    utilities are close, peaked at ``z = 0`` with the same curvature as a strict answer
-    (soft-label cross entropy with target probability 1/2).
+    ``P(first preferred) = q(z) = eps + (1 - 2 eps) sigmoid(z / c_p)``; ``eps = 0`` is the
+    paper's model, ``eps > 0`` allows for answers that are wrong whatever the utilities
+    (a lapse rate: a person who is "correct with probability 0.9" has ``eps = 0.1``), so
+    that one wrong answer cannot outweigh many right ones.
+
+    Targets ``y``: ``+1`` first preferred, ``-1`` second preferred, ``0`` no preference. A
+    tie is taken as half a win for each side, ``log p = (log q + log(1 - q)) / 2``:
+    evidence that the two utilities are close, peaked at ``z = 0`` (soft-label cross
+    entropy with target probability 1/2).
+
+    With ``eps = 0`` the log-likelihood is concave and ``w`` is its exact negative second
+    derivative ``sigmoid(u) sigmoid(-u) / c_p^2``. With ``eps > 0`` it is not concave, and
+    ``w`` is the Fisher information ``q'^2 / (q (1 - q)) >= 0`` instead (Fisher scoring),
+    which equals the exact curvature at ``eps = 0`` and keeps the Laplace approximation
+    positive definite.
 
     Args:
         noise: ``c_p > 0``, the latent-utility difference at which a person is right with
-            probability ``sigmoid(1) = 0.73``.
+            probability ``sigmoid(1) = 0.73`` (when ``eps = 0``).
+        lapse: ``eps`` in ``[0, 0.5)``.
     """
 
-    def __init__(self, noise: float = 0.1):
+    def __init__(self, noise: float = 0.1, lapse: float = 0.0):
         if not np.isfinite(noise) or noise <= 0:
             raise InvalidConfiguration(f"Preference noise c_p must be positive, got {noise!r}.")
+        if not (np.isfinite(lapse) and 0.0 <= lapse < 0.5):
+            raise InvalidConfiguration(f"Preference lapse must lie in [0, 0.5), got {lapse!r}.")
         self.noise = float(noise)
+        self.lapse = float(lapse)
 
     def derivatives(self, z, y):
         u = np.asarray(z, dtype=float) / self.noise
         p = (1.0 + np.asarray(y, dtype=float)) / 2.0  # target probability of "first wins"
-        logp = p * log_expit(u) + (1.0 - p) * log_expit(-u)
-        s = expit(u)
-        g = (p - s) / self.noise
-        w = s * (1.0 - s) / self.noise**2
-        return logp, g, w
+        c = self.noise
+        if self.lapse == 0.0:
+            logp = p * log_expit(u) + (1.0 - p) * log_expit(-u)
+            s = expit(u)
+            return logp, (p - s) / c, s * (1.0 - s) / c**2
+        eps = self.lapse
+        log_q = np.logaddexp(np.log(eps), np.log1p(-2.0 * eps) + log_expit(u))
+        log_1q = np.logaddexp(np.log(eps), np.log1p(-2.0 * eps) + log_expit(-u))
+        logp = p * log_q + (1.0 - p) * log_1q
+        log_dq = np.log1p(-2.0 * eps) + log_expit(u) + log_expit(-u) - np.log(c)  # log q'(z)
+        r_q = np.exp(log_dq - log_q)  # q' / q
+        r_1q = np.exp(log_dq - log_1q)  # q' / (1 - q)
+        g = p * r_q - (1.0 - p) * r_1q
+        return logp, g, r_q * r_1q
 
     def __repr__(self) -> str:
-        return f"PreferenceLikelihood(noise={self.noise:g})"
+        lapse = f", lapse={self.lapse:g}" if self.lapse else ""
+        return f"PreferenceLikelihood(noise={self.noise:g}{lapse})"
 
 
 def default_thresholds(n_levels: int, low: float = -1.0, high: float = 1.0) -> np.ndarray:
