@@ -192,6 +192,14 @@ def simulate(
     t_dyn = t_qp = t_sim = 0.0
     jacp = np.zeros((3, 7))
     last_strike = -np.inf
+    bad_state = [
+        int(w)
+        for w in (
+            mujoco.mjtWarning.mjWARN_BADQPOS,
+            mujoco.mjtWarning.mjWARN_BADQVEL,
+            mujoco.mjtWarning.mjWARN_BADQACC,
+        )
+    ]
     t_start = time.perf_counter()
     n = 0
     for k in range(n_ticks):
@@ -229,7 +237,11 @@ def simulate(
         v_before = d.qvel.copy()
         mujoco.mj_step(m, d)
         n = k + 1
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        if any(d.warning[w].number > 0 for w in bad_state) or not (
+            np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
+        ):
+            # MuJoCo resets the state itself on a non-finite acceleration; either way the
+            # episode has diverged.
             diverged, reason = True, "non-finite state"
             t_sim += time.perf_counter() - ts
             break
