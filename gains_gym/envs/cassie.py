@@ -15,8 +15,8 @@ Metrics (units):
     the commanded velocity would have taken it [m]; ``yaw_drift``: final heading error
     [rad]; ``velocity_error``: RMS of step-average velocity minus command [m/s];
     ``impact_velocity``: mean swing-foot speed at strike [m/s]; ``fell``: 0/1;
-    ``qp_failures``: failed QP ticks; ``walked_time`` [s]; ``speed``: average forward
-    speed [m/s]; ``steps``.
+    ``qp_failures``: failed QP ticks; ``walked_time`` [s]; ``walked_fraction``: walked
+    time over the episode's duration; ``speed``: average forward speed [m/s]; ``steps``.
 """
 
 from __future__ import annotations
@@ -42,31 +42,38 @@ __all__ = [
     "PAPER_GAINS_IN_BOX",
 ]
 
-#: The default reward: named terms over the metrics (higher is better).
+#: The default reward: named terms over the metrics (higher is better); about 0 for the
+#: paper's gains walking at 0.2 m/s, about -1 for chattering or drifting gains, below -4
+#: for a fall.
 DEFAULT_REWARD = ScoreTerms(
     {
-        "tuned_rms": -50.0,
+        "walked_fraction": 3.9,
+        "tuned_rms": -100.0,
         "untuned_rms": -20.0,
-        "torque_chatter": -0.05,
-        "base_drift": -0.5,
-        "velocity_error": -2.0,
-        "impact_velocity": -0.5,
+        "torque_chatter": -0.3,
+        "base_drift": -5.0,
+        "velocity_error": -5.0,
+        "impact_velocity": -1.0,
         "fell": -5.0,
         "qp_failures": -0.001,
-    },
-    offset=1.0,
+    }
 )
 
 #: The hidden utility of the default synthetic operator (for ``MetricUtility``): a person
-#: who dislikes chatter, drift, sluggish response to the joystick, hard impacts and falls
-#: (the paper's criteria), and looks at how well the tuned outputs are tracked.
+#: who dislikes torque chatter, drift of the floating base, a sluggish response to the
+#: joystick, violent impacts and falls (the paper's criteria), and watches how well the
+#: tuned outputs are tracked. ``walked_fraction`` (1 for a whole episode) carries the
+#: offset, so that with the synthetic operator's default thresholds (-1.2, -0.6) the
+#: paper's gains rate "very good" (about -0.35 at 0.2 m/s), high position gains with low
+#: velocity gains "very bad" (about -1.2) and a fall far below.
 DEFAULT_UTILITY_WEIGHTS: dict[str, float] = {
-    "tuned_rms": -40.0,
-    "torque_chatter": -0.1,
-    "base_drift": -0.5,
-    "velocity_error": -3.0,
-    "impact_velocity": -0.5,
-    "fell": -3.0,
+    "walked_fraction": 3.9,
+    "tuned_rms": -100.0,
+    "torque_chatter": -0.3,
+    "base_drift": -5.0,
+    "velocity_error": -5.0,
+    "impact_velocity": -1.0,
+    "fell": -5.0,
 }
 
 #: A deliberately bad corner of the paper's box: every Q entry at its lower bound.
@@ -87,6 +94,8 @@ def cassie_metrics(traj: Trajectory) -> dict[str, float]:
     n = len(traj.t)
     tuned = np.asarray(traj.extra.get("tuned_y", np.zeros((0, 6))))
     untuned = np.asarray(traj.extra.get("untuned_y", np.zeros((0, 3))))
+    duration = float(traj.extra.get("duration", max(traj.duration, 1e-9)))
+    out["walked_fraction"] = float(min(out["walked_time"] / duration, 1.0))
     out["tuned_rms"] = float(np.sqrt(np.mean(tuned**2))) if tuned.size else 0.0
     out["untuned_rms"] = float(np.sqrt(np.mean(untuned**2))) if untuned.size else 0.0
     if n > 2:
@@ -147,6 +156,7 @@ class CassieGainsEnv(GainsEnv):
         "fell",
         "qp_failures",
         "walked_time",
+        "walked_fraction",
         "speed",
         "steps",
     )

@@ -83,6 +83,9 @@ class ControllerConfig:
             turns the pelvis back to the commanded heading (0) over each step.
         solver: QP solver name.
         min_swing_phase: phase before which a swing-foot touch is not a strike [-].
+        correction_phase: post-impact correction: at the start of each step the desired
+            outputs are shifted to the actual ones (position and velocity), and the shift
+            fades out (cubic Hermite) by this phase [-].
         strike_force: swing-foot normal force that counts as a strike [N].
     """
 
@@ -105,6 +108,7 @@ class ControllerConfig:
     min_swing_phase: float = 0.5
     strike_force: float = 30.0
     swing_extension: float = 0.3
+    correction_phase: float = 0.5
 
 
 class CassieController:
@@ -208,6 +212,7 @@ class CassieController:
         self.turn = 0.0
         self.heading = 0.0
         self.integral = np.zeros(2)
+        self.correction = None  # (dy, dydot) at the start of the step
 
     def _gait_for(self, v: np.ndarray) -> Gait:
         s = 1.0 if self.stance == 0 else -1.0
@@ -230,6 +235,7 @@ class CassieController:
         self.turn = float(np.clip(s * err, -self.cfg.max_turn, self.cfg.max_turn))
         self.t_step = t
         self.gait = self._gait_for(self.v_prev_step)
+        self.correction = None
 
     def phase(self, t: float) -> float:
         """``tau = (t - t_step) / T`` clamped to [0, 1.25]."""
@@ -304,6 +310,24 @@ class CassieController:
             ddy[:] = 0.0
         return y, dy, ddy
 
+    def _corrected(self, tau: float, y_d, dy_d, ddy_d):
+        """Add the fading post-impact correction to the desired outputs."""
+        sb = self.cfg.correction_phase
+        if self.correction is None or tau >= sb:
+            return y_d, dy_d, ddy_d
+        T = self.gait.step_time
+        L = sb * T  # correction duration [s]
+        sg = tau / sb
+        h0, h1 = 1 - 3 * sg**2 + 2 * sg**3, sg - 2 * sg**2 + sg**3
+        d_h0, d_h1 = (-6 * sg + 6 * sg**2) / L, (1 - 4 * sg + 3 * sg**2) / L
+        dd_h0, dd_h1 = (-6 + 12 * sg) / L**2, (-4 + 6 * sg) / L**2
+        e, ed = self.correction
+        return (
+            y_d + e * h0 + ed * L * h1,
+            dy_d + e * d_h0 + ed * L * d_h1,
+            ddy_d + e * dd_h0 + ed * L * dd_h1,
+        )
+
     def holonomic(self, q: np.ndarray, v: np.ndarray):
         """Holonomic Jacobian ``(9, 22)`` and ``Jdot v`` ``(9,)``.
 
@@ -349,6 +373,9 @@ class CassieController:
             [c * v_world_xy[0] + s * v_world_xy[1], -s * v_world_xy[0] + c * v_world_xy[1]]
         )
         y_d, dy_d, ddy_d = self.desired(tau, v_head)
+        if self.correction is None:
+            self.correction = (np.clip(y - y_d, -0.3, 0.3), np.clip(dy - dy_d, -3.0, 3.0))
+        y_d, dy_d, ddy_d = self._corrected(tau, y_d, dy_d, ddy_d)
         eta = np.concatenate([y - y_d, dy - dy_d])
         # nominal torques of the gait, stance leg first -> actual legs
         u_ff_gait = self.gait.at_nodes(self.gait.u, tau)

@@ -229,6 +229,7 @@ def simulate(
         "untuned_y": y[:, 6:] if len(y) else np.zeros((0, 3)),
         "qp_failures": ctrl.qp_failures,
         "tuned_outputs": OUTPUT_NAMES[TUNED],
+        "duration": float(duration),
     }
     return Trajectory(
         t=arr["t"],
