@@ -14,10 +14,11 @@ The posterior views ask the tuner for ``tuner.posterior_mean(gains)`` (physical 
 ``(n, v)`` -> utility posterior means ``(n,)``; see :func:`posterior_mean_function`);
 tuners without a posterior have no posterior plot (the functions return ``None``).
 
-Trajectory ``extra`` entries read here (all optional): ``y_actual``, ``y_desired`` (``(N, p)``
-actual and desired outputs), ``dy_actual``, ``dy_desired`` (their rates), ``tuned_y`` and
-``untuned_y`` (``(N, k)`` errors of the tuned and the not-tuned output coordinates) or
-``tuned_outputs`` (names of the tuned outputs), ``actuator_names`` (``m`` names).
+Trajectory ``extra`` entries read here (all optional): ``y_actual`` or ``y_desired``
+(``(N, p)`` actual or desired outputs), ``dy_actual`` or ``dy_desired`` (their rates),
+``tuned_y`` and ``untuned_y`` (``(N, k)`` errors of the tuned and the not-tuned output
+coordinates) or ``tuned_outputs`` (names of the tuned outputs), ``actuator_names`` (``m``
+names).
 """
 
 from __future__ import annotations
@@ -184,10 +185,11 @@ def _grid(n: int) -> tuple[int, int]:
 def plot_phase_portraits(traj: Any, path: str | Path, *, title: str | None = None) -> Path:
     """Phase portraits of an episode's outputs, one panel per output.
 
-    With ``extra["y_actual"]`` and ``extra["y_desired"]`` (and their rates ``dy_actual``,
-    ``dy_desired``), actual and desired outputs are drawn over each other (position vs
-    rate; without rates, both against time). Otherwise the output error ``y = y_a - y_d``
-    is drawn against its rate ``dy``, the portrait converging to the origin.
+    With ``extra["y_actual"]`` or ``extra["y_desired"]`` (and their rates ``dy_actual`` or
+    ``dy_desired``; the other one follows from the error), actual and desired outputs are
+    drawn over each other (position vs rate; without rates, both against time). Otherwise
+    the output error ``y = y_a - y_d`` is drawn against its rate ``dy``, the portrait
+    converging to the origin.
     """
     names = list(traj.output_names)
     rows, cols = _grid(len(names))
@@ -196,6 +198,15 @@ def plot_phase_portraits(traj: Any, path: str | Path, *, title: str | None = Non
     extra = getattr(traj, "extra", {}) or {}
     ya, yd = extra.get("y_actual"), extra.get("y_desired")
     dya, dyd = extra.get("dy_actual"), extra.get("dy_desired")
+    # One of actual and desired gives the other through the error y = y_a - y_d.
+    if ya is not None and yd is None:
+        yd = np.asarray(ya) - np.asarray(traj.y)
+    if yd is not None and ya is None:
+        ya = np.asarray(yd) + np.asarray(traj.y)
+    if dya is not None and dyd is None:
+        dyd = np.asarray(dya) - np.asarray(traj.dy)
+    if dyd is not None and dya is None:
+        dya = np.asarray(dyd) + np.asarray(traj.dy)
     for k, name in enumerate(names):
         ax = axes[k]
         if ya is not None and yd is not None:
@@ -255,8 +266,9 @@ def plot_torques(traj: Any, path: str | Path, *, title: str | None = None) -> Pa
             ax.legend(fontsize="x-small")
     for ax in axes[m:]:
         ax.set_visible(False)
-    for ax in axes[max(0, m - cols) : m]:
-        ax.set_xlabel("time [s]")
+    for k in range(max(0, m - cols), m):  # the lowest panel of each column
+        axes[k].set_xlabel("time [s]")
+        axes[k].xaxis.set_tick_params(labelbottom=True)
     fig.suptitle(title or "Commanded and feed-forward torques")
     fig.tight_layout()
     return _save(fig, path)

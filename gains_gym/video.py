@@ -110,6 +110,26 @@ def overlay_lines(
     return lines
 
 
+def _wrap(lines: Sequence[str], fits: Any) -> list[str]:
+    """Break lines that do not ``fits(text)`` at " | " separators, then at spaces."""
+    out: list[str] = []
+    for line in lines:
+        for sep in (" | ", " "):
+            if fits(line) or sep not in line:
+                continue
+            parts, current = line.split(sep), ""
+            for part in parts:
+                candidate = part if not current else current + sep + part
+                if current and not fits(candidate):
+                    out.append(current)
+                    current = part
+                else:
+                    current = candidate
+            line = current
+        out.append(line)
+    return out
+
+
 def _font(size: int):
     if size not in _FONT_CACHE:
         from matplotlib import font_manager
@@ -126,13 +146,14 @@ def _draw_text(frame: np.ndarray, lines: Sequence[str]) -> np.ndarray:
         return frame
     from PIL import Image, ImageDraw
 
-    h = frame.shape[0]
-    size = max(9, int(round(h / 30)))
+    h, w = frame.shape[:2]
+    size = max(9, int(round(h / 40)))
     font = _font(size)
     image = Image.fromarray(frame).convert("RGBA")
     layer = Image.new("RGBA", image.size, (0, 0, 0, 0))
     draw = ImageDraw.Draw(layer)
-    pad, step = 4, int(size * 1.25)
+    pad, step = 4, int(size * 1.3)
+    lines = _wrap(lines, lambda text: draw.textlength(text, font=font) <= w - 2 * pad)
     width = max(draw.textlength(line, font=font) for line in lines)
     draw.rectangle((0, 0, width + 2 * pad, len(lines) * step + 2 * pad), fill=(0, 0, 0, 150))
     for k, line in enumerate(lines):

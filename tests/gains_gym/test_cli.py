@@ -224,3 +224,50 @@ def test_serve_refuses_foreign_files_and_busy_ports(tmp_path, capsys):
         port = busy.getsockname()[1]
         assert main(["serve", str(out), "--port", str(port)]) == EXIT_USAGE
     assert "choose another --port" in capsys.readouterr().err
+
+
+def _video_frames(path):
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    return meta, sum(1 for _ in reader)
+
+
+def test_play_amber_writes_a_video_of_a_short_walk(tmp_path, capsys):
+    out = tmp_path / "walk.mp4"
+    args = ["play", "--robot", "amber", "--duration", "1", "--gains", json.dumps(PAPER_BEST)]
+    assert main([*args, "--out", str(out), "--plots"]) == EXIT_OK
+    printed = capsys.readouterr().out
+    assert "speed" in printed and "fell" in printed and f"video: {out}" in printed
+    meta, frames = _video_frames(out)
+    assert meta["codec"] == "h264" and meta["fps"] == 30 and 25 <= frames <= 31
+    assert out.stat().st_size < 2_000_000
+    assert (tmp_path / "walk_phase_portraits.png").is_file()
+    assert (tmp_path / "walk_torques.png").is_file()
+
+
+def test_tune_amber_writes_store_plots_final_gains_and_video(tmp_path, capsys):
+    out = tmp_path / "amber"
+    args = ["tune", "--robot", "amber", "--iterations", "3", "--duration", "0.5", "--quiet"]
+    assert main([*args, "--video", "final", "--out", str(out)]) == EXIT_OK
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["config"]["tuner"] == "ordinal" and summary["config"]["operator"] == "synthetic"
+    assert summary["iterations"] == 3
+    gains = json.loads((out / "final_gains.json").read_text())
+    assert set(gains) == set(PAPER_BEST)
+    for name in (
+        "learning_curve",
+        "best_guess",
+        "posterior_pairs",
+        "final_phase_portraits",
+        "final_torques",
+    ):
+        assert (out / "plots" / f"{name}.png").is_file(), name
+    assert _video_frames(out / "videos" / "final.mp4")[0]["codec"] == "h264"
+    from gains_gym.store import ExperimentStore
+
+    with ExperimentStore.open(out / "experiment.sqlite") as store:
+        assert len(store) == 3
+        names = {name for _, name, _ in store.artifacts(2)}
+        assert {"learning_curve", "final_video", "final_torques"} <= names
