@@ -73,11 +73,13 @@ class ControllerConfig:
             instantaneous velocity error to the gait's nominal one. The published sagittal
             ``kp_x = 0.09, kd_x = 0.18`` let the speed decay step by step, a larger
             ``kp_x`` alone (0.3) made a growing 8-step oscillation; ``kp_x = 0.15``,
-            ``kd_x = 0.45`` holds it. Lateral: the published 0.085, with ``kd_y = 0.2``
-            to damp the slow lateral oscillation.
+            ``kd_x = 0.45`` holds it. Lateral: the published ``kp_y = 0.085`` left a slow
+            (8 to 10 step) growing oscillation of the lateral speed; ``kp_y = 0.15``,
+            ``kd_y = 0.3`` damps it.
         ki_x, ki_y: integral of the step-average velocity error (per step) [rad/(m/s)]:
-            the gait follows the walked velocity, so without it a steady speed error
-            remains; ``max_integral`` clamps the sum [m/s].
+            the gait follows the walked velocity, so without it a steady forward speed
+            error remains (laterally the integral made the oscillation worse: 0);
+            ``max_integral`` clamps the sum [m/s].
         max_step_offset: clamp of the sagittal / lateral foot placement offsets [rad].
         max_turn: clamp of the heading correction per step [rad]: the stance hip yaw
             turns the pelvis back to the commanded heading (0) over each step.
@@ -86,6 +88,8 @@ class ControllerConfig:
         correction_phase: post-impact correction: at the start of each step the desired
             outputs are shifted to the actual ones (position and velocity), and the shift
             fades out (cubic Hermite) by this phase [-].
+        command_blend: the next gait is interpolated at ``v + b (v_cmd - v)``, ``v`` the
+            walked average velocity of the previous step (0: the paper's rule).
         strike_force: swing-foot normal force that counts as a strike [N].
     """
 
@@ -97,10 +101,10 @@ class ControllerConfig:
     )
     kp_x: float = 0.15
     kd_x: float = 0.45
-    kp_y: float = 0.085
-    kd_y: float = 0.2
+    kp_y: float = 0.15
+    kd_y: float = 0.3
     ki_x: float = 0.1
-    ki_y: float = 0.05
+    ki_y: float = 0.0
     max_integral: float = 1.0
     max_step_offset: tuple[float, float] = (0.25, 0.15)
     max_turn: float = 0.15
@@ -109,6 +113,7 @@ class ControllerConfig:
     strike_force: float = 30.0
     swing_extension: float = 0.3
     correction_phase: float = 0.5
+    command_blend: float = 0.0
 
 
 class CassieController:
@@ -234,7 +239,8 @@ class CassieController:
         err = float(np.arctan2(np.sin(yaw - self.heading), np.cos(yaw - self.heading)))
         self.turn = float(np.clip(s * err, -self.cfg.max_turn, self.cfg.max_turn))
         self.t_step = t
-        self.gait = self._gait_for(self.v_prev_step)
+        b = self.cfg.command_blend
+        self.gait = self._gait_for(self.v_prev_step + b * (self.command - self.v_prev_step))
         self.correction = None
 
     def phase(self, t: float) -> float:
