@@ -33,7 +33,7 @@ from robots.control.bezier import bezier_derivative_coefficients
 
 __all__ = ["Gait", "GaitLibrary", "LIBRARY_PATH", "PAPER_VX", "PAPER_VY", "generate"]
 
-LIBRARY_PATH = Path(__file__).with_name("data") / "gait_library.npz"
+LIBRARY_PATH = Path(__file__).with_name("gait_library.npz")
 PAPER_VX = np.round(np.arange(-0.6, 1.2 + 1e-9, 0.1), 2) + 0.0
 PAPER_VY = np.round(np.arange(-0.4, 0.4 + 1e-9, 0.1), 2) + 0.0
 
