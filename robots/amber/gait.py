@@ -25,10 +25,14 @@ from robots.amber.constants import DEFAULT_PARAMETERS, AmberParameters
 from robots.amber.coordinates import pinned_to_mujoco
 from robots.control.bezier import bezier
 
-__all__ = ["Gait", "GAIT_PATH", "load_gait", "OUTPUT_NAMES"]
+__all__ = ["Gait", "GAIT_PATH", "load_gait", "OUTPUT_NAMES", "PHASE_RANGE"]
 
 GAIT_PATH = Path(__file__).parent / "data" / "gait.json"
 OUTPUT_NAMES = ("stance_knee", "stance_hip", "swing_hip", "swing_knee")
+#: Phases over which the Bézier curves are evaluated (extrapolated a little past the step,
+#: so that a strike slightly early or late sees smooth targets); outside, the targets hold
+#: still.
+PHASE_RANGE = (-0.1, 1.1)
 
 
 @dataclass(frozen=True)
@@ -76,9 +80,9 @@ class Gait:
         return self.step_length / self.step_time
 
     def desired(self, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(y_d, dy_d/dtau, d2y_d/dtau2)``, each ``(4,)``; ``tau`` is clamped to [0, 1]
-        and the derivatives vanish outside it."""
-        t = min(max(float(tau), 0.0), 1.0)
+        """``(y_d, dy_d/dtau, d2y_d/dtau2)``, each ``(4,)``; ``tau`` is clamped to
+        :data:`PHASE_RANGE` and the derivatives vanish outside it."""
+        t = min(max(float(tau), PHASE_RANGE[0]), PHASE_RANGE[1])
         y, dy, ddy = bezier(self.alpha, t, order=2)
         if t != tau:
             dy = np.zeros(4)

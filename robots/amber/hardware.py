@@ -120,12 +120,22 @@ class Sensors:
             if hw.velocity_cutoff is None
             else 1.0 - np.exp(-2 * np.pi * hw.velocity_cutoff * dt)
         )
+        # Quantization step of each coordinate (0: exact, kept to 1e-12 when others are
+        # quantized, far below any physical resolution).
+        step = np.zeros(7)
+        if self._angle_step is not None:
+            step[[i for i in range(7) if i not in (QPOS_X, QPOS_Z)]] = self._angle_step
+        if hw.position_resolution is not None:
+            step[[QPOS_X, QPOS_Z]] = hw.position_resolution
+        self._quantized = bool(np.any(step > 0))
+        self._step = np.where(step > 0, step, 1e-12)
+        self._noise = np.zeros(7)
+        self._noisy = np.array([i for i in range(7) if i not in (QPOS_X, QPOS_Z)])
         self._q = np.zeros(7)
         self._q_prev = np.zeros(7)
         self._v = np.zeros(7)
+        self._fd = np.zeros(7)
         self._started = False
-        self._lin = np.array([QPOS_X, QPOS_Z])
-        self._ang = np.array([i for i in range(7) if i not in (QPOS_X, QPOS_Z)])
 
     def reset(self) -> None:
         self._started = False
@@ -136,18 +146,22 @@ class Sensors:
         q = self._q
         q[:] = qpos
         if hw.angle_noise > 0:
-            q[self._ang] += self.rng.normal(0.0, hw.angle_noise, self._ang.size)
-        if self._angle_step is not None:
-            q[self._ang] = np.round(q[self._ang] / self._angle_step) * self._angle_step
-        if hw.position_resolution is not None:
-            r = hw.position_resolution
-            q[self._lin] = np.round(q[self._lin] / r) * r
-        if self._alpha is None:
+            self._noise[self._noisy] = self.rng.normal(0.0, hw.angle_noise, self._noisy.size)
+            q += self._noise
+        if self._quantized:
+            np.divide(q, self._step, out=q)
+            np.round(q, out=q)
+            q *= self._step
+        if self._alpha is None or not self._started:
+            # Exact velocity, or the filter has settled on the initial motion.
             self._v[:] = qvel
-        elif not self._started:
-            self._v[:] = qvel  # the filter has settled on the initial motion
         else:
-            self._v += self._alpha * ((q - self._q_prev) / self.dt - self._v)
+            fd = self._fd
+            np.subtract(q, self._q_prev, out=fd)
+            fd *= 1.0 / self.dt
+            fd -= self._v
+            fd *= self._alpha
+            self._v += fd
         self._q_prev[:] = q
         self._started = True
         return q, self._v

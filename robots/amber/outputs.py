@@ -2,8 +2,8 @@
 
 ``y_a`` are the four actuated joints ``[stance knee, stance hip, swing hip, swing knee]``,
 ``y_d`` the gait's Bézier curves at the phase ``tau = (x_hip - x_foot - p_min) / (p_max -
-p_min)`` (clamped to ``[0, 1]``). With the stance-constrained dynamics
-``qdd = a(x) + N B u`` (:mod:`robots.amber.dynamics`),
+p_min)`` (extrapolated over :data:`robots.amber.gait.PHASE_RANGE`, held beyond). With the
+stance-constrained dynamics ``qdd = a(x) + N B u`` (:mod:`robots.amber.dynamics`),
 
     ydd = L_f^2 y + L_g L_f y u,
     L_f^2 y = J_y a - y_d' Jdot_tau v - y_d'' taudot^2,   L_g L_f y = J_y N B,
@@ -21,7 +21,7 @@ from scipy.special import comb
 
 from robots.amber.coordinates import actuated_indices
 from robots.amber.dynamics import AmberDynamics
-from robots.amber.gait import Gait
+from robots.amber.gait import PHASE_RANGE, Gait
 from robots.amber.model import QPOS_X
 
 __all__ = ["AmberOutputs", "OutputState", "BezierPolynomial"]
@@ -42,18 +42,23 @@ class BezierPolynomial:
         for k in range(m + 1):
             for j in range(k, m + 1):
                 T[k, j] = comb(m, k) * comb(m - k, j - k) * (-1) ** (j - k)
-        self.c0 = alpha @ T  # (p, m+1) monomial coefficients
+        p = alpha.shape[0]
+        c0 = alpha @ T  # (p, m+1) monomial coefficients
         j = np.arange(m + 1)
-        self.c1 = self.c0[:, 1:] * j[1:]
-        self.c2 = self.c1[:, 1:] * j[1:-1]
-        self.m = m
-        self._pow = np.ones(m + 1)
+        c1 = c0[:, 1:] * j[1:]
+        c2 = c1[:, 1:] * j[1:-1]
+        # Value, first and second derivative stacked: one product per call.
+        self._c = np.zeros((3 * p, m + 1))
+        self._c[:p] = c0
+        self._c[p : 2 * p, :m] = c1
+        self._c[2 * p :, : m - 1] = c2
+        self._exp = j.astype(float)
+        self.p = p
 
     def __call__(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        pw = self._pow
-        for i in range(1, self.m + 1):
-            pw[i] = pw[i - 1] * s
-        return self.c0 @ pw, self.c1 @ pw[:-1], self.c2 @ pw[:-2]
+        out = self._c @ (s**self._exp)
+        p = self.p
+        return out[:p], out[p : 2 * p], out[2 * p :]
 
 
 @dataclass
@@ -106,15 +111,16 @@ class AmberOutputs:
         tau = (q[QPOS_X] - t.foot[0] - g.p_min) / self.dp
         tau_dot = float(j_tau @ v)
         jdv_tau = -t.Jdv[0] / self.dp
-        if 0.0 <= tau <= 1.0:
+        lo, hi = PHASE_RANGE
+        if lo <= tau <= hi:
             yd, dyd, ddyd = self.curve(tau)
         else:
-            yd, _, _ = self.curve(min(max(tau, 0.0), 1.0))
+            yd, _, _ = self.curve(min(max(tau, lo), hi))
             dyd = ddyd = self._zero4
         y = q[idx] - yd
         dy = v[idx] - dyd * tau_dot
         # J_y = S - y_d' J_tau applied without forming it.
         Nb = t.N[:, idx]  # (7, 4)
         lf2y = t.drift[idx] - dyd * (j_tau @ t.drift + jdv_tau) - ddyd * tau_dot**2
-        lglfy = Nb[idx] - np.outer(dyd, j_tau @ Nb)
+        lglfy = Nb[idx] - dyd[:, None] * (j_tau @ Nb)
         return OutputState(tau, tau_dot, y, dy, lf2y, lglfy, yd)

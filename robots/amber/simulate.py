@@ -11,6 +11,7 @@ the floor) or on divergence (non-finite state); both are recorded, never raised.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -183,6 +184,7 @@ def simulate(
         "qp_ok": np.zeros(n_ticks, dtype=bool),
         "stance": np.zeros(n_ticks, dtype=np.int64),
         "tau": np.zeros(n_ticks),
+        "qp_time": np.zeros(n_ticks),
     }
     pending = [np.zeros(4) for _ in range(hw.delay_ticks)]
     impacts: list[float] = []
@@ -192,14 +194,16 @@ def simulate(
     t_dyn = t_qp = t_sim = 0.0
     jacp = np.zeros((3, 7))
     last_strike = -np.inf
-    bad_state = [
-        int(w)
-        for w in (
-            mujoco.mjtWarning.mjWARN_BADQPOS,
-            mujoco.mjtWarning.mjWARN_BADQVEL,
-            mujoco.mjtWarning.mjWARN_BADQACC,
-        )
-    ]
+    bad_state = np.array(
+        [
+            int(w)
+            for w in (
+                mujoco.mjtWarning.mjWARN_BADQPOS,
+                mujoco.mjtWarning.mjWARN_BADQVEL,
+                mujoco.mjtWarning.mjWARN_BADQACC,
+            )
+        ]
+    )
     t_start = time.perf_counter()
     n = 0
     for k in range(n_ticks):
@@ -226,6 +230,7 @@ def simulate(
         rec["qp_ok"][k] = step.found
         rec["stance"][k] = stance
         rec["tau"][k] = tau
+        rec["qp_time"][k] = step.qp_time
         rec["u_ff"][k, act[stance]] = u_nominal(tau)
         if pending:
             pending.append(step.u)
@@ -237,9 +242,7 @@ def simulate(
         v_before = d.qvel.copy()
         mujoco.mj_step(m, d)
         n = k + 1
-        if any(d.warning[w].number > 0 for w in bad_state) or not (
-            np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
-        ):
+        if not math.isfinite(d.qpos.sum() + d.qvel.sum()) or d.warning.number[bad_state].any():
             # MuJoCo resets the state itself on a non-finite acceleration; either way the
             # episode has diverged.
             diverged, reason = True, "non-finite state"
@@ -299,5 +302,10 @@ def simulate(
         fell=fell,
         diverged=diverged,
         timings={"dynamics": t_dyn, "qp": t_qp, "simulation": t_sim, "total": wall},
-        extra={"tau": rec["tau"][sl], "end_reason": reason, "seed": seed},
+        extra={
+            "tau": rec["tau"][sl],
+            "qp_time": rec["qp_time"][sl],
+            "end_reason": reason,
+            "seed": seed,
+        },
     )

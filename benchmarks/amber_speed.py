@@ -1,0 +1,96 @@
+"""Speed of AMBER's CLF-QP+ and of a 10 s episode at 2 kHz, on one core.
+
+Prints (and writes as JSON with ``--json``):
+
+* the CLF-QP+ per control tick along a walking episode: median and 90th percentile of
+  the QP build + solve (``qpsolvers`` + PIQP, dense), and of the solver call alone on a
+  fixed state (``--repeats`` solves);
+* the real-time factor of a ``--duration`` s episode (simulated time / wall time) and the
+  split of its wall time: dynamics (Pinocchio, constrained dynamics, outputs and Lie
+  derivatives), qp (CLF and QP build + solve), simulation (sensors, MuJoCo step, contacts,
+  recording).
+
+Run::
+
+    python benchmarks/amber_speed.py [--duration 10] [--solver piqp] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--solver", default="piqp")
+    parser.add_argument("--repeats", type=int, default=5000)
+    parser.add_argument("--json", default=None)
+    args = parser.parse_args(argv)
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+
+    import numpy as np
+
+    from gains_gym.envs.amber import PAPER_GAINS
+    from robots.amber.controller import AmberController
+    from robots.amber.dynamics import AmberDynamics
+    from robots.amber.gait import load_gait
+    from robots.amber.simulate import SimulationConfig, simulate
+    from robots.control.qp import solve
+
+    gait = load_gait()
+    dyn = AmberDynamics()
+    config = SimulationConfig(duration=args.duration, solver=args.solver)
+    simulate(PAPER_GAINS, SimulationConfig(duration=0.2, solver=args.solver), dynamics=dyn)
+    t0 = time.perf_counter()
+    traj = simulate(PAPER_GAINS, config, gait=gait, dynamics=dyn)
+    wall = time.perf_counter() - t0
+    ticks = len(traj.t)
+    qp_tick = np.asarray(traj.extra["qp_time"]) * 1e6
+
+    # The solver call alone, on one state of the orbit.
+    ctrl = AmberController(gait, PAPER_GAINS, dynamics=dyn, solver=args.solver)
+    q, v = gait.initial_state()
+    out = ctrl.outputs.evaluate(q, v, 0)
+    eta = np.r_[out.y, out.dy] + 0.01
+    problem = ctrl.qp.build(eta, out.lf2y, out.lglfy)
+    times = np.empty(args.repeats)
+    for i in range(args.repeats):
+        times[i] = solve(problem, args.solver).solve_time
+    res = {
+        "solver": args.solver,
+        "simulated_s": traj.duration,
+        "ticks": ticks,
+        "steps": len(traj.impacts),
+        "fell": bool(traj.fell),
+        "wall_s": wall,
+        "real_time_factor": traj.duration / wall,
+        "clf_qp_per_tick_median_us": float(np.median(qp_tick)),
+        "clf_qp_per_tick_p90_us": float(np.percentile(qp_tick, 90)),
+        "qp_solver_call_median_us": float(np.median(times) * 1e6),
+        "qp_solver_call_p90_us": float(np.percentile(times, 90) * 1e6),
+        **{f"{k}_s": float(v) for k, v in traj.timings.items()},
+        **{
+            f"{k}_us_per_tick": 1e6 * float(v) / max(ticks, 1)
+            for k, v in traj.timings.items()
+            if k != "total"
+        },
+        "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
+    }
+    for k, val in res.items():
+        print(f"{k:>30}: {val:.3f}" if isinstance(val, float) else f"{k:>30}: {val}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(res, fh, indent=2)
+    return res
+
+
+if __name__ == "__main__":
+    main()
