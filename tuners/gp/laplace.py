@@ -151,7 +151,7 @@ class LaplacePosterior:
         prior_mean: constant prior mean ``m`` (latent units).
         jitter: added to the diagonal of ``K``, relative to the kernel variance.
         max_iter: Newton iteration limit.
-        tol: convergence tolerance on the objective increase (relative).
+        tol: convergence tolerance on the largest entry of the gradient ``A' g - alpha``.
         alpha0: starting ``alpha`` for Newton's method, ``(n0,)`` with ``n0 <= n`` (the
             previous posterior's ``alpha`` when the data points were extended; missing
             entries start at 0). The mode does not depend on it (the objective is strictly
@@ -173,7 +173,7 @@ class LaplacePosterior:
         prior_mean: float = 0.0,
         jitter: float = 1e-6,
         max_iter: int = 100,
-        tol: float = 1e-10,
+        tol: float = 1e-8,
         alpha0: np.ndarray | None = None,
     ):
         X = np.asarray(X, dtype=float).reshape(-1, kernel.dim)
@@ -225,12 +225,13 @@ class LaplacePosterior:
                     break
                 t *= 0.5
             else:
-                self.converged = True  # no ascent left at machine precision
-                break
-            gain = trial[0] - psi
+                break  # no ascent left at machine precision
             alpha = alpha + t * step
             psi, f, g, w = trial
-            self.converged = gain <= tol * (1.0 + abs(psi))
+            # Stationarity: the gradient of Psi in f is A' g - alpha.
+            self.converged = float(np.max(np.abs(self.A.T @ g - alpha))) <= tol
+        if not self.converged and self.A.shape[0] > 0:
+            self.converged = float(np.max(np.abs(self.A.T @ g - alpha))) <= tol
         self.alpha = alpha
         self.f_hat = f
         self._SA, self._L = self._factor(w) if self.A.shape[0] else (self.A, np.zeros((0, 0)))

@@ -48,9 +48,11 @@ def line_through(
     """Grid actions on a line through ``center`` (grid indices ``(v,)``), ``(c, v)``.
 
     The direction is uniform on the unit sphere in unit coordinates (or ``direction``,
-    ``(v,)``). The line is walked from one face of the unit cube to the other in steps of
-    half the finest grid step, and each point snapped to the nearest grid action; the
-    distinct actions are returned in order along the line (``center`` among them).
+    ``(v,)``). The line is walked in steps of half the finest grid step over a length that
+    crosses the whole cube, each point clipped to the cube and snapped to the nearest grid
+    action; the distinct actions are returned in order along the line (``center`` among
+    them). Clipping keeps the line useful when ``center`` lies on a face of the cube, where
+    a random direction leaves the cube at once.
     """
     center = np.asarray(center, dtype=np.int64)
     u0 = space.index_to_unit(center)
@@ -59,15 +61,10 @@ def line_through(
     if not np.isfinite(norm) or norm == 0:
         raise InvalidConfiguration(f"A line direction must be a non-zero vector, got {d!r}.")
     d = d / norm
-    # Range of t with u0 + t d inside [0, 1]^v.
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t_a = np.where(d != 0, (0.0 - u0) / d, -np.inf)
-        t_b = np.where(d != 0, (1.0 - u0) / d, np.inf)
-    t_lo = float(np.max(np.minimum(t_a, t_b)))
-    t_hi = float(np.min(np.maximum(t_a, t_b)))
     step = 0.5 / float(np.max(space.levels - 1))
-    ts = np.concatenate([np.arange(0.0, t_lo - 1e-12, -step)[::-1], np.arange(step, t_hi, step)])
-    pts = space.unit_to_index(u0[None, :] + ts[:, None] * d[None, :])
+    reach = float(np.sqrt(space.dim))
+    ts = np.arange(-reach, reach + step / 2, step)
+    pts = space.unit_to_index(np.clip(u0[None, :] + ts[:, None] * d[None, :], 0.0, 1.0))
     return unique_rows([pts, center[None, :]], space.dim)
 
 

@@ -1,0 +1,181 @@
+"""Behaviour of the GP tuners beyond the shared conformance suite."""
+
+import numpy as np
+import pytest
+
+from gains_gym.errors import InvalidConfiguration, InvalidFeedback, InvalidGains, UnknownName
+from gains_gym.experiment import run_experiment
+from gains_gym.feedback import Feedback, MetricReport, OrdinalLabel, Preference
+from gains_gym.operators.synthetic import SyntheticOperator
+from gains_gym.problems import CheckProblem
+from gains_gym.spaces import GainSpace
+from tuners import make_tuner
+from tuners.testing import (
+    check_same_seed_same_asks,
+    check_state_round_trip,
+    feedback_stream,
+    small_space,
+)
+
+VARIANTS = {
+    "preference-eubo": ("preference", {"acquisition": "eubo"}),
+    "ordinal-eubo-learn": (
+        "ordinal",
+        {
+            "acquisition": "eubo",
+            "learn": ["lengthscale", "preference_noise"],
+            "learn_after": 3,
+            "learn_every": 2,
+        },
+    ),
+    "ordinal-thompson-lapse": ("ordinal", {"acquisition": "thompson", "preference_lapse": 0.1}),
+    "metric-bo-ucb": (
+        "metric-bo",
+        {"acquisition": "ucb", "learn": ["noise_variance"], "learn_after": 4},
+    ),
+}
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_configured_variants_are_reproducible_and_restorable(variant):
+    name, options = VARIANTS[variant]
+
+    def factory(space, seed=None):
+        return make_tuner(name, space, seed=seed, **options)
+
+    check_same_seed_same_asks(factory)
+    check_state_round_trip(factory)
+
+
+def _grid_point(space, index):
+    return tuple(space.index_to_value(np.asarray(index)))
+
+
+def test_preferences_and_ties_move_the_posterior_as_documented():
+    space = GainSpace.box([0, 0], [1, 1], [5, 5])
+    a, b, c = _grid_point(space, [0, 0]), _grid_point(space, [4, 4]), _grid_point(space, [2, 2])
+    t = make_tuner("preference", space, seed=0)
+    t.tell(Feedback(a))
+    t.tell(Feedback(b, preference=Preference(b, a, 1)))  # b preferred over a
+    mean = t.posterior_mean(np.array([a, b]))
+    assert mean[1] > mean[0]
+    np.testing.assert_allclose(t.best(), b)
+    # A tie between b and c pulls their utilities together.
+    before = np.abs(np.diff(t.posterior_mean(np.array([b, c]))))[0]
+    t.tell(Feedback(c, preference=Preference(c, b, 0)))
+    after = np.abs(np.diff(t.posterior_mean(np.array([b, c]))))[0]
+    assert after < before
+    m, v = t.predict(np.array([a, b, c]))
+    assert m.shape == v.shape == (3,) and np.all(v > 0)
+
+
+def test_posterior_mean_validates_gains():
+    t = make_tuner("ordinal", small_space(), seed=0)
+    for fb in feedback_stream(small_space(), 0, 4):
+        t.tell(fb)
+    assert t.posterior_mean(small_space().low).shape == (1,)
+    with pytest.raises(InvalidGains, match="shape"):
+        t.posterior_mean(np.zeros((2, 5)))
+    with pytest.raises(InvalidGains, match="out of bounds"):
+        t.posterior_mean(small_space().high + 10)
+
+
+def test_ordinal_labels_must_match_the_thresholds_and_each_other():
+    space = small_space()
+    g = _grid_point(space, [0, 0, 0])
+    t = make_tuner("ordinal", space, seed=0, thresholds=[-1.0, 0.0, 1.0])
+    with pytest.raises(InvalidFeedback, match="are for 4"):
+        t.tell(Feedback(g, ordinal=OrdinalLabel(g, 2, n_levels=3)))
+    assert t.n_told == 0 and len(t.visited) == 0
+    t.tell(Feedback(g, ordinal=OrdinalLabel(g, 4, n_levels=4)))
+    free = make_tuner("ordinal", space, seed=0)
+    free.tell(Feedback(g, ordinal=OrdinalLabel(g, 5, n_levels=5)))
+    assert free.ordinal_likelihood.n_levels == 5
+    with pytest.raises(InvalidFeedback, match="same scale"):
+        free.tell(Feedback(g, ordinal=OrdinalLabel(g, 1, n_levels=3)))
+    with pytest.raises(InvalidConfiguration, match="increasing"):
+        make_tuner("ordinal", space, thresholds=[1.0, -1.0])
+    with pytest.raises(InvalidConfiguration, match="ordinal_noise"):
+        make_tuner("ordinal", space, ordinal_noise=0.0)
+
+
+def test_ordinal_labels_order_the_posterior():
+    space = small_space()
+    t = make_tuner("ordinal", space, seed=0)
+    points = [_grid_point(space, [i, 0, 0]) for i in range(3)]
+    for level, g in zip((1, 2, 3), points, strict=True):
+        t.tell(Feedback(g, ordinal=OrdinalLabel(g, level)))
+    mean = t.posterior_mean(np.array(points))
+    assert mean[0] < mean[1] < mean[2]
+    np.testing.assert_allclose(t.best(), points[2])
+
+
+def test_bad_configuration_is_refused_with_the_choices():
+    space = small_space()
+    with pytest.raises(UnknownName, match="eubo"):
+        make_tuner("preference", space, acquisition="ebuo")
+    with pytest.raises(UnknownName, match="matern52"):
+        make_tuner("preference", space, kernel="matern")
+    with pytest.raises(UnknownName, match="lengthscale"):
+        make_tuner("preference", space, learn=["lenghtscale"])
+    with pytest.raises(InvalidConfiguration, match="local_steps"):
+        make_tuner("metric-bo", space, local_steps=-1)
+    with pytest.raises(InvalidConfiguration, match="lapse"):
+        make_tuner("preference", space, preference_lapse=0.7)
+
+
+def test_metric_bo_learns_from_scores_only():
+    space = small_space()
+    t = make_tuner("metric-bo", space, seed=0)
+    g = _grid_point(space, [1, 1, 1])
+    t.tell(Feedback(g, ordinal=OrdinalLabel(g, 3)))  # nothing it uses: no data
+    assert t.posterior().A.shape[0] == 0
+    t.tell(Feedback(g, metrics=MetricReport(g, {}, -0.5)))
+    assert t.posterior().A.shape[0] == 1
+
+
+def test_learning_keeps_hyperparameters_in_range_and_raises_the_evidence():
+    space = small_space()
+    t = make_tuner(
+        "ordinal",
+        space,
+        seed=0,
+        learn=["lengthscale", "ordinal_noise"],
+        learn_after=2,
+        learn_every=1,
+        learn_range=2.0,
+    )
+    start = t.hyperparameters
+    stream = feedback_stream(space, 1, 12)
+    for fb in stream[:-1]:
+        t.tell(fb)
+    fixed = make_tuner(
+        "ordinal",
+        space,
+        seed=0,
+        **{
+            "lengthscale": t.hyperparameters["lengthscale"],
+            "ordinal_noise": t.hyperparameters["ordinal_noise"],
+        },
+    )
+    for fb in stream[:-1]:
+        fixed.tell(fb)
+    t.tell(stream[-1])
+    for name in ("lengthscale", "ordinal_noise"):
+        assert start[name] / 2 - 1e-12 <= t.hyperparameters[name] <= start[name] * 2 + 1e-12
+    assert t.hyperparameters != start
+    default = make_tuner("ordinal", space, seed=0)
+    for fb in stream:
+        default.tell(fb)
+    assert t.posterior().log_evidence >= default.posterior().log_evidence - 1e-9
+
+
+def test_eubo_finds_the_optimum_of_a_small_noise_free_check():
+    space = GainSpace.box([0] * 4, [1] * 4, [6] * 4, name="four")
+    found = []
+    for seed in range(3):
+        problem = CheckProblem(space, seed=seed)
+        operator = SyntheticOperator(problem.utility, seed=seed)
+        tuner = make_tuner("preference", space, seed=seed, acquisition="eubo")
+        found.append(run_experiment(tuner, operator, 40).best_utilities()[-1])
+    assert np.mean(found) > -0.1, found
