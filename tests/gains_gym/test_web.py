@@ -321,3 +321,40 @@ def test_a_human_experiment_resumes_with_every_answer_kept(tmp_path):
     assert [a["level"] for a in answers] == [1, 2, 3, 3]
     assert [r["feedback"]["ordinal"]["level"] for r in records] == [1, 2, 3, 3]
     assert [r["gains"] for r in records[:2]] == given
+
+
+def test_the_page_plays_amber_episode_videos_side_by_side(tmp_path, browser):
+    out = tmp_path / "amber"
+    args = "tune --robot amber --operator web --iterations 2 --duration 0.5 --no-plots"
+    served = ServingProcess([*args.split(), "--port", "0", "--linger", "0", "--out", str(out)])
+    page = browser.new_page()
+    playing = """selector => {
+        const v = document.querySelector(selector);
+        return v !== null && v.readyState >= 2 && v.videoWidth > 0 && v.error === null;
+    }"""
+    try:
+        page.goto(served.url)
+        for i, preference in enumerate((None, "more")):
+            page.locator(f'form#questions[data-iteration="{i}"]').wait_for(timeout=60_000)
+            page.wait_for_function(playing, arg="#current video", timeout=20_000)
+            if i == 1:
+                page.wait_for_function(playing, arg="#previous video", timeout=20_000)
+                src = page.locator("#previous video").get_attribute("src")
+                assert src == "/artifacts/0/video"
+            assert page.locator("#current video").get_attribute("src") == f"/artifacts/{i}/video"
+            if preference:
+                page.locator(f"#pref-{preference}").check()
+            page.locator("#level-2").check()
+            with page.expect_response(lambda r: r.url.endswith("/api/answer")) as sent:
+                page.locator("#submit").click()
+            assert sent.value.status == 200
+    except BaseException:
+        served.kill()
+        raise
+    finally:
+        page.close()
+    assert served.wait(timeout=120) == 0, "".join(served.lines)
+    with ExperimentStore.open(store_path(out)) as store:
+        names = [(i, n) for i, n, _ in store.artifacts()]
+        assert names == [(0, "video"), (1, "final_video"), (1, "video")]
+        assert len(store.answers()) == 2
