@@ -271,3 +271,52 @@ def test_tune_amber_writes_store_plots_final_gains_and_video(tmp_path, capsys):
         assert len(store) == 3
         names = {name for _, name, _ in store.artifacts(2)}
         assert {"learning_curve", "final_video", "final_torques"} <= names
+
+
+def test_resume_is_refused_while_another_process_runs_the_experiment(tmp_path, capsys):
+    import sqlite3
+    import subprocess
+    import sys
+
+    from gains_gym.store import _process_start
+
+    out = tmp_path / "run"
+    args = ["tune", "--robot", "check-6", "--tuner", "random", "--iterations", "4", "--quiet"]
+    assert main([*args, "--out", str(out)]) == EXIT_OK
+    db = sqlite3.connect(out / "experiment.sqlite")
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        runner = {"pid": other.pid, "host": __import__("socket").gethostname(),
+                  "started": _process_start(other.pid), "since": 0}  # fmt: skip
+        db.execute("INSERT OR REPLACE INTO meta VALUES ('runner', ?)", (json.dumps(runner),))
+        db.commit()
+        assert main(["resume", str(out), "--quiet"]) == EXIT_ERROR
+        assert f"being run by process {other.pid}" in capsys.readouterr().err
+    finally:
+        other.kill()
+        other.wait()
+    assert main(["resume", str(out), "--quiet"]) == EXIT_OK  # its runner is gone
+    db.close()
+
+
+def test_a_damaged_store_is_refused_clearly(tmp_path, capsys):
+    import sqlite3
+
+    out = tmp_path / "run"
+    args = ["tune", "--robot", "check-6", "--tuner", "random", "--iterations", "3", "--quiet"]
+    assert main([*args, "--out", str(out)]) == EXIT_OK
+    db = sqlite3.connect(out / "experiment.sqlite")
+    db.execute("DELETE FROM iterations WHERE iteration = 1")
+    db.commit()
+    assert main(["resume", str(out)]) == EXIT_ERROR
+    assert "iteration 1 is missing" in capsys.readouterr().err
+    db.execute("DROP TABLE iterations")
+    db.commit()
+    db.close()
+    for command in ("resume", "serve"):
+        assert main([command, str(out), "--port", "0"]) == EXIT_ERROR
+        assert "damaged" in capsys.readouterr().err
+    (tmp_path / "foreign").mkdir()
+    (tmp_path / "foreign" / "experiment.sqlite").write_bytes(b"SQLite format 3\x00" + b"\x00" * 200)
+    assert main(["resume", str(tmp_path / "foreign")]) == EXIT_ERROR
+    assert "not a gains-gym experiment store" in capsys.readouterr().err
