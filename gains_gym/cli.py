@@ -307,6 +307,7 @@ def _run(experiment: Any, out_dir: Path, args: argparse.Namespace) -> int:
         if isinstance(experiment.operator, WebOperator):
             from gains_gym.web.server import OperatorServer
 
+            _warn_if_public(args.host)
             server = OperatorServer(store.path, host=args.host, port=args.port).start()
             _say(
                 f"Operator page: {server.url}  (Ctrl-C stops; "
@@ -383,6 +384,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         return cmd_resume(args)
     from gains_gym.web.server import OperatorServer
 
+    _warn_if_public(args.host)
     server = OperatorServer(path, host=args.host, port=args.port, verbose=args.verbose)
     if running is not None:
         note = f"run by process {running['pid']}"
@@ -546,6 +548,14 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------- parser
+def _warn_if_public(host: str) -> None:
+    if host not in ("127.0.0.1", "localhost", "::1"):
+        _say(
+            f"Warning: the page is served on {host}, so other machines can reach it and anyone "
+            f"who does can answer; use the default 127.0.0.1 unless that is what you want."
+        )
+
+
 def _add_web_options(p: argparse.ArgumentParser) -> None:
     from gains_gym.web.server import DEFAULT_HOST, DEFAULT_PORT
 

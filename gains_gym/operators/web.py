@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import secrets
 import time
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -167,7 +168,16 @@ class WebOperator:
         if not experiment.history.records:
             return None
         best = np.asarray(experiment.history.records[-1].best, dtype=float)
-        return posterior_slices(experiment.tuner, best)
+        try:
+            return posterior_slices(experiment.tuner, best)
+        except Exception as exc:  # a view must never stop the experiment
+            warnings.warn(
+                f"The page shows no posterior: {type(experiment.tuner).__name__}'s posterior "
+                f"failed ({exc}).",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            return None
 
     def respond(
         self,

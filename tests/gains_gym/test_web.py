@@ -358,3 +358,25 @@ def test_the_page_plays_amber_episode_videos_side_by_side(tmp_path, browser):
         names = [(i, n) for i, n, _ in store.artifacts()]
         assert names == [(0, "video"), (1, "final_video"), (1, "video")]
         assert len(store.answers()) == 2
+
+
+def test_serve_shows_a_finished_experiment_and_stops_on_ctrl_c(tmp_path):
+    import signal
+
+    from gains_gym.cli import EXIT_OK, main
+
+    out = tmp_path / "run"
+    args = ["tune", "--robot", "check-6", "--tuner", "ordinal", "--iterations", "4", "--quiet"]
+    assert main([*args, "--out", str(out)]) == EXIT_OK
+    served = ServingProcess(["serve", str(out), "--port", "0"])
+    try:
+        state = get_json(served.url + "api/state")
+        assert state["finished"] and not state["running"] and state["query"] is None
+        assert [h["iteration"] for h in state["history"]] == [0, 1, 2, 3]
+        assert all(h["best_utility"] is not None for h in state["history"])  # synthetic
+        q = {"query_id": "0-x", "iteration": 0, "level": 2}
+        assert post(served.url + "api/answer", q)[0] == 409  # nothing is asked
+        served.proc.send_signal(signal.SIGINT)
+        assert served.wait(timeout=20) == 0
+    finally:
+        served.kill()
