@@ -29,7 +29,7 @@ import pinocchio as pin
 from gains_gym.errors import InvalidGains
 from robots.cassie import constants as C
 from robots.cassie.dynamics import CassieDynamics
-from robots.cassie.gait_library import Gait, GaitLibrary
+from robots.cassie.gait_library import Gait, GaitLibrary, clamp
 from robots.cassie.model import sole_geometry
 from robots.cassie.outputs import N_OUTPUTS, output_functions
 from robots.control.clf import ResClf
@@ -237,7 +237,7 @@ class CassieController:
         self.stance = 1 - self.stance
         s = 1.0 if self.stance == 0 else -1.0
         err = float(np.arctan2(np.sin(yaw - self.heading), np.cos(yaw - self.heading)))
-        self.turn = float(np.clip(s * err, -self.cfg.max_turn, self.cfg.max_turn))
+        self.turn = clamp(s * err, -self.cfg.max_turn, self.cfg.max_turn)
         self.t_step = t
         b = self.cfg.command_blend
         self.gait = self._gait_for(self.v_prev_step + b * (self.command - self.v_prev_step))
@@ -245,14 +245,14 @@ class CassieController:
 
     def phase(self, t: float) -> float:
         """``tau = (t - t_step) / T`` clamped to [0, 1.25]."""
-        return float(np.clip((t - self.t_step) / self.gait.step_time, 0.0, 1.25))
+        return clamp((t - self.t_step) / self.gait.step_time, 0.0, 1.25)
 
     # ------------------------------------------------------------------ outputs
     def _reduced(self, q: np.ndarray, v: np.ndarray):
         """``z, zdot, A, Adot v`` of the left-stance-form output coordinates."""
         x, y, zq, w = q[3:7]
         R = pin.Quaternion(w, x, y, zq).toRotationMatrix()
-        pitch = float(np.arcsin(np.clip(-R[2, 0], -1.0, 1.0)))
+        pitch = float(np.arcsin(clamp(-R[2, 0], -1.0, 1.0)))
         roll = float(np.arctan2(R[2, 1], R[2, 2]))
         yaw = float(np.arctan2(R[1, 0], R[0, 0]))
         rates, rates_dot, Einv = euler_rates(pitch, roll, v[3:6])
@@ -295,13 +295,13 @@ class CassieController:
         dyl = s * (cfg.kp_y * err_prev[1] + cfg.ki_y * self.integral[1]) + cfg.kd_y * err_now[1]
         self.offset = np.array(
             [
-                np.clip(-dx, -cfg.max_step_offset[0], cfg.max_step_offset[0]),
-                np.clip(-dyl, -cfg.max_step_offset[1], cfg.max_step_offset[1]),
+                clamp(-dx, -cfg.max_step_offset[0], cfg.max_step_offset[0]),
+                clamp(-dyl, -cfg.max_step_offset[1], cfg.max_step_offset[1]),
             ]
         )
         # blend the offsets in over the step (smoothstep), derivatives from the blend only
         T = g.step_time
-        ts = float(np.clip(tau, 0.0, 1.0))
+        ts = clamp(tau, 0.0, 1.0)
         b = 3 * ts**2 - 2 * ts**3
         db = (6 * ts - 6 * ts**2) / T
         ddb = (6 - 12 * ts) / T**2

@@ -31,11 +31,16 @@ from scipy.special import comb
 from gains_gym.errors import InvalidConfiguration
 from robots.control.bezier import bezier_derivative_coefficients
 
-__all__ = ["Gait", "GaitLibrary", "LIBRARY_PATH", "PAPER_VX", "PAPER_VY", "generate"]
+__all__ = ["Gait", "GaitLibrary", "LIBRARY_PATH", "PAPER_VX", "PAPER_VY", "generate", "clamp"]
 
 LIBRARY_PATH = Path(__file__).with_name("gait_library.npz")
 PAPER_VX = np.round(np.arange(-0.6, 1.2 + 1e-9, 0.1), 2) + 0.0
 PAPER_VY = np.round(np.arange(-0.4, 0.4 + 1e-9, 0.1), 2) + 0.0
+
+
+def clamp(x: float, lo: float, hi: float) -> float:
+    """``x`` limited to ``[lo, hi]`` (a scalar; much faster than ``np.clip`` per tick)."""
+    return float(min(max(x, lo), hi))
 
 
 @dataclass(frozen=True)
@@ -73,7 +78,7 @@ class Gait:
 
     def desired(self, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``y_d, ydot_d, yddot_d`` (9,) each at phase ``tau`` in [0, 1] (time rates)."""
-        s = float(np.clip(tau, 0.0, 1.0))
+        s = clamp(tau, 0.0, 1.0)
         out = []
         for a, b in zip(self._coeffs, self._binom, strict=True):
             k = np.arange(a.shape[1])
@@ -84,7 +89,7 @@ class Gait:
     def at_nodes(self, arr: np.ndarray, tau: float) -> np.ndarray:
         """Linear interpolation of a node series ``(N + 1, k)`` at phase ``tau``."""
         n = arr.shape[0] - 1
-        s = float(np.clip(tau, 0.0, 1.0)) * n
+        s = clamp(tau, 0.0, 1.0) * n
         i = min(int(s), n - 1)
         w = s - i
         return (1 - w) * arr[i] + w * arr[i + 1]

@@ -20,7 +20,7 @@ from gains_gym.errors import InvalidConfiguration
 from robots.cassie import constants as C
 from robots.cassie.controller import CassieController, ControllerConfig
 from robots.cassie.dynamics import CassieDynamics, mujoco_to_pinocchio
-from robots.cassie.gait_library import GaitLibrary
+from robots.cassie.gait_library import GaitLibrary, clamp
 from robots.cassie.model import actuator_name, joint_name, load_mujoco
 from robots.cassie.outputs import OUTPUT_NAMES, TUNED
 from robots.cassie.rigid_model import euler_rates_to_body, euler_zyx_to_matrix
@@ -203,7 +203,7 @@ def simulate(
             diverged = True
             break
         R = d.xmat[m.body("pelvis").id].reshape(3, 3)
-        tilt = float(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
+        tilt = float(np.arccos(clamp(R[2, 2], -1.0, 1.0)))
         if d.qpos[2] < FALL_HEIGHT or tilt > FALL_TILT:
             fell = True
             break
