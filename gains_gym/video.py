@@ -100,9 +100,13 @@ def overlay_lines(
     title: str | None = None,
     keys: Sequence[str] = KEY_METRICS,
 ) -> list[str]:
-    """The text drawn on a video: a title, ``name = value`` per gain, key metrics."""
+    """The text drawn on a video: a title, ``name = value`` per gain (two a line beyond
+    six gains), key metrics."""
     lines = [title] if title else []
-    lines += [f"{name} = {_format(float(v))}" for name, v in gains.items()]
+    entries = [f"{name} = {_format(float(v))}" for name, v in gains.items()]
+    if len(entries) > 6:  # two gains a line (wrapped back where the frame is narrow)
+        entries = [" | ".join(entries[k : k + 2]) for k in range(0, len(entries), 2)]
+    lines += entries
     if metrics:
         shown = [k for k in keys if k in metrics]
         if shown:

@@ -184,3 +184,12 @@ def test_the_recorder_makes_no_video_for_problems_without_a_robot(tmp_path):
     recorder = EpisodeRecorder(problem, tmp_path)
     assert not recorder.has_video
     assert recorder(0, problem.space.low, problem.evaluate(problem.space.low)) == {}
+
+
+def test_many_gains_are_overlaid_two_a_line():
+    from gains_gym.spaces import cassie_space
+
+    space = cassie_space()
+    lines = overlay_lines(space.as_dict(space.low), {"speed": 0.5}, title="cassie")
+    assert len(lines) == 1 + 6 + 1
+    assert lines[1] == "q_pelvis_roll_pos = 2000 | q_pelvis_pitch_pos = 2000"
