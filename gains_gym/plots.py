@@ -1,7 +1,8 @@
 """The paper's plots, as PNG files (matplotlib, Agg canvas; no display needed).
 
 * :func:`plot_learning_curves` -- ``{tuner: (seeds, iterations)}`` -> mean with a
-  standard-error band per tuner (the paper's simulated results);
+  standard-error band per tuner (the paper's simulated results); :func:`draw_learning_curves`
+  draws the same on an ``Axes`` of a larger figure;
 * :func:`plot_best_guess_history` -- the tuner's best guess per iteration, per gain, in unit
   coordinates, with the operator's ordinal labels (one experiment);
 * :func:`plot_phase_portraits`, :func:`plot_torques`, :func:`plot_tuned_vs_untuned` -- one
@@ -37,6 +38,7 @@ from gains_gym.spaces import GainSpace
 __all__ = [
     "mean_and_standard_error",
     "plot_learning_curves",
+    "draw_learning_curves",
     "plot_best_guess_history",
     "plot_phase_portraits",
     "plot_torques",
@@ -106,10 +108,33 @@ def plot_learning_curves(
     Returns:
         ``path``.
     """
-    if not curves:
-        raise InvalidConfiguration("plot_learning_curves needs at least one curve.")
     fig = Figure(figsize=(6.4, 4.0))
     ax = fig.add_subplot()
+    draw_learning_curves(ax, curves, x=x, optimum=optimum)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.legend(loc="best", fontsize="small")
+    return _save(fig, path)
+
+
+def draw_learning_curves(
+    ax: Any,
+    curves: Mapping[str, Any],
+    *,
+    x: Sequence[float] | None = None,
+    optimum: float | None = None,
+    linestyles: Mapping[str, str] | None = None,
+) -> None:
+    """Draw mean curves with standard-error bands on a matplotlib ``Axes`` (for figures of
+    several panels, e.g. one per operator); see :func:`plot_learning_curves`.
+
+    Args:
+        linestyles: ``{tuner name: matplotlib line style}`` (default solid).
+    """
+    if not curves:
+        raise InvalidConfiguration("Learning curves need at least one tuner's curves.")
     for name, values in curves.items():
         mean, se = mean_and_standard_error(values)
         xs = np.arange(1, mean.size + 1) if x is None else np.asarray(x, dtype=float)
@@ -118,17 +143,12 @@ def plot_learning_curves(
                 f"x has {xs.size} values but the curves of {name!r} have {mean.size} iterations."
             )
         seeds = np.atleast_2d(np.asarray(values)).shape[0]
-        (line,) = ax.plot(xs, mean, label=f"{name} (n={seeds})", linewidth=1.8)
+        style = (linestyles or {}).get(name, "-")
+        (line,) = ax.plot(xs, mean, style, label=f"{name} (n={seeds})", linewidth=1.8)
         ax.fill_between(xs, mean - se, mean + se, color=line.get_color(), alpha=0.25, linewidth=0)
     if optimum is not None:
         ax.axhline(optimum, color="0.3", linestyle="--", linewidth=1, label="optimum")
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    if title:
-        ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
-    return _save(fig, path)
 
 
 def plot_best_guess_history(

@@ -45,6 +45,17 @@ def test_learning_curves_png(tmp_path):
         P.plot_learning_curves(curves, tmp_path / "x.png", x=np.arange(5))
     with pytest.raises(InvalidConfiguration):
         P.plot_learning_curves({}, tmp_path / "y.png")
+    # On the panels of a larger figure, with line styles.
+    from matplotlib.figure import Figure
+
+    fig = Figure()
+    axes = fig.subplots(1, 2)
+    for ax in axes:
+        P.draw_learning_curves(ax, curves, linestyles={"random": "--"})
+    lines = axes[1].get_lines()
+    assert [line.get_linestyle() for line in lines] == ["-", "--"]
+    mean, _ = P.mean_and_standard_error(curves["ordinal"])
+    assert lines[0].get_ydata() == pytest.approx(mean)
 
 
 def test_best_guess_history_png(tmp_path):
