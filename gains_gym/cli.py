@@ -420,11 +420,25 @@ def _load_gains(spec: str, space: Any) -> Any:
     return space.validate(data)
 
 
+def _experiment_of(spec: str | None) -> tuple[Path | None, dict[str, Any]]:
+    """The experiment folder ``spec`` names (or ``None``) and its stored configuration."""
+    if not spec or not Path(spec).is_dir() or not (Path(spec) / STORE_NAME).is_file():
+        return None, {}
+    from gains_gym.store import ExperimentStore
+
+    with ExperimentStore.open(Path(spec) / STORE_NAME) as store:
+        return Path(spec), dict(store.config.get("experiment", {}))
+
+
 def cmd_play(args: argparse.Namespace) -> int:
-    options = _parse_options(args.problem_option)
+    folder, stored = _experiment_of(args.gains)
+    robot = args.robot or stored.get("problem") or "amber"
+    # An experiment's own problem options (e.g. its duration) unless given here.
+    options = dict(stored.get("problem_options", {})) if robot == stored.get("problem") else {}
+    options.update(_parse_options(args.problem_option))
     if args.duration is not None:
         options["duration"] = args.duration
-    problem = _make_problem(args.robot, args.seed, options)
+    problem = _make_problem(robot, args.seed, options)
     try:
         gains = _load_gains(args.gains, problem.space) if args.gains else None
         if gains is None:
@@ -444,9 +458,10 @@ def cmd_play(args: argparse.Namespace) -> int:
         rows += [("score", _fmt(float(evaluation.score))), ("episode seconds", f"{seconds:.2f}")]
         print(_table(rows, ("metric", "value")))
         if not _has_robot(problem):
-            _say(f"{args.robot} has no robot: no video.")
+            _say(f"{robot} has no robot: no video.")
             return EXIT_OK
-        out = Path(args.out)
+        default = folder / "videos" / "play.mp4" if folder is not None else Path("play.mp4")
+        out = Path(args.out) if args.out else default
         if out.suffix.lower() != ".mp4":
             out = out / "play.mp4"
         from gains_gym.video import episode_video
@@ -456,7 +471,7 @@ def cmd_play(args: argparse.Namespace) -> int:
             out,
             gains=problem.space.as_dict(gains),
             metrics=evaluation.metrics,
-            title=f"{args.robot}",
+            title=robot,
         )
         if args.plots:
             from gains_gym.plots import plot_episode
@@ -465,7 +480,7 @@ def cmd_play(args: argparse.Namespace) -> int:
             for name, path in plot_episode(traj, out.parent, prefix=out.stem).items():
                 print(f"{name}: {path}")
         if written is None:
-            _say(f"{args.robot}'s environment rendered no frames: no video.")
+            _say(f"{robot}'s environment rendered no frames: no video.")
         else:
             size = written.stat().st_size
             print(f"\nvideo: {written} ({size / 1024:.0f} KiB)")
@@ -671,7 +686,10 @@ def build_parser() -> argparse.ArgumentParser:
         "by --seed), print its metrics and write its video (robots only).",
     )
     play.add_argument(
-        "--robot", "--problem", default="amber", help="robot or problem (default: amber)"
+        "--robot",
+        "--problem",
+        help="robot or problem (default: the experiment's when --gains is an experiment "
+        "folder, else amber)",
     )
     play.add_argument(
         "--gains",
@@ -690,8 +708,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     play.add_argument(
         "--out",
-        default="play.mp4",
-        help="video file (.mp4) or folder for play.mp4 (default: ./play.mp4)",
+        help="video file (.mp4) or folder for play.mp4 (default: FOLDER/videos/play.mp4 when "
+        "--gains is an experiment folder, else ./play.mp4)",
     )
     play.add_argument(
         "--plots", action="store_true", help="also write the episode's plots beside the video"

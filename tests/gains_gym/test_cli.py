@@ -271,6 +271,11 @@ def test_tune_amber_writes_store_plots_final_gains_and_video(tmp_path, capsys):
         assert len(store) == 3
         names = {name for _, name, _ in store.artifacts(2)}
         assert {"learning_curve", "final_video", "final_torques"} <= names
+    # `play` of an experiment folder: its robot, its episode length, its final gains.
+    assert main(["play", "--gains", str(out)]) == EXIT_OK
+    meta, frames = _video_frames(out / "videos" / "play.mp4")
+    assert meta["codec"] == "h264" and 13 <= frames <= 16  # 0.5 s at 30 frames per second
+    assert f"{gains['epsilon']:.6g}" in capsys.readouterr().out
 
 
 def test_resume_is_refused_while_another_process_runs_the_experiment(tmp_path, capsys):
