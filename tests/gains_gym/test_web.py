@@ -380,3 +380,30 @@ def test_serve_shows_a_finished_experiment_and_stops_on_ctrl_c(tmp_path):
         assert served.wait(timeout=20) == 0
     finally:
         served.kill()
+
+
+def test_a_second_server_answers_an_experiment_run_by_another_process(tmp_path):
+    """The store is the only channel: `gains-gym serve` in another process serves the page
+    of a running web experiment, and answers given there reach the tuning process."""
+    out = tmp_path / "run"
+    args = "tune --robot check-6 --tuner random --operator web --iterations 2 --seed 3"
+    tuning = ServingProcess([*args.split(), "--port", "0", "--linger", "0", "--out", str(out)])
+    viewer = None
+    try:
+        viewer = ServingProcess(["serve", str(out), "--port", "0"])
+        assert viewer.url != tuning.url
+        assert any("run by process" in line for line in viewer.lines)  # not resumed there
+        for i in range(2):
+            q = wait_for_query(viewer.url, i)["query"]
+            answer = {"query_id": q["query_id"], "iteration": i, "level": 3,
+                      "preference": None if i == 0 else "less"}  # fmt: skip
+            assert post(viewer.url + "api/answer", answer)[0] == 200
+        assert tuning.wait(timeout=60) == 0, "".join(tuning.lines)
+        assert get_json(viewer.url + "api/state")["finished"] is True
+    finally:
+        tuning.kill()
+        if viewer is not None:
+            viewer.kill()
+    answers, records = _store_contents(store_path(out))
+    assert [r["feedback"]["ordinal"]["level"] for r in records] == [3, 3]
+    assert records[1]["feedback"]["preference"]["outcome"] == PREFER_SECOND
