@@ -110,6 +110,9 @@ class EnvProblem(Problem):
         seed: root of the episodes' seeds.
         utility_weights: weights of the operator's hidden utility over metrics (default:
             the environment's ``default_utility_weights``).
+        workers: episodes run in parallel by :meth:`evaluate_batch`, on that many processes
+            of a ``gymnasium.vector.AsyncVectorEnv`` (1: in this process). Each episode is
+            seeded by its iteration, so the results do not depend on ``workers``.
         **env_options: passed to ``gymnasium.make``.
     """
 
@@ -119,6 +122,7 @@ class EnvProblem(Problem):
         *,
         seed: int = 0,
         utility_weights: Mapping[str, float] | None = None,
+        workers: int = 1,
         **env_options: Any,
     ):
         import gymnasium as gym
@@ -129,6 +133,10 @@ class EnvProblem(Problem):
         self.name = env_id.split("/")[-1]
         self.seed = int(seed)
         self.env_options = dict(env_options)
+        if int(workers) != workers or workers < 1:
+            raise InvalidConfiguration(f"workers must be a positive integer, got {workers}.")
+        self.workers = int(workers)
+        self._vector_env: Any = None
         self.env = gym.make(env_id, **env_options)
         base = self.env.unwrapped
         self.space = base.space
@@ -141,14 +149,57 @@ class EnvProblem(Problem):
             )
         self.utility = MetricUtility(dict(weights))
 
+    def episode_seed(self, iteration: int | None) -> int:
+        """Seed of the episode of ``iteration`` (``None``: the reference episode)."""
+        return self.seed * 1_000_003 + (0 if iteration is None else int(iteration) + 1)
+
     def evaluate(self, gains: np.ndarray, *, iteration: int | None = None) -> Evaluation:
-        episode_seed = self.seed * 1_000_003 + (0 if iteration is None else int(iteration) + 1)
-        self.env.reset(seed=episode_seed)
+        self.env.reset(seed=self.episode_seed(iteration))
         _, reward, _, _, info = self.env.step(np.asarray(gains, dtype=float))
         return Evaluation(metrics=dict(info["metrics"]), score=float(reward), info=info)
 
+    def evaluate_batch(self, gains: np.ndarray, iterations: list[int]) -> list[Evaluation]:
+        """Episodes of the rows of ``gains`` ``(k, v)``, ``workers`` at a time in parallel."""
+        gains = np.asarray(gains, dtype=float)
+        if self.workers == 1 or len(gains) == 1:
+            return super().evaluate_batch(gains, iterations)
+        for row in gains:  # refuse bad gains here, not inside a worker process
+            self.space.validate(row)
+        vec = self._vectorized()
+        out: list[Evaluation] = []
+        for start in range(0, len(gains), self.workers):
+            rows = gains[start : start + self.workers]
+            its = list(iterations[start : start + self.workers])
+            pad = self.workers - len(rows)
+            rows = np.concatenate([rows, np.repeat(rows[-1:], pad, axis=0)])
+            its = its + [its[-1]] * pad
+            vec.reset(seed=[self.episode_seed(i) for i in its])
+            _, rewards, _, _, info = vec.step(rows)
+            final = info["final_info"]
+            for j in range(self.workers - pad):
+                metrics = {k: float(v[j]) for k, v in final["metrics"].items() if not k.startswith("_")}
+                out.append(Evaluation(metrics=metrics, score=float(rewards[j])))
+        return out
+
+    def _vectorized(self):
+        if self._vector_env is None:
+            import gymnasium as gym
+            from gymnasium.vector import AutoresetMode
+
+            self._vector_env = gym.make_vec(
+                self.env_id,
+                num_envs=self.workers,
+                vectorization_mode="async",
+                vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP},
+                **self.env_options,
+            )
+        return self._vector_env
+
     def close(self) -> None:
         self.env.close()
+        if self._vector_env is not None:
+            self._vector_env.close()
+            self._vector_env = None
 
     def describe(self) -> dict[str, Any]:
         return {**super().describe(), "env_id": self.env_id, "env_options": self.env_options}
