@@ -67,7 +67,11 @@ class ControllerConfig:
 
     Attributes:
         epsilon: RES-CLF convergence parameter [s].
-        weights: QP cost weights.
+        weights: QP cost weights: the published holonomic (1), output (1.4) and
+            V-dot (1.4) weights; the regularization toward the gait's nominal ``qdd``,
+            ``u``, ``lambda`` is weaker than the published (0.001, 0.01, 1), which in this
+            model's units pinned the torques and forces to the rigid gait's nominal ones and
+            made Cassie fall within 1.5 s; (1e-4, 1e-4, 1e-6) walks.
         kp_x, kd_x, kp_y, kd_y: foot placement gains [rad / (m/s)]: ``kp`` on the
             previous step's average velocity error to the command, ``kd`` on the
             instantaneous velocity error to the gait's nominal one. The published sagittal
@@ -96,7 +100,7 @@ class ControllerConfig:
     epsilon: float = 0.1
     weights: IdClfQpWeights = field(
         default_factory=lambda: IdClfQpWeights(
-            holonomic=100.0, output=1.4, vdot=1.4, qdd=1e-4, u=1e-4, lam=1e-6
+            holonomic=1.0, output=1.4, vdot=1.4, qdd=1e-4, u=1e-4, lam=1e-6
         )
     )
     kp_x: float = 0.15
