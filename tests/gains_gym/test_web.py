@@ -172,8 +172,9 @@ ANSWERS = [(None, 3), ("more", 1), ("less", 2), ("none", 3), ("more", 2)]
 
 @pytest.fixture(scope="module")
 def browser():
-    sync_api = pytest.importorskip("playwright.sync_api", reason="pip install -e .[test]")
-    with sync_api.sync_playwright() as p:
+    from playwright.sync_api import sync_playwright  # the [test] extra
+
+    with sync_playwright() as p:
         b = p.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS)
         yield b
         b.close()
