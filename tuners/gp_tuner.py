@@ -49,9 +49,12 @@ class GPTuner(Tuner):
         acquisition: ``"thompson"``, ``"eubo"``, ``"ei"`` or ``"ucb"``.
         acquisition_options: keyword options of the acquisition (``beta``, ``xi``).
         lines: random lines through the incumbent in the decision subset.
-        neighbour_radius: coordinate neighbours of the incumbent in the subset.
-        n_random: uniform grid actions added to the subset.
-        local_steps: hill-climbing moves per start for pointwise acquisitions (0: none).
+        neighbour_radius: coordinate neighbours of the incumbent in the subset (``None``:
+            0 for Thompson sampling, as in LineCoSpar; 1 for pointwise acquisitions).
+        n_random: uniform grid actions added to the subset (``None``: 0 for Thompson
+            sampling, 100 for pointwise acquisitions).
+        local_steps: hill-climbing moves per start for pointwise acquisitions (``None``:
+            10; Thompson sampling never climbs).
         jitter: diagonal jitter of the prior covariance, relative to ``variance``.
         learn: names of hyperparameters to fit by maximizing the Laplace evidence
             (``"lengthscale"`` -- a common factor on every gain's lengthscale --,
@@ -77,9 +80,9 @@ class GPTuner(Tuner):
         acquisition: str = "thompson",
         acquisition_options: Mapping[str, Any] | None = None,
         lines: int = 1,
-        neighbour_radius: int = 0,
-        n_random: int = 0,
-        local_steps: int = 0,
+        neighbour_radius: int | None = None,
+        n_random: int | None = None,
+        local_steps: int | None = None,
         jitter: float = 1e-6,
         learn: list[str] | tuple[str, ...] = (),
         learn_after: int = 10,
@@ -115,6 +118,13 @@ class GPTuner(Tuner):
         )
         self.kernel = make_kernel(kernel, space.dim, lengthscale, variance, bias)
         self.acquisition = make_acquisition(acquisition, **acquisition_options)
+        pointwise = not self.acquisition.joint
+        if neighbour_radius is None:
+            neighbour_radius = 1 if pointwise else 0
+        if n_random is None:
+            n_random = 100 if pointwise else 0
+        if local_steps is None:
+            local_steps = 10 if pointwise else 0
         self.subset_rule = SubsetRule(lines, neighbour_radius, n_random)
         if isinstance(local_steps, bool) or int(local_steps) != local_steps or local_steps < 0:
             raise InvalidConfiguration(f"local_steps must be an integer >= 0, got {local_steps!r}.")

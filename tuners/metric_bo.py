@@ -45,9 +45,6 @@ class MetricBOTuner(GPTuner):
         seed: int | None = None,
         noise_variance: float = 0.01,
         acquisition: str = "ei",
-        neighbour_radius: int = 1,
-        n_random: int = 100,
-        local_steps: int = 10,
         **options: Any,
     ):
         super().__init__(
@@ -55,9 +52,6 @@ class MetricBOTuner(GPTuner):
             seed=seed,
             noise_variance=noise_variance,
             acquisition=acquisition,
-            neighbour_radius=neighbour_radius,
-            n_random=n_random,
-            local_steps=local_steps,
             **options,
         )
         self.likelihood = GaussianLikelihood(noise_variance)

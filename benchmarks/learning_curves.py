@@ -1,0 +1,277 @@
+"""The paper's simulated learning check ("Expected Learning Behavior", Fig. of 10 runs).
+
+Utility ``f(a) = -||u(a) - u(a*)||`` in unit coordinates with ``a*`` a random grid action
+per seed (problems ``check-12``: Cassie-shaped, 12 gains, d = 8, 100 iterations;
+``check-6``: AMBER-shaped, d = [4, 4, 5, 5, 4, 5], 50 iterations). Synthetic operator with
+its default thresholds (-1.2, -0.6), noise-free or "correct with probability 0.9"
+(``flip_probability = 0.1`` on preferences and ordinal labels). Tuners: random,
+preference and ordinal with Thompson sampling (the paper's rule) and with EUBO, and
+metric-bo (EI and UCB) on the problem's noisy distance measurement.
+
+Prints a table of the true utility of the best guess (mean and standard error over seeds)
+at the middle and last iteration, paired differences (ordinal - preference, each tuner -
+random) and the sample-efficiency targets; writes ``learning_curves.json`` (every curve,
+mean, standard error and per seed) and ``learning_curves_<problem>.png`` (standard-error
+bands) into ``--out``. Finished cells are kept in ``sweep_<problem>.sqlite`` there, so an
+interrupted run resumes. Run::
+
+    python -m benchmarks.learning_curves [--problems check-12 check-6] [--seeds 10]
+                                         [--workers 2] [--out results/learning]
+
+Takes about 5 minutes for both problems with 2 workers on an idle 2-core machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+ITERATIONS = {"check-12": 100, "check-6": 50}
+
+#: label -> (tuner name, options); defaults are each tuner's own.
+TUNERS = {
+    "random": ("random", {}),
+    "preference/thompson": ("preference", {}),
+    "preference/eubo": ("preference", {"acquisition": "eubo"}),
+    "ordinal/thompson": ("ordinal", {}),
+    "ordinal/eubo": ("ordinal", {"acquisition": "eubo"}),
+    "metric-bo/ei": ("metric-bo", {}),
+    "metric-bo/ucb": ("metric-bo", {"acquisition": "ucb"}),
+}
+
+OPERATORS = {
+    "noise-free": {},
+    "90%-correct": {"flip_probability": 0.1},
+}
+
+#: The figures to chase (best tuner, iteration 100 of check-12).
+TARGETS = {"noise-free": -0.12, "90%-correct": -0.25}
+
+
+def _spec(problem: str, tuners: list[str], seeds: int, iterations: int | None):
+    from gains_gym.sweep import SweepSpec, Variant
+
+    return SweepSpec(
+        problems=[problem],
+        tuners=[Variant(TUNERS[t][0], t, TUNERS[t][1]) for t in tuners],
+        operators=[Variant("synthetic", label, opts) for label, opts in OPERATORS.items()],
+        seeds=list(range(seeds)),
+        iterations=iterations or ITERATIONS[problem],
+    )
+
+
+def _summaries(spec, results) -> dict:
+    import numpy as np
+
+    out: dict = {}
+    for cell in spec.cells():
+        r = results[cell.key]
+        entry = out.setdefault(cell.operator, {}).setdefault(
+            cell.tuner, {"per_seed": [], "tuner_seconds": [], "seeds": []}
+        )
+        entry["per_seed"].append(r.best_utilities)
+        entry["tuner_seconds"].append(r.tuner_seconds)
+        entry["seeds"].append(cell.seed)
+    for by_tuner in out.values():
+        for entry in by_tuner.values():
+            arr = np.array(entry["per_seed"], dtype=float)
+            entry["mean"] = arr.mean(0).tolist()
+            entry["se"] = (
+                (arr.std(0, ddof=1) / np.sqrt(len(arr))).tolist()
+                if len(arr) > 1
+                else [0.0] * arr.shape[1]
+            )
+            entry["median_tuner_seconds"] = float(np.median(entry.pop("tuner_seconds")))
+    return out
+
+
+def _paired(curves: dict, at: list[int]) -> list[dict]:
+    import numpy as np
+
+    rows = []
+    for operator, by_tuner in curves.items():
+        pairs = []
+        for acq in ("thompson", "eubo"):
+            a, b = f"ordinal/{acq}", f"preference/{acq}"
+            if a in by_tuner and b in by_tuner:
+                pairs.append((a, b))
+        if "random" in by_tuner:
+            pairs += [(t, "random") for t in by_tuner if t != "random"]
+        for a, b in pairs:
+            x, y = np.array(by_tuner[a]["per_seed"]), np.array(by_tuner[b]["per_seed"])
+            for it in at:
+                d = x[:, it - 1] - y[:, it - 1]
+                se = float(d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else 0.0
+                rows.append(
+                    {
+                        "operator": operator,
+                        "tuner": a,
+                        "versus": b,
+                        "iteration": it,
+                        "mean_difference": float(d.mean()),
+                        "se": se,
+                        "wins": int(np.sum(d > 0)),
+                        "losses": int(np.sum(d < 0)),
+                        "seeds": len(d),
+                    }
+                )
+    return rows
+
+
+def _plot(problem: str, curves: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, axes = plt.subplots(1, len(curves), figsize=(6.0 * len(curves), 4.2), sharey=True)
+    axes = np.atleast_1d(axes)
+    for ax, (operator, by_tuner) in zip(axes, curves.items(), strict=True):
+        for tuner, entry in by_tuner.items():
+            mean, se = np.array(entry["mean"]), np.array(entry["se"])
+            it = np.arange(1, len(mean) + 1)
+            style = "--" if tuner.endswith("thompson") else "-"
+            (line,) = ax.plot(it, mean, style, label=tuner, lw=1.6)
+            ax.fill_between(it, mean - se, mean + se, color=line.get_color(), alpha=0.18)
+        ax.set_title(f"{problem}, {operator} feedback ({len(entry['per_seed'])} seeds)")
+        ax.set_xlabel("iteration")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("true utility of the best guess  (-||x - x*||, unit coords)")
+    axes[-1].legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _table(problem: str, curves: dict, at: list[int]) -> list[dict]:
+    rows = []
+    for operator, by_tuner in curves.items():
+        for tuner, entry in by_tuner.items():
+            for it in at:
+                rows.append(
+                    {
+                        "problem": problem,
+                        "operator": operator,
+                        "tuner": tuner,
+                        "iteration": it,
+                        "mean": entry["mean"][it - 1],
+                        "se": entry["se"][it - 1],
+                        "seeds": len(entry["per_seed"]),
+                        "median_tuner_seconds": entry["median_tuner_seconds"],
+                    }
+                )
+    return rows
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--problems", nargs="+", default=list(ITERATIONS), choices=list(ITERATIONS))
+    parser.add_argument("--tuners", nargs="+", default=list(TUNERS), choices=list(TUNERS))
+    parser.add_argument("--seeds", type=int, default=10, help="seeds 0 .. N-1")
+    parser.add_argument("--iterations", type=int, default=None, help="override per problem")
+    parser.add_argument("--workers", type=int, default=1, choices=(1, 2))
+    parser.add_argument("--out", default="results/learning")
+    args = parser.parse_args(argv)
+
+    from gains_gym.sweep import run_sweep
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    report: dict = {"problems": {}, "table": [], "paired": [], "targets": {}}
+    t_start = time.perf_counter()
+    for problem in args.problems:
+        spec = _spec(problem, args.tuners, args.seeds, args.iterations)
+        done = [0]
+        total = len(spec.cells())
+
+        def progress(cell, result, done=done, total=total, problem=problem):
+            done[0] += 1
+            print(
+                f"\r{problem}: {done[0]}/{total} cells ({cell.tuner}, {cell.operator}, "
+                f"seed {cell.seed}: {result.wall_seconds:.1f} s)".ljust(90),
+                end="",
+                file=sys.stderr,
+                flush=True,
+            )
+
+        t0 = time.perf_counter()
+        results = run_sweep(
+            spec, out / f"sweep_{problem}.sqlite", workers=args.workers, callback=progress
+        )
+        print(file=sys.stderr)
+        curves = _summaries(spec, results)
+        n = spec.iterations
+        at = sorted({max(1, n // 2), n})
+        report["problems"][problem] = {
+            "iterations": n,
+            "seeds": list(spec.seeds),
+            "spec": spec.to_dict(),
+            "curves": curves,
+            "wall_seconds": time.perf_counter() - t0,
+        }
+        report["table"] += _table(problem, curves, at)
+        report["paired"] += [{"problem": problem, **r} for r in _paired(curves, at)]
+        _plot(problem, curves, out / f"learning_curves_{problem}.png")
+        if problem == "check-12":
+            for operator, target in TARGETS.items():
+                if operator not in curves:
+                    continue
+                finals = {t: e["mean"][n - 1] for t, e in curves[operator].items()}
+                best = max(finals, key=finals.get)
+                report["targets"][operator] = {
+                    "target": target,
+                    "best_tuner": best,
+                    "value": finals[best],
+                    "met": bool(finals[best] >= target),
+                    "iteration": n,
+                }
+    report["wall_seconds"] = time.perf_counter() - t_start
+    (out / "learning_curves.json").write_text(json.dumps(report, indent=1))
+    print(_format(report))
+    print(
+        f"\nwrote {out / 'learning_curves.json'} and the plots; "
+        f"{report['wall_seconds']:.0f} s with {args.workers} worker(s)"
+    )
+    return report
+
+
+def _format(report: dict) -> str:
+    lines = ["true utility of the best guess (mean ± standard error over seeds)", ""]
+    head = (
+        f"{'problem':<10}{'feedback':<13}{'tuner':<21}{'iter':>5}{'mean':>9}{'se':>7}{'ms/it':>8}"
+    )
+    lines.append(head)
+    for r in report["table"]:
+        lines.append(
+            f"{r['problem']:<10}{r['operator']:<13}{r['tuner']:<21}{r['iteration']:>5d}"
+            f"{r['mean']:>9.3f}{r['se']:>7.3f}{1e3 * r['median_tuner_seconds']:>8.1f}"
+        )
+    lines += ["", "paired differences (mean ± se over seeds; wins/losses)"]
+    for r in report["paired"]:
+        lines.append(
+            f"{r['problem']:<10}{r['operator']:<13}{r['tuner'] + ' - ' + r['versus']:<40}"
+            f"{r['iteration']:>5d}{r['mean_difference']:>+9.3f}{r['se']:>7.3f}"
+            f"   {r['wins']}/{r['losses']}"
+        )
+    if report["targets"]:
+        lines += ["", "targets (check-12, best tuner at the last iteration)"]
+        for operator, t in report["targets"].items():
+            verdict = "met" if t["met"] else "NOT met"
+            lines.append(
+                f"  {operator:<13} {t['best_tuner']:<21} {t['value']:.3f} vs >= {t['target']}"
+                f"  {verdict}"
+            )
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    main()
