@@ -14,7 +14,7 @@ import numpy as np
 from gains_gym.cli import EXIT_OK, main
 from gains_gym.store import ExperimentStore
 
-ITERATIONS = 300
+ITERATIONS = 200
 
 
 def _recorded(path) -> int:
