@@ -14,11 +14,15 @@ Two reward sources:
   whole batch each time the agent trains, so an agent can learn from a person alone.
 
 The best guess is the asked action with the highest reward under the current source.
-Torch runs on the CPU with one thread.
+Torch runs on the CPU with one thread. The agent draws from its own torch and numpy-global random states
+(swapped in and out around every use), so two agents in one process, or a restored copy,
+do not disturb each other's sequence.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any, ClassVar
 
 import numpy as np
@@ -85,7 +89,6 @@ class SB3Tuner(Tuner):
             algorithm_options=dict(algorithm_options or {}),
         )
         sb3, torch = _import_sb3()
-        import gymnasium as gym
 
         torch.set_num_threads(1)
         algorithm = algorithm.upper()
@@ -115,9 +118,15 @@ class SB3Tuner(Tuner):
             options.setdefault("learning_rate", 3e-3)
             options.setdefault("train_freq", 1)
         policy_seed = None if seed is None else int(seed)
+        outside = (torch.get_rng_state(), np.random.get_state())
         self.model = getattr(sb3, algorithm)(
             "MlpPolicy", bandit, seed=policy_seed, device="cpu", verbose=0, **options
         )
+        # SB3 samples from the global torch and numpy generators (replay buffers use
+        # np.random); the agent keeps its own copies of both.
+        self._global_states = (torch.get_rng_state(), np.random.get_state())
+        torch.set_rng_state(outside[0])
+        np.random.set_state(outside[1])
         from stable_baselines3.common.logger import configure
 
         self.model.set_logger(configure(folder=None, format_strings=[]))
@@ -132,7 +141,19 @@ class SB3Tuner(Tuner):
         # Every told episode: (grid index, agent action in [-1, 1]^v, metric score or None).
         self._samples: list[tuple[tuple[int, ...], np.ndarray, float | None]] = []
         self._since_update = 0
-        gym  # imported for _BanditEnv
+
+    @contextmanager
+    def _own_torch_rng(self) -> Iterator[None]:
+        torch = self._torch
+        outside = (torch.get_rng_state(), np.random.get_state())
+        torch.set_rng_state(self._global_states[0])
+        np.random.set_state(self._global_states[1])
+        try:
+            yield
+        finally:
+            self._global_states = (torch.get_rng_state(), np.random.get_state())
+            torch.set_rng_state(outside[0])
+            np.random.set_state(outside[1])
 
     # ------------------------------------------------------------------ actions
     def _to_index(self, action: np.ndarray) -> np.ndarray:
@@ -155,7 +176,8 @@ class SB3Tuner(Tuner):
         return np.clip(action, -1.0, 1.0)
 
     def _ask_index(self) -> np.ndarray:
-        action = self._sample_action()
+        with self._own_torch_rng():
+            action = self._sample_action()
         index = self._to_index(action)
         self._pending[tuple(int(i) for i in index)] = action
         return index
@@ -176,13 +198,14 @@ class SB3Tuner(Tuner):
             action = 2.0 * self.space.index_to_unit(index) - 1.0
         self._samples.append((key, np.asarray(action, dtype=float), score))
         self._since_update += 1
-        if self.algorithm in ON_POLICY:
-            if self._since_update >= self.n_steps:
-                self._train_on_policy()
-        else:
-            self._add_replay(action)
-            if len(self._samples) >= self.learning_starts:
-                self._train_off_policy()
+        with self._own_torch_rng():
+            if self.algorithm in ON_POLICY:
+                if self._since_update >= self.n_steps:
+                    self._train_on_policy()
+            else:
+                self._add_replay(action)
+                if len(self._samples) >= self.learning_starts:
+                    self._train_off_policy()
 
     def _rewards(self, keys: list[tuple[int, ...]], scores: list[float | None]) -> np.ndarray:
         if self.reward_source == "metric":
