@@ -36,45 +36,44 @@ from robots.trajectory import Trajectory
 __all__ = [
     "CassieGainsEnv",
     "DEFAULT_REWARD",
+    "DEFAULT_COMMAND",
     "DEFAULT_UTILITY_WEIGHTS",
     "cassie_metrics",
     "BAD_GAINS",
     "PAPER_GAINS_IN_BOX",
 ]
 
-#: The default reward: named terms over the metrics (higher is better); about 0 for the
-#: paper's gains walking at 0.2 m/s, about -1 for chattering or drifting gains, below -4
-#: for a fall.
+#: The default velocity command of an episode: stand-in-place walking, 0.3 m/s forward
+#: from 2 s, back to walking in place from 6 s (rows of ``(t_start, vx, vy)``).
+DEFAULT_COMMAND = ((0.0, 0.0, 0.0), (2.0, 0.3, 0.0), (6.0, 0.0, 0.0))
+
+#: The hidden utility of the default synthetic operator (for ``MetricUtility``): a person
+#: who dislikes torque chatter, violent impacts, a sluggish response to the joystick,
+#: drift of the floating base and falls (the paper's criteria), and watches how well the
+#: tuned outputs are tracked. ``walked_fraction`` (1 for a whole episode) carries the
+#: offset. Calibrated on 10 s episodes of :data:`DEFAULT_COMMAND`: with the synthetic
+#: operator's default thresholds (-1.2, -0.6) the paper's gains rate "very good" (-0.47),
+#: the all-low corner (-0.68) and the box centre (-0.99) "neutral", the all-high corner
+#: (-1.59) and high position / low velocity gains (-1.84) "very bad"; a fall far below.
+DEFAULT_UTILITY_WEIGHTS: dict[str, float] = {
+    "walked_fraction": 11.0,
+    "tuned_rms": -100.0,
+    "torque_chatter": -1.0,
+    "impact_velocity": -3.0,
+    "velocity_error": -10.0,
+    "base_drift": -2.0,
+    "fell": -5.0,
+}
+
+#: The default reward: the same named terms plus the untracked outputs and QP failures
+#: (higher is better; about -0.9 for the paper's gains on the default command).
 DEFAULT_REWARD = ScoreTerms(
     {
-        "walked_fraction": 3.9,
-        "tuned_rms": -100.0,
+        **DEFAULT_UTILITY_WEIGHTS,
         "untuned_rms": -20.0,
-        "torque_chatter": -0.3,
-        "base_drift": -5.0,
-        "velocity_error": -5.0,
-        "impact_velocity": -1.0,
-        "fell": -5.0,
         "qp_failures": -0.001,
     }
 )
-
-#: The hidden utility of the default synthetic operator (for ``MetricUtility``): a person
-#: who dislikes torque chatter, drift of the floating base, a sluggish response to the
-#: joystick, violent impacts and falls (the paper's criteria), and watches how well the
-#: tuned outputs are tracked. ``walked_fraction`` (1 for a whole episode) carries the
-#: offset, so that with the synthetic operator's default thresholds (-1.2, -0.6) the
-#: paper's gains rate "very good" (about -0.35 at 0.2 m/s), high position gains with low
-#: velocity gains "very bad" (about -1.2) and a fall far below.
-DEFAULT_UTILITY_WEIGHTS: dict[str, float] = {
-    "walked_fraction": 3.9,
-    "tuned_rms": -100.0,
-    "torque_chatter": -0.3,
-    "base_drift": -5.0,
-    "velocity_error": -5.0,
-    "impact_velocity": -1.0,
-    "fell": -5.0,
-}
 
 #: A deliberately bad corner of the paper's box: every Q entry at its lower bound.
 BAD_GAINS = cassie_space().low
@@ -134,7 +133,7 @@ class CassieGainsEnv(GainsEnv):
         duration: episode length [s].
         command: velocity command: ``(vx, vy)`` [m/s], or a
             :class:`robots.cassie.simulate.VelocitySchedule`, or a sequence of
-            ``(t_start, vx, vy)`` segments.
+            ``(t_start, vx, vy)`` segments (default :data:`DEFAULT_COMMAND`).
         score: the reward (default :data:`DEFAULT_REWARD`).
         library: path of a gait library file (default: the package's).
         render_mode: ``None``, ``"rgb_array"`` or ``"rgb_array_list"``.
@@ -166,7 +165,7 @@ class CassieGainsEnv(GainsEnv):
         self,
         *,
         duration: float = 10.0,
-        command: Any = (0.0, 0.0),
+        command: Any = DEFAULT_COMMAND,
         score: ScoreTerms | None = None,
         library: str | Path | None = None,
         render_mode: str | None = None,
