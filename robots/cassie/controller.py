@@ -3,10 +3,14 @@
 Per tick (2 kHz) from the MuJoCo state:
 
 1. Pinocchio gives ``M`` (with armature) and ``H`` (Coriolis, gravity, springs, damping).
-2. Holonomic constraints ``J_h`` (7 rows in single support): the stance line foot
-   (force ``fx, fy, fz`` and the moments about the foot's lateral and the vertical axes
-   at the sole centre: 5) and the two achilles-rod closures (linear, ``Jdot = 0``).
-   So ``X = [qdd (22), u (10), lambda (7)]``, 39 variables.
+2. Holonomic constraints ``J_h`` (9 rows in single support, soft costs): the stance line
+   foot (force ``fx, fy, fz`` and the moments about the foot's lateral and the vertical
+   axes at the sole centre: 5), the stance leg's shin and heel springs held (2: the
+   paper's "two terms holding the stance springs", so the QP plans on a rigid stance leg
+   while the simulated springs deflect), and the achilles-rod closures of both legs (2,
+   linear, ``Jdot = 0``; the paper's model has no such rows because its tree closes the
+   rod differently). So ``X = [qdd (22), u (10), lambda (9)]``: 41 variables, the paper's
+   39 plus the two closures.
 3. The nine outputs (``outputs.py``, left-stance form; a right-stance state is mirrored)
    and their desired values from the gait library, with Raibert-style foot placement
    added to the swing leg angle and swing hip roll.
