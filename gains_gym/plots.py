@@ -354,22 +354,10 @@ def plot_episode(traj: Any, folder: str | Path, *, prefix: str = "episode") -> d
 
 # ---------------------------------------------------------------------- the posterior
 def posterior_mean_function(tuner: Any) -> Any:
-    """``f(gains (n, v)) -> (n,)``, the tuner's utility posterior mean, or ``None``.
-
-    A tuner's own ``posterior_mean`` is used when it has one; the project's GP tuners
-    (:class:`tuners.gp_tuner.GPTuner`) otherwise give theirs through ``posterior().mean``
-    over unit coordinates.
-    """
+    """``f(gains (n, v)) -> (n,)``, the tuner's utility posterior mean
+    (``tuner.posterior_mean``, which the GP tuners have), or ``None``."""
     mean = getattr(tuner, "posterior_mean", None)
-    if callable(mean):
-        return mean
-    try:
-        from tuners.gp_tuner import GPTuner
-    except ImportError:
-        return None
-    if isinstance(tuner, GPTuner):
-        return lambda gains: tuner.posterior().mean(tuner.space.to_unit(gains))
-    return None
+    return mean if callable(mean) else None
 
 
 def _posterior_mean(tuner: Any, gains: np.ndarray) -> np.ndarray | None:
