@@ -129,7 +129,7 @@ def _table(
     allrows = ([header] if header else []) + list(rows)
     width = max(len(r[0]) for r in allrows) + 2
     vwidth = max(len(r[1]) for r in allrows)
-    lines = [f"{k:<{width}}{v:{align}{vwidth}}" for k, v in allrows]
+    lines = [f"{k:<{width}}{v:{align}{vwidth}}".rstrip() for k, v in allrows]
     if header:
         lines.insert(1, "-" * (width + vwidth))
     return "\n".join(lines)
