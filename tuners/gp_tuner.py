@@ -10,9 +10,26 @@ the feedback into :class:`~tuners.gp.laplace.Observations` (subclasses say how),
   acquisition over the grid;
 * **best**: the argmax of the posterior mean over the visited actions.
 
-All randomness is drawn in ``ask`` from the tuner's generator; the posterior and the best
-guess are functions of the feedback alone, so :meth:`Tuner.from_state` (which re-tells the
-feedback log and restores the generator) reproduces the next ask exactly.
+All randomness is drawn in ``ask`` from the tuner's generator; the posterior is refitted
+at every ``tell`` (Newton warm-started from the previous mode) and, like the best guess, is
+a function of the feedback log alone, so :meth:`Tuner.from_state` (which re-tells the log
+and restores the generator) reproduces the next ask exactly.
+
+Default hyperparameters (unit coordinates; chosen on the 12-gain check with seeds
+100-119, not on the benchmark's seeds 0-9; see ``benchmarks/learning_curves.py``):
+
+* RBF kernel with lengthscale 0.6 of each gain's range for every gain: 0.4 and 1.0 (and
+  Matern-5/2 with 0.8-1.0) were clearly worse, 0.5 about as good. In 12 dimensions two
+  random actions are ~1.6 apart, so 0.6 keeps neighbours (1/7 apart) strongly correlated
+  while far actions are nearly independent.
+* ``variance = 1`` and ``bias = 1``: a constant offset with prior variance 1 is part of
+  the kernel, i.e. the prior mean is learned. Preferences cannot see it; ordinal labels
+  place it. Without it, every unvisited action sits at the prior mean 0 ("neutral") above
+  the visited "very bad" ones and the acquisitions chase them (ordinal, 90 %-correct
+  check: -1.8 without, -0.4 with).
+* Hyperparameter learning by the Laplace evidence (``learn=[...]``) is available but off:
+  on the check it chose short lengthscales and made every tuner worse (e.g. preference,
+  noise-free: -0.19 learned vs -0.07 fixed at iteration 100).
 """
 
 from __future__ import annotations
@@ -74,9 +91,9 @@ class GPTuner(Tuner):
         *,
         seed: int | None = None,
         kernel: str = "rbf",
-        lengthscale: float | list[float] = 0.5,
+        lengthscale: float | list[float] = 0.6,
         variance: float = 1.0,
-        bias: float = 0.0,
+        bias: float = 1.0,
         acquisition: str = "thompson",
         acquisition_options: Mapping[str, Any] | None = None,
         lines: int = 1,

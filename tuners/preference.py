@@ -9,8 +9,11 @@ approximation over the visited actions; the next action is chosen on LineCoSpar'
 another acquisition (``acquisition="eubo"`` is the strong alternative, see
 :mod:`tuners.gp.acquisitions`).
 
-Defaults (unit coordinates, latent utility with prior variance 1): RBF kernel, lengthscale
-0.5 of each gain's range, ``c_p = 0.1``.
+Defaults (unit coordinates, latent utility with prior variance 1, see
+:mod:`tuners.gp_tuner`): RBF kernel, lengthscale 0.6 of each gain's range, ``c_p = 0.2``,
+no lapse. A lapse rate (``preference_lapse``) makes the model robust to flipped answers
+but, with preferences alone, also leaves the latent scale unanchored: on the 12-gain
+check it made this tuner worse with 90 %-correct feedback too (-0.44 vs -0.28).
 """
 
 from __future__ import annotations
@@ -49,7 +52,7 @@ class PreferenceTuner(GPTuner):
         space: GainSpace,
         *,
         seed: int | None = None,
-        preference_noise: float = 0.1,
+        preference_noise: float = 0.2,
         preference_lapse: float = 0.0,
         **options: Any,
     ):
