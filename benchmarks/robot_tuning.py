@@ -49,7 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     spec = SweepSpec(
         problems=[args.robot],
         tuners=args.tuners,
-        operators=[{"name": "synthetic", "label": "90%-correct", "options": {"flip_probability": 0.1}}],
+        operators=[
+            {"name": "synthetic", "label": "90%-correct", "options": {"flip_probability": 0.1}}
+        ],
         seeds=list(range(args.seeds)),
         iterations=iterations,
         problem_options=problem_options,
@@ -79,10 +81,16 @@ def main(argv: list[str] | None = None) -> int:
         problem.close()
         m = evaluation.metrics
         finals.append(
-            {"tuner": cell.tuner, "seed": cell.seed,
-             "gains": problem.space.as_dict(results[cell.key].final_best),
-             "steps": m.get("steps"), "fell": m.get("fell"), "speed": m.get("speed"),
-             "tracking_rms": m.get("tracking_rms"), "utility": results[cell.key].best_utilities[-1]}
+            {
+                "tuner": cell.tuner,
+                "seed": cell.seed,
+                "gains": problem.space.as_dict(results[cell.key].final_best),
+                "steps": m.get("steps"),
+                "fell": m.get("fell"),
+                "speed": m.get("speed"),
+                "tracking_rms": m.get("tracking_rms"),
+                "utility": results[cell.key].best_utilities[-1],
+            }
         )
     print(f"\nfinal best guesses (reference episode), sweep wall time {wall:.0f} s")
     print(f"{'tuner':<12}{'seed':>5}{'utility':>10}{'steps':>7}{'fell':>6}{'speed':>8}  gains")
@@ -93,9 +101,17 @@ def main(argv: list[str] | None = None) -> int:
             f"{f['fell']:>6.0f}{f['speed']:>8.3f}  [{gains}]"
         )
     (out / f"robot_tuning_{args.robot}.json").write_text(
-        json.dumps({"spec": spec.to_dict(), "wall_seconds": wall, "table": report["table"],
-                    "paired": report["paired"], "curves": report["curves"], "finals": finals},
-                   indent=2)
+        json.dumps(
+            {
+                "spec": spec.to_dict(),
+                "wall_seconds": wall,
+                "table": report["table"],
+                "paired": report["paired"],
+                "curves": report["curves"],
+                "finals": finals,
+            },
+            indent=2,
+        )
     )
     return 0
 

@@ -46,7 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     spec = SweepSpec(
         problems=["check-12"],
         tuners=TUNERS,
-        operators=[{"name": "synthetic", "label": "90%-correct", "options": {"flip_probability": 0.1}}],
+        operators=[
+            {"name": "synthetic", "label": "90%-correct", "options": {"flip_probability": 0.1}}
+        ],
         seeds=list(range(args.seeds)),
         iterations=args.iterations,
     )
@@ -76,8 +78,14 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep_scaling.json").write_text(
         json.dumps(
-            {"spec": spec.to_dict(), "wall_seconds": walls, "ratio_2_over_1": ratio,
-             "identical": identical, "table": report["table"], "paired": report["paired"]},
+            {
+                "spec": spec.to_dict(),
+                "wall_seconds": walls,
+                "ratio_2_over_1": ratio,
+                "identical": identical,
+                "table": report["table"],
+                "paired": report["paired"],
+            },
             indent=2,
         )
     )

@@ -74,11 +74,15 @@ class ExperimentConfig:
 
     def __post_init__(self) -> None:
         if int(self.iterations) != self.iterations or self.iterations < 1:
-            raise InvalidConfiguration(f"iterations must be a positive integer, got {self.iterations}.")
+            raise InvalidConfiguration(
+                f"iterations must be a positive integer, got {self.iterations}."
+            )
         if int(self.seed) != self.seed or self.seed < 0:
             raise InvalidConfiguration(f"seed must be a non-negative integer, got {self.seed}.")
         if int(self.batch_size) != self.batch_size or self.batch_size < 1:
-            raise InvalidConfiguration(f"batch_size must be a positive integer, got {self.batch_size}.")
+            raise InvalidConfiguration(
+                f"batch_size must be a positive integer, got {self.batch_size}."
+            )
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -142,7 +146,9 @@ class History:
 
     def best_utilities(self) -> np.ndarray:
         """True utility of the tuner's best guess after each iteration, ``(iterations,)``."""
-        return np.array([np.nan if r.best_utility is None else r.best_utility for r in self.records])
+        return np.array(
+            [np.nan if r.best_utility is None else r.best_utility for r in self.records]
+        )
 
     def utilities(self) -> np.ndarray:
         """True utility of each asked action, ``(iterations,)``."""
@@ -205,7 +211,9 @@ class Experiment:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_config(cls, config: ExperimentConfig, *, store: ExperimentStore | None = None) -> Experiment:
+    def from_config(
+        cls, config: ExperimentConfig, *, store: ExperimentStore | None = None
+    ) -> Experiment:
         """Build problem, tuner and operator by name from ``config``."""
         from gains_gym.operators import make_operator
         from tuners import make_tuner
@@ -215,7 +223,9 @@ class Experiment:
         operator = make_operator(
             config.operator, problem.utility, seed=config.seed, **config.operator_options
         )
-        return cls(tuner, operator, problem, store=store, config=config, batch_size=config.batch_size)
+        return cls(
+            tuner, operator, problem, store=store, config=config, batch_size=config.batch_size
+        )
 
     @classmethod
     def create(cls, config: ExperimentConfig, path: str | Path) -> Experiment:
@@ -233,7 +243,9 @@ class Experiment:
             config = ExperimentConfig.from_dict(store.config["experiment"])
         except (KeyError, TypeError, InvalidConfiguration) as exc:
             store.close()
-            raise StoreError(f"{path}: the stored experiment configuration is unusable ({exc}).") from exc
+            raise StoreError(
+                f"{path}: the stored experiment configuration is unusable ({exc})."
+            ) from exc
         return cls.from_config(config, store=store)
 
     # ------------------------------------------------------------------ evaluation
@@ -317,7 +329,9 @@ class Experiment:
             self.store.put_record(i, record.to_dict(), replace=True)
         return record
 
-    def _learn(self, record: IterationRecord, feedback: Feedback, timings: dict[str, float]) -> None:
+    def _learn(
+        self, record: IterationRecord, feedback: Feedback, timings: dict[str, float]
+    ) -> None:
         t0 = time.perf_counter()
         self.tuner.tell(feedback)
         t1 = time.perf_counter()
@@ -349,8 +363,10 @@ class Experiment:
         if isinstance(self.problem, Problem):
             evaluations = self.problem.evaluate_batch(gains, iterations)
         else:
-            evaluations = [self.problem(g, iteration=i) for g, i in zip(gains, iterations)]
-        for k, ev in zip(todo, evaluations):
+            evaluations = [
+                self.problem(g, iteration=i) for g, i in zip(gains, iterations, strict=True)
+            ]
+        for k, ev in zip(todo, evaluations, strict=True):
             self._queue[k][1] = ev
 
     def _replay(self, records: list[dict[str, Any]]) -> None:
@@ -377,8 +393,12 @@ class Experiment:
         *,
         callback: Callable[[IterationRecord], None] | None = None,
     ) -> History:
-        """Run until ``iterations`` in total (default: the configuration's) and return the history."""
-        total = iterations if iterations is not None else (self.config.iterations if self.config else None)
+        """Run until ``iterations`` in total (default: the configuration's); the history."""
+        total = (
+            iterations
+            if iterations is not None
+            else (self.config.iterations if self.config else None)
+        )
         if total is None:
             raise InvalidConfiguration("run() needs iterations when there is no configuration.")
         if self.store is not None:

@@ -100,10 +100,18 @@ class OrdinalLabel:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gains", _gains_tuple(self.gains, "OrdinalLabel.gains"))
-        if isinstance(self.n_levels, bool) or int(self.n_levels) != self.n_levels or self.n_levels < 2:
-            raise InvalidFeedback(f"OrdinalLabel.n_levels must be an integer >= 2, got {self.n_levels!r}.")
-        if isinstance(self.level, bool) or int(self.level) != self.level or not (
-            1 <= self.level <= self.n_levels
+        if (
+            isinstance(self.n_levels, bool)
+            or int(self.n_levels) != self.n_levels
+            or self.n_levels < 2
+        ):
+            raise InvalidFeedback(
+                f"OrdinalLabel.n_levels must be an integer >= 2, got {self.n_levels!r}."
+            )
+        if (
+            isinstance(self.level, bool)
+            or int(self.level) != self.level
+            or not (1 <= self.level <= self.n_levels)
         ):
             raise InvalidFeedback(
                 f"OrdinalLabel.level must be an integer in 1..{self.n_levels}, got {self.level!r}."
@@ -134,7 +142,9 @@ class MetricReport:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gains", _gains_tuple(self.gains, "MetricReport.gains"))
-        object.__setattr__(self, "metrics", {str(k): float(v) for k, v in dict(self.metrics).items()})
+        object.__setattr__(
+            self, "metrics", {str(k): float(v) for k, v in dict(self.metrics).items()}
+        )
         object.__setattr__(self, "score", float(self.score))
         if math.isnan(self.score):
             raise InvalidFeedback(

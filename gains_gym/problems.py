@@ -57,9 +57,12 @@ class Problem(ABC):
     def evaluate_batch(self, gains: np.ndarray, iterations: list[int]) -> list[Evaluation]:
         """Episodes for the rows of ``gains`` ``(k, v)``; the same as :meth:`evaluate` row
         by row (problems that can run episodes in parallel override this)."""
-        return [self.evaluate(g, iteration=i) for g, i in zip(np.asarray(gains), iterations)]
+        return [
+            self.evaluate(g, iteration=i)
+            for g, i in zip(np.asarray(gains), iterations, strict=True)
+        ]
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - optional hook, nothing to release by default
         """Release resources (simulators, renderers)."""
 
     def describe(self) -> dict[str, Any]:
@@ -77,7 +80,9 @@ class CheckProblem(Problem):
             coordinates) reported as the ``distance`` metric.
     """
 
-    def __init__(self, space: str | GainSpace = "cassie", *, seed: int = 0, metric_noise: float = 0.05):
+    def __init__(
+        self, space: str | GainSpace = "cassie", *, seed: int = 0, metric_noise: float = 0.05
+    ):
         if not np.isfinite(metric_noise) or metric_noise < 0:
             raise InvalidConfiguration(f"metric_noise must be >= 0, got {metric_noise}.")
         self.space = make_space(space) if isinstance(space, str) else space
@@ -177,7 +182,9 @@ class EnvProblem(Problem):
             _, rewards, _, _, info = vec.step(rows)
             final = info["final_info"]
             for j in range(self.workers - pad):
-                metrics = {k: float(v[j]) for k, v in final["metrics"].items() if not k.startswith("_")}
+                metrics = {
+                    k: float(v[j]) for k, v in final["metrics"].items() if not k.startswith("_")
+                }
                 out.append(Evaluation(metrics=metrics, score=float(rewards[j])))
         return out
 

@@ -160,7 +160,7 @@ class GainSpace:
             )
         bad = ~np.isfinite(x)
         if bad.any():
-            names = [n for n, b in zip(self.names, bad) if b]
+            names = [n for n, b in zip(self.names, bad, strict=True) if b]
             raise InvalidGains(f"Gains must be finite; {', '.join(names)} are NaN or infinite.")
         span = self._highs - self._lows
         tol = atol * np.maximum(span, 1.0)
@@ -168,7 +168,7 @@ class GainSpace:
         if out.any():
             parts = [
                 f"{g.name}={v:g} not in [{g.low:g}, {g.high:g}]"
-                for g, v, o in zip(self.gains, x, out)
+                for g, v, o in zip(self.gains, x, out, strict=True)
                 if o
             ]
             raise InvalidGains("Gains out of bounds: " + "; ".join(parts) + ".")
@@ -260,7 +260,7 @@ class GainSpace:
     def as_dict(self, values: Any) -> dict[str, float]:
         """A gain vector as ``{name: value}``."""
         x = np.asarray(values, dtype=float)
-        return {n: float(v) for n, v in zip(self.names, x)}
+        return {n: float(v) for n, v in zip(self.names, x, strict=True)}
 
     def from_dict(self, mapping: Mapping[str, float]) -> np.ndarray:
         """``{name: value}`` -> vector ``(v,)``; every name must be given exactly."""
@@ -315,7 +315,9 @@ class GainSpace:
         nm = list(names) if names is not None else [f"a{i + 1}" for i in range(len(low))]
         if not (len(lv) == len(nm) == len(low)):
             raise InvalidConfiguration("levels and names must match the number of bounds.")
-        return cls(tuple(Gain(n, lo, hi, d) for n, lo, hi, d in zip(nm, low, high, lv)), name)
+        return cls(
+            tuple(Gain(n, lo, hi, d) for n, lo, hi, d in zip(nm, low, high, lv, strict=True)), name
+        )
 
 
 def amber_space() -> GainSpace:

@@ -234,7 +234,9 @@ class SweepStore:
         except sqlite3.DatabaseError as exc:
             raise StoreError(f"{self.path} is not a gains-gym sweep store ({exc}).") from exc
         if meta.get("format") != SWEEP_FORMAT or meta.get("version") != str(SWEEP_VERSION):
-            raise StoreError(f"{self.path} is not a gains-gym sweep store of version {SWEEP_VERSION}.")
+            raise StoreError(
+                f"{self.path} is not a gains-gym sweep store of version {SWEEP_VERSION}."
+            )
 
     def close(self) -> None:
         self._db.close()
@@ -244,7 +246,12 @@ class SweepStore:
         return {k: CellResult(**json.loads(v)) for k, v in rows}
 
     def put(self, cell: Cell, result: CellResult) -> None:
-        labels = {"problem": cell.problem, "tuner": cell.tuner, "operator": cell.operator, "seed": cell.seed}
+        labels = {
+            "problem": cell.problem,
+            "tuner": cell.tuner,
+            "operator": cell.operator,
+            "seed": cell.seed,
+        }
         self._db.execute(
             "INSERT OR REPLACE INTO cells VALUES (?, ?, ?)",
             (cell.key, json.dumps(labels), json.dumps(asdict(result))),
@@ -380,16 +387,31 @@ def sweep_report(
                 for it in at:
                     m, se = _mean_se(arr[:, it - 1])
                     table.append(
-                        {"problem": problem, "operator": operator, "tuner": tuner,
-                         "iteration": it, "mean": m, "se": se, "seeds": len(arr)}
+                        {
+                            "problem": problem,
+                            "operator": operator,
+                            "tuner": tuner,
+                            "iteration": it,
+                            "mean": m,
+                            "se": se,
+                            "seeds": len(arr),
+                        }
                     )
                     if baseline is not None and tuner != baseline:
                         diff = arr[:, it - 1] - np.array(by_tuner[baseline])[:, it - 1]
                         dm, dse = _mean_se(diff)
                         paired.append(
-                            {"problem": problem, "operator": operator, "tuner": tuner,
-                             "baseline": baseline, "iteration": it, "mean_difference": dm,
-                             "se": dse, "wins": int(np.sum(diff > 0)), "seeds": len(diff)}
+                            {
+                                "problem": problem,
+                                "operator": operator,
+                                "tuner": tuner,
+                                "baseline": baseline,
+                                "iteration": it,
+                                "mean_difference": dm,
+                                "se": dse,
+                                "wins": int(np.sum(diff > 0)),
+                                "seeds": len(diff),
+                            }
                         )
     return {"curves": curves, "table": table, "paired": paired, "at": at, "baseline": baseline}
 

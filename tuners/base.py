@@ -163,7 +163,8 @@ class Tuner(ABC):
         return tuner
 
     def __repr__(self) -> str:
-        return f"{type(self).__name__}(space={self.space.name!r}, seed={self.seed}, told={self.n_told})"
+        name = type(self).__name__
+        return f"{name}(space={self.space.name!r}, seed={self.seed}, told={self.n_told})"
 
 
 TUNERS: Registry[Tuner] = Registry("tuner", group="gains_gym.tuners")

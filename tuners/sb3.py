@@ -14,9 +14,9 @@ Two reward sources:
   whole batch each time the agent trains, so an agent can learn from a person alone.
 
 The best guess is the asked action with the highest reward under the current source.
-Torch runs on the CPU with one thread. The agent draws from its own torch and numpy-global random states
-(swapped in and out around every use), so two agents in one process, or a restored copy,
-do not disturb each other's sequence.
+Torch runs on the CPU with one thread. The agent draws from its own copies of the global
+torch and numpy random states (swapped in and out around every use), so two agents in one
+process, or a restored copy, do not disturb each other's sequence.
 """
 
 from __future__ import annotations
@@ -221,7 +221,7 @@ class SB3Tuner(Tuner):
         buffer.reset()
         self.model.policy.set_training_mode(False)
         obs = torch.as_tensor(self._obs)
-        for (_, action, _), r in zip(batch, rewards):
+        for (_, action, _), r in zip(batch, rewards, strict=True):
             act = torch.as_tensor(action[None], dtype=torch.float32)
             with torch.no_grad():
                 values, log_prob, _ = self.model.policy.evaluate_actions(obs, act)
@@ -256,7 +256,7 @@ class SB3Tuner(Tuner):
         keys = [k for k, _, _ in self._samples]
         rewards = self._rewards(keys, [s for _, _, s in self._samples])
         mean: dict[tuple[int, ...], list[float]] = {}
-        for k, r in zip(keys, rewards):
+        for k, r in zip(keys, rewards, strict=True):
             mean.setdefault(k, []).append(float(r))
         best = max(mean, key=lambda k: (np.mean(mean[k]), -keys[::-1].index(k)))
         return np.array(best, dtype=np.int64)

@@ -79,15 +79,23 @@ class SyntheticOperator:
             if not np.isfinite(value) or value < 0:
                 raise InvalidConfiguration(f"{name} must be finite and >= 0, got {value}.")
         ofp = flip_probability if ordinal_flip_probability is None else ordinal_flip_probability
-        for name, value in (("flip_probability", flip_probability), ("ordinal_flip_probability", ofp)):
+        for name, value in (
+            ("flip_probability", flip_probability),
+            ("ordinal_flip_probability", ofp),
+        ):
             if not 0.0 <= value <= 1.0:
                 raise InvalidConfiguration(f"{name} must lie in [0, 1], got {value}.")
         thr = np.asarray(thresholds, dtype=float)
         if int(n_levels) != n_levels or n_levels < 2:
             raise InvalidConfiguration(f"n_levels must be an integer >= 2, got {n_levels}.")
-        if thr.shape != (n_levels - 1,) or not np.all(np.isfinite(thr)) or np.any(np.diff(thr) <= 0):
+        if (
+            thr.shape != (n_levels - 1,)
+            or not np.all(np.isfinite(thr))
+            or np.any(np.diff(thr) <= 0)
+        ):
             raise InvalidConfiguration(
-                f"thresholds must be {n_levels - 1} finite increasing numbers, got {list(thresholds)}."
+                f"thresholds must be {n_levels - 1} finite increasing numbers, "
+                f"got {list(thresholds)}."
             )
         self.utility = utility
         self.seed = seed

@@ -16,7 +16,11 @@ from gains_gym.store import ExperimentStore
 from tuners import make_tuner
 
 CONFIG = ExperimentConfig(
-    problem="check-6", tuner="random", iterations=12, seed=4, operator_options={"flip_probability": 0.1}
+    problem="check-6",
+    tuner="random",
+    iterations=12,
+    seed=4,
+    operator_options={"flip_probability": 0.1},
 )
 
 
@@ -154,7 +158,9 @@ def test_batches_resume_mid_batch(tmp_path):
 
 
 def test_batch_size_changes_what_is_asked_but_not_the_bookkeeping():
-    batched = Experiment.from_config(ExperimentConfig(**{**CONFIG.to_dict(), "batch_size": 3})).run()
+    batched = Experiment.from_config(
+        ExperimentConfig(**{**CONFIG.to_dict(), "batch_size": 3})
+    ).run()
     assert len(batched) == CONFIG.iterations
     prefs = [r.feedback.get("preference") for r in batched.records]
     assert prefs[0] is None and all(p is not None for p in prefs[1:])

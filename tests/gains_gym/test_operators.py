@@ -16,7 +16,13 @@ def utility():
 def _pairs(utility, n, seed=0):
     rng = np.random.default_rng(seed)
     space = utility.space
-    return [(space.index_to_value(space.sample_index(rng)), space.index_to_value(space.sample_index(rng))) for _ in range(n)]
+    return [
+        (
+            space.index_to_value(space.sample_index(rng)),
+            space.index_to_value(space.sample_index(rng)),
+        )
+        for _ in range(n)
+    ]
 
 
 def test_noise_free_operator_is_always_right(utility):
@@ -33,7 +39,11 @@ def test_noise_free_operator_is_always_right(utility):
 def test_flip_probability_gives_ninety_percent_correct(utility):
     op = SyntheticOperator(utility, seed=1, flip_probability=0.1)
     pairs = _pairs(utility, 2000, seed=1)
-    right = [op.respond(a, b, iteration=i).feedback.preference.outcome == np.sign(utility(a) - utility(b)) for i, (a, b) in enumerate(pairs)]
+    right = [
+        op.respond(a, b, iteration=i).feedback.preference.outcome
+        == np.sign(utility(a) - utility(b))
+        for i, (a, b) in enumerate(pairs)
+    ]
     assert 0.87 < np.mean(right) < 0.93
 
 
@@ -45,7 +55,9 @@ def test_logistic_noise_follows_the_link(utility):
     b = utility.space.index_to_value(idx)
     diff = utility(a) - utility(b)
     assert diff > 0
-    wins = np.mean([op.respond(a, b, iteration=i).feedback.preference.outcome == 1 for i in range(3000)])
+    wins = np.mean(
+        [op.respond(a, b, iteration=i).feedback.preference.outcome == 1 for i in range(3000)]
+    )
     assert abs(wins - 1 / (1 + np.exp(-diff / 0.1))) < 0.03
 
 

@@ -15,8 +15,18 @@ PLUGIN = Path(__file__).resolve().parents[1] / "plugins" / "gains_gym_coordinate
 def plugin_path(tmp_path_factory):
     target = tmp_path_factory.mktemp("site")
     subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-         "--target", str(target), str(PLUGIN)],
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--target",
+            str(target),
+            str(PLUGIN),
+        ],
         check=True,
         capture_output=True,
     )
@@ -31,7 +41,11 @@ def _env(plugin_path):
 
 def _python(plugin_path, code):
     return subprocess.run(
-        [sys.executable, "-c", code], env=_env(plugin_path), capture_output=True, text=True, check=True
+        [sys.executable, "-c", code],
+        env=_env(plugin_path),
+        capture_output=True,
+        text=True,
+        check=True,
     ).stdout
 
 
@@ -54,7 +68,8 @@ def test_registry_and_cli_find_the_external_tuner(plugin_path, tmp_path):
 def test_external_tuner_runs_in_a_sweep(plugin_path):
     code = (
         "from gains_gym.sweep import SweepSpec, run_sweep\n"
-        "spec = SweepSpec(problems=['check-6'], tuners=['coordinate', 'random'], seeds=[0, 1], iterations=15)\n"
+        "spec = SweepSpec(problems=['check-6'], tuners=['coordinate', 'random'],\n"
+        "                 seeds=[0, 1], iterations=15)\n"
         "res = run_sweep(spec)\n"
         "print(sorted(k.split('/')[1] for k in res))\n"
     )
@@ -65,6 +80,8 @@ def test_external_tuner_runs_in_a_sweep(plugin_path):
 def test_external_tuner_is_unknown_without_the_package():
     out = subprocess.run(
         [sys.executable, "-c", "from tuners import list_tuners; print(list_tuners())"],
-        capture_output=True, text=True, check=True,
+        capture_output=True,
+        text=True,
+        check=True,
     ).stdout
     assert "coordinate" not in out

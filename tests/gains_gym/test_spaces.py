@@ -79,7 +79,11 @@ def test_config_round_trip():
 
 @pytest.mark.parametrize(
     "kwargs",
-    [dict(low=1.0, high=1.0, levels=3), dict(low=0.0, high=1.0, levels=1), dict(low=np.nan, high=1, levels=2)],
+    [
+        dict(low=1.0, high=1.0, levels=3),
+        dict(low=0.0, high=1.0, levels=1),
+        dict(low=np.nan, high=1, levels=2),
+    ],
 )
 def test_bad_gain_definitions(kwargs):
     with pytest.raises(InvalidConfiguration):

@@ -35,7 +35,7 @@ def test_make_vec_gives_the_single_env_episodes(mode):
     single.action_space.seed(0)
     actions = np.stack([single.action_space.sample() for _ in range(2)])
     expected = []
-    for seed, a in zip([11, 12], actions):
+    for seed, a in zip([11, 12], actions, strict=True):
         single.reset(seed=seed)
         expected.append(single.step(a)[1])
     vec = gym.make_vec(

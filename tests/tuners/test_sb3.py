@@ -21,7 +21,9 @@ def test_every_algorithm_learns_through_ask_tell_deterministically(algorithm):
     def run():
         problem = make_problem("check-6", seed=1)
         op = SyntheticOperator(problem.utility, seed=1)
-        tuner = make_tuner("sb3", problem.space, seed=2, algorithm=algorithm, n_steps=5, learning_starts=5)
+        tuner = make_tuner(
+            "sb3", problem.space, seed=2, algorithm=algorithm, n_steps=5, learning_starts=5
+        )
         return run_experiment(tuner, op, 20, evaluate=problem)
 
     a, b = run(), run()
@@ -77,5 +79,5 @@ def test_ppo_runs_a_rollout_and_an_update_on_amber():
     model.learn(total_timesteps=4)
     after = list(model.policy.parameters())
     assert model.num_timesteps == 4
-    assert any(not torch.equal(a, b) for a, b in zip(before, after))
+    assert any(not torch.equal(a, b) for a, b in zip(before, after, strict=True))
     env.close()
