@@ -56,18 +56,20 @@ def test_tie_is_half_a_win_each_way_and_peaks_at_equal_utilities():
 
 
 @pytest.mark.parametrize("outcome", [1, -1, 0])
-def test_lapse_gradient_matches_finite_differences_and_w_is_fisher(outcome):
+def test_lapse_derivatives_match_finite_differences_with_clipped_curvature(outcome):
     lik = PreferenceLikelihood(0.1, lapse=0.1)
-    z = Z * 0.1
+    z = np.linspace(-1.0, 1.0, 41)
     y = np.full_like(z, outcome)
     logp, g, w = lik.derivatives(z, y)
-    g_fd, _ = _fd(lik, z, y)
+    g_fd, w_fd = _fd(lik, z, y)
     np.testing.assert_allclose(g, g_fd, rtol=1e-5, atol=1e-6)
-    # Fisher information of a Bernoulli with q(z) = eps + (1 - 2 eps) sigmoid(z / c).
-    q = 0.1 + 0.8 * expit(z / 0.1)
-    dq = 0.8 * expit(z / 0.1) * (1 - expit(z / 0.1)) / 0.1
-    np.testing.assert_allclose(w, dq**2 / (q * (1 - q)), rtol=1e-10)
-    assert np.all(np.exp(logp) >= 0.1 - 1e-12) or outcome == 0
+    np.testing.assert_allclose(w, np.maximum(w_fd, 0.0), rtol=1e-3, atol=1e-3)
+    assert np.all(w >= 0)
+    if outcome != 0:
+        # A lapse bounds how much one answer can say, and the curvature is negative (clipped)
+        # where the answer is best explained as a lapse.
+        assert np.all(logp >= np.log(0.1) - 1e-12)
+        assert np.any(w_fd < 0) and np.all(w[w_fd < -1e-3] == 0)
 
 
 def test_lapse_zero_equals_the_plain_model():

@@ -88,10 +88,10 @@ class PreferenceLikelihood(Likelihood):
     entropy with target probability 1/2).
 
     With ``eps = 0`` the log-likelihood is concave and ``w`` is its exact negative second
-    derivative ``sigmoid(u) sigmoid(-u) / c_p^2``. With ``eps > 0`` it is not concave, and
-    ``w`` is the Fisher information ``q'^2 / (q (1 - q)) >= 0`` instead (Fisher scoring),
-    which equals the exact curvature at ``eps = 0`` and keeps the Laplace approximation
-    positive definite.
+    derivative ``sigmoid(u) sigmoid(-u) / c_p^2``. With ``eps > 0`` it is not concave far on
+    the wrong side (where an answer is best explained as a lapse), and ``w`` is the exact
+    negative second derivative clipped at 0, which keeps Newton's method an ascent method
+    and the Laplace approximation positive definite.
 
     Args:
         noise: ``c_p > 0``, the latent-utility difference at which a person is right with
@@ -123,7 +123,10 @@ class PreferenceLikelihood(Likelihood):
         r_q = np.exp(log_dq - log_q)  # q' / q
         r_1q = np.exp(log_dq - log_1q)  # q' / (1 - q)
         g = p * r_q - (1.0 - p) * r_1q
-        return logp, g, r_q * r_1q
+        # q'' / q' = (1 - 2 sigmoid(u)) / c, so
+        # d2 log p / dz2 = g (1 - 2 sigmoid(u)) / c - p r_q^2 - (1 - p) r_1q^2.
+        curvature = g * (1.0 - 2.0 * expit(u)) / c - p * r_q**2 - (1.0 - p) * r_1q**2
+        return logp, g, np.maximum(-curvature, 0.0)
 
     def __repr__(self) -> str:
         lapse = f", lapse={self.lapse:g}" if self.lapse else ""
