@@ -22,7 +22,7 @@ import argparse
 import pickle
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -198,53 +198,69 @@ def generate(
     ck = Path(checkpoint)
     ck.mkdir(parents=True, exist_ok=True)
     opt = GaitOptimizer()
-    steps: dict[tuple[float, float], object] = {}
-    ok: dict[tuple[float, float], bool] = {}
+    # warm starts that do not converge in 600 iterations rarely do later
+    warm = GaitOptimizer(replace(opt.opt, max_iter=600), model=opt.model)
+    # every solved step on disk (this grid or another) can warm-start a neighbour
+    steps, ok = load_checkpoints(ck)
 
     def key_path(a, b):
         return ck / f"gait_vx{a:+.2f}_vy{b:+.2f}.pkl"
 
-    def solve(pairs, guess_keys):
-        keys = [(float(a), float(b)) for a, b in pairs]
-        if all(key_path(*k).exists() for k in keys):
-            for k in keys:
-                with open(key_path(*k), "rb") as fh:
-                    steps[k], ok[k] = pickle.load(fh)
+    def nearest(key, along_vy: bool):
+        """The closest converged step toward ``key``: smaller |vy| at the same vx, or the
+        nearest vx at the same vy."""
+        a, b = key
+        if along_vy:
+            cands = [
+                k
+                for k in steps
+                if ok[k] and k[0] == a and abs(k[1]) < abs(b) - 1e-9 and k[1] * b >= 0
+            ]
+            return max(cands, key=lambda k: abs(k[1]), default=None)
+        cands = [k for k in steps if ok[k] and abs(k[1] - b) < 1e-9 and k[0] != a]
+        return min(cands, key=lambda k: abs(k[0] - a), default=None)
+
+    def solve(keys):
+        keys = [(float(a) + 0.0, float(b) + 0.0) for a, b in keys]
+        if all(k in steps and ok[k] for k in keys):
             return
-        guesses = [opt.guess_from(steps[g]) if g in steps else None for g in guess_keys]
-        guesses = [
-            g if g is not None else opt.initial_guess(k) for g, k in zip(guesses, keys, strict=True)
-        ]
+        tries = []
+        for along in (True, False):
+            near = [nearest(k, along) for k in keys]
+            if all(n is not None for n in near) and near not in tries:
+                tries.append(near)
         t0 = time.perf_counter()
-        res = opt.solve(keys, guesses=guesses)
-        if not res.success:  # retry from the crude guess
-            res2 = opt.solve(keys)
-            if res2.success or res2.cost < res.cost:
-                res = res2
+        res = None
+        for near in tries:
+            guesses = [opt.guess_from(steps[n]) for n in near]
+            r = warm.solve(keys, guesses=guesses)
+            log(f"  {keys} from {near}: {r.status} iters {r.iterations}")
+            if res is None or r.success or (not res.success and r.cost < res.cost):
+                res = r
+            if r.success:
+                break
+        if res is None or not res.success:  # from the crude guess
+            r = opt.solve(keys)
+            if res is None or r.success or r.cost < res.cost:
+                res = r
         log(
             f"{keys}: {res.status} cost {res.cost:.4f} iters {res.iterations} "
             f"{time.perf_counter() - t0:.1f} s"
         )
-        for k, s in zip(keys, res.steps, strict=True):
-            steps[k], ok[k] = s, res.success
+        for k, st in zip(keys, res.steps, strict=True):
+            steps[k], ok[k] = st, res.success
             with open(key_path(*k), "wb") as fh:
-                pickle.dump((s, res.success), fh)
+                pickle.dump((st, res.success), fh)
 
     t_start = time.perf_counter()
     pos_vy = sorted(float(b) for b in vy if b > 0)
     order = _order(vx)
     # the vy = 0 row outward from standing still, then each +-vy pair outward in |vy|
     for i in order:
-        a = float(vx[i])
-        j = i - 1 if a > 0 else i + 1  # the neighbour toward 0, solved before
-        inner = float(vx[j]) if 0 <= j < len(vx) and abs(a) > 1e-9 else a
-        solve([(a, 0.0)], [(inner, 0.0)])
-    prev = 0.0
+        solve([(vx[i], 0.0)])
     for b in pos_vy:
         for i in order:
-            a = float(vx[i])
-            solve([(a, b), (a, -b)], [(a, prev), (a, -prev)])
-        prev = b
+            solve([(vx[i], b), (vx[i], -b)])
     log(f"generation took {time.perf_counter() - t_start:.0f} s")
     lib = assemble(steps, ok, vx, vy, opt.opt.step_time)
     lib.save(out)
