@@ -72,6 +72,18 @@ def test_lapse_derivatives_match_finite_differences_with_clipped_curvature(outco
         assert np.any(w_fd < 0) and np.all(w[w_fd < -1e-3] == 0)
 
 
+def test_lapse_covariance_curvature_is_the_fisher_information():
+    lik = PreferenceLikelihood(0.1, lapse=0.1)
+    z = Z * 0.1
+    q = 0.1 + 0.8 * expit(z / 0.1)
+    dq = 0.8 * expit(z / 0.1) * (1 - expit(z / 0.1)) / 0.1
+    for outcome in (1, -1, 0):
+        info = lik.information(z, np.full_like(z, outcome))
+        np.testing.assert_allclose(info, dq**2 / (q * (1 - q)), rtol=1e-10)
+    plain = PreferenceLikelihood(0.1)
+    np.testing.assert_allclose(plain.information(z, np.ones_like(z)), plain.derivatives(z, z)[2])
+
+
 def test_lapse_zero_equals_the_plain_model():
     a = PreferenceLikelihood(0.2).derivatives(Z, np.ones_like(Z))
     b = PreferenceLikelihood(0.2, lapse=1e-300).derivatives(Z, np.ones_like(Z))

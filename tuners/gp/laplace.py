@@ -13,8 +13,12 @@ couples two points), so the usual ``W^(1/2)`` of GPML Alg. 3.1 is replaced by th
 
 so that ``(K^-1 + W)^-1 = K - K A' S B^-1 S A K`` and ``K`` is never inverted. Newton's
 method runs on ``alpha = K^-1 (f - m)``, with ``f = m + K alpha``, and a backtracking line
-search on the objective ``Psi = sum log p - alpha' K alpha / 2``; it converges because all
-likelihoods are log-concave.
+search on the objective ``Psi = sum log p - alpha' K alpha / 2``, stopping when the
+gradient ``A' g - alpha`` is below ``tol``. For log-concave likelihoods (the paper's) the
+objective is strictly concave and the mode unique. For the lapse-robust preference
+likelihood, which is not log-concave, Newton uses the curvature clipped at 0 (still an
+ascent method) and the covariance uses the Fisher information
+(:meth:`~tuners.gp.likelihoods.Likelihood.information`).
 
 Predictions at new points ``X* (s, v)``: mean ``m + k(X, X*)' alpha`` and covariance
 ``k(X*, X*) - V' V`` with ``V = L^-1 S A k(X, X*)``. Restricting the posterior to a subset
@@ -234,7 +238,13 @@ class LaplacePosterior:
             self.converged = float(np.max(np.abs(self.A.T @ g - alpha))) <= tol
         self.alpha = alpha
         self.f_hat = f
-        self._SA, self._L = self._factor(w) if self.A.shape[0] else (self.A, np.zeros((0, 0)))
+        if self.A.shape[0]:
+            info = np.concatenate(
+                [o.likelihood.information(o.design @ f, o.targets) for o in self.blocks]
+            )
+            self._SA, self._L = self._factor(info)
+        else:
+            self._SA, self._L = self.A, np.zeros((0, 0))
         ll = psi + 0.5 * float(alpha @ (f - self.prior_mean))
         self.log_likelihood = ll
         self.log_evidence = psi - float(np.sum(np.log(np.diag(self._L))))

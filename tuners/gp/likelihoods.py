@@ -73,6 +73,11 @@ class Likelihood(ABC):
         """``log p(y_k | z_k)``, shape ``(m,)``."""
         return self.derivatives(z, y)[0]
 
+    def information(self, z: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The curvature ``(m,) >= 0`` used for the posterior covariance at the mode; the
+        negative second derivative ``w`` unless a likelihood says otherwise."""
+        return self.derivatives(z, y)[2]
+
 
 class PreferenceLikelihood(Likelihood):
     """The paper's logistic preference model with ``z = f(first) - f(second)``.
@@ -89,9 +94,11 @@ class PreferenceLikelihood(Likelihood):
 
     With ``eps = 0`` the log-likelihood is concave and ``w`` is its exact negative second
     derivative ``sigmoid(u) sigmoid(-u) / c_p^2``. With ``eps > 0`` it is not concave far on
-    the wrong side (where an answer is best explained as a lapse), and ``w`` is the exact
-    negative second derivative clipped at 0, which keeps Newton's method an ascent method
-    and the Laplace approximation positive definite.
+    the wrong side (where an answer is best explained as a lapse): ``w`` is then the exact
+    negative second derivative clipped at 0 (Newton's method stays an ascent method and
+    converges fast), and the posterior covariance uses the Fisher information
+    ``q'^2 / (q (1 - q)) > 0`` (:meth:`information`), which equals the exact curvature at
+    ``eps = 0``.
 
     Args:
         noise: ``c_p > 0``, the latent-utility difference at which a person is right with
@@ -127,6 +134,17 @@ class PreferenceLikelihood(Likelihood):
         # d2 log p / dz2 = g (1 - 2 sigmoid(u)) / c - p r_q^2 - (1 - p) r_1q^2.
         curvature = g * (1.0 - 2.0 * expit(u)) / c - p * r_q**2 - (1.0 - p) * r_1q**2
         return logp, g, np.maximum(-curvature, 0.0)
+
+    def information(self, z, y):
+        """Fisher information ``q'^2 / (q (1 - q))`` of one answer, ``(m,)``."""
+        if self.lapse == 0.0:
+            return self.derivatives(z, y)[2]
+        u = np.asarray(z, dtype=float) / self.noise
+        eps = self.lapse
+        log_q = np.logaddexp(np.log(eps), np.log1p(-2.0 * eps) + log_expit(u))
+        log_1q = np.logaddexp(np.log(eps), np.log1p(-2.0 * eps) + log_expit(-u))
+        log_dq = np.log1p(-2.0 * eps) + log_expit(u) + log_expit(-u) - np.log(self.noise)
+        return np.exp(2.0 * log_dq - log_q - log_1q)
 
     def __repr__(self) -> str:
         lapse = f", lapse={self.lapse:g}" if self.lapse else ""
