@@ -13,7 +13,8 @@ at the middle and last iteration, paired differences (ordinal - preference, each
 random) and the sample-efficiency targets; writes ``learning_curves.json`` (every curve,
 mean, standard error and per seed) and ``learning_curves_<problem>.png`` (standard-error
 bands) into ``--out``. Finished cells are kept in ``sweep_<problem>.sqlite`` there, so an
-interrupted run resumes. Run::
+interrupted run resumes; the cells are keyed by their configuration, not by the code, so
+pass ``--fresh`` after changing a tuner. Run::
 
     python -m benchmarks.learning_curves [--problems check-12 check-6] [--seeds 10]
                                          [--workers 2] [--out results/learning]
@@ -180,6 +181,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--iterations", type=int, default=None, help="override per problem")
     parser.add_argument("--workers", type=int, default=1, choices=(1, 2))
     parser.add_argument("--out", default="results/learning")
+    parser.add_argument(
+        "--fresh", action="store_true", help="discard finished cells kept from earlier runs"
+    )
     args = parser.parse_args(argv)
 
     from gains_gym.sweep import run_sweep
@@ -203,10 +207,11 @@ def main(argv: list[str] | None = None) -> dict:
                 flush=True,
             )
 
+        store = out / f"sweep_{problem}.sqlite"
+        if args.fresh and store.exists():
+            store.unlink()
         t0 = time.perf_counter()
-        results = run_sweep(
-            spec, out / f"sweep_{problem}.sqlite", workers=args.workers, callback=progress
-        )
+        results = run_sweep(spec, store, workers=args.workers, callback=progress)
         print(file=sys.stderr)
         curves = _summaries(spec, results)
         n = spec.iterations
