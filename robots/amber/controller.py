@@ -31,7 +31,7 @@ def q_diagonal(gains: np.ndarray) -> np.ndarray:
     return np.array([a1, a2, a2, a1, a3, a4, a4, a3])
 
 
-@dataclass
+@dataclass(slots=True)
 class ControlStep:
     """What one control tick produced.
 
@@ -82,7 +82,8 @@ class AmberController:
         self.clf = ResClf.from_gains(q_diagonal(gains), float(gains[4]))
         lim = np.full(4, float(torque_limit))
         self.qp = ClfQpPlus(self.clf, float(gains[5]), -lim, lim, solver)
-        self._act = (actuated_indices(0) - 3, actuated_indices(1) - 3)
+        # Output order -> MuJoCo actuator order, per stance leg: u_act = u_out[perm].
+        self._perm = tuple(np.argsort(actuated_indices(st) - 3) for st in (0, 1))
         self._last = np.zeros(4)  # last torque in output order
         self._eta = np.zeros(8)
 
@@ -100,9 +101,9 @@ class AmberController:
         sol = self.qp.solve(eta, out.lf2y, out.lglfy, fallback=self._last)
         t2 = time.perf_counter()
         self._last[:] = sol.u
-        u = np.empty(4)
-        u[self._act[stance]] = sol.u
-        return ControlStep(u, out, sol.V, sol.Vdot, sol.found, t1 - t0, t2 - t1)
+        return ControlStep(
+            sol.u[self._perm[stance]], out, sol.V, sol.Vdot, sol.found, t1 - t0, t2 - t1
+        )
 
     def swap_stance(self) -> None:
         """After a strike the legs swap roles: the last torque is relabeled to match."""

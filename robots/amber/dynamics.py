@@ -23,7 +23,7 @@ from robots.amber.model import FOOT_SITES, MJCF_PATH
 __all__ = ["AmberDynamics", "ConstrainedDynamics"]
 
 
-@dataclass
+@dataclass(slots=True)
 class ConstrainedDynamics:
     """Terms of the stance-constrained dynamics at one state (arrays are reused per call).
 

@@ -61,7 +61,7 @@ class BezierPolynomial:
         return out[:p], out[p : 2 * p], out[2 * p :]
 
 
-@dataclass
+@dataclass(slots=True)
 class OutputState:
     """Outputs and Lie derivatives at one state.
 

@@ -21,7 +21,7 @@ import numpy as np
 from gains_gym.errors import InvalidConfiguration
 from robots.amber.constants import DEFAULT_PARAMETERS
 from robots.amber.controller import AmberController
-from robots.amber.coordinates import actuated_indices
+from robots.amber.coordinates import actuated_indices, pinned_to_mujoco
 from robots.amber.dynamics import AmberDynamics
 from robots.amber.gait import OUTPUT_NAMES, Gait, load_gait
 from robots.amber.hardware import HardwareModel, Sensors, apply_plant
@@ -112,25 +112,18 @@ def initial_state(
     qd = gait.samples["qd"][init.index] * init.velocity_scale
     q[1:] += rng.normal(0.0, init.position_noise, 4) if init.position_noise else 0.0
     qd = qd + (rng.normal(0.0, init.velocity_noise, 5) if init.velocity_noise else 0.0)
-    from robots.amber.coordinates import pinned_to_mujoco
-
     qpos, qvel = pinned_to_mujoco(q, qd, stance)
     return qpos, qvel, stance
 
 
 def _nominal_torque(gait: Gait):
-    """``tau -> u_ff`` (4,) in output order: linear interpolation of the orbit samples."""
+    """``tau (n,) -> u_ff (n, 4)`` in output order: linear interpolation of the orbit samples."""
     s = gait.samples["s"]
     u = gait.samples["u"]
-    n = len(s) - 1
-    if not np.allclose(s, np.linspace(0.0, 1.0, n + 1)):
-        raise InvalidConfiguration("Gait samples must lie on a uniform phase grid.")
 
-    def at(tau: float) -> np.ndarray:
-        x = min(max(tau, 0.0), 1.0) * n
-        i = min(int(x), n - 1)
-        w = x - i
-        return (1.0 - w) * u[i] + w * u[i + 1]
+    def at(tau: np.ndarray) -> np.ndarray:
+        t = np.clip(tau, 0.0, 1.0)
+        return np.stack([np.interp(t, s, u[:, i]) for i in range(u.shape[1])], axis=-1)
 
     return at
 
@@ -160,8 +153,7 @@ def simulate(
         gait, gains, torque_limit=config.torque_limit, dynamics=dynamics, solver=config.solver
     )
     sensors = Sensors(hw, dt, rng)
-    qpos0, qvel0, stance = initial_state(gait, init, rng)
-    # Put the stance foot on the floor at x = 0.
+    qpos0, qvel0, stance = initial_state(gait, init, rng)  # stance foot on the floor at x = 0
     d.qpos[:] = qpos0
     d.qvel[:] = qvel0
     mujoco.mj_forward(m, d)
@@ -171,21 +163,14 @@ def simulate(
     u_nominal = _nominal_torque(gait)
     act = (actuated_indices(0) - 3, actuated_indices(1) - 3)  # output -> actuator order
 
-    rec = {
-        "t": np.zeros(n_ticks),
-        "q": np.zeros((n_ticks, 7)),
-        "v": np.zeros((n_ticks, 7)),
-        "u": np.zeros((n_ticks, 4)),
-        "u_ff": np.zeros((n_ticks, 4)),
-        "y": np.zeros((n_ticks, 4)),
-        "dy": np.zeros((n_ticks, 4)),
-        "V": np.zeros(n_ticks),
-        "Vdot": np.zeros(n_ticks),
-        "qp_ok": np.zeros(n_ticks, dtype=bool),
-        "stance": np.zeros(n_ticks, dtype=np.int64),
-        "tau": np.zeros(n_ticks),
-        "qp_time": np.zeros(n_ticks),
-    }
+    qs = np.zeros((n_ticks, 7))
+    vs = np.zeros((n_ticks, 7))
+    us = np.zeros((n_ticks, 4))
+    ys = np.zeros((n_ticks, 4))
+    dys = np.zeros((n_ticks, 4))
+    scalars = np.zeros((n_ticks, 5))  # t, V, Vdot, tau, qp_time
+    qp_ok = np.zeros(n_ticks, dtype=bool)
+    stances = np.zeros(n_ticks, dtype=np.int64)
     pending = [np.zeros(4) for _ in range(hw.delay_ticks)]
     impacts: list[float] = []
     impact_speed: list[float] = []
@@ -218,33 +203,27 @@ def simulate(
         t_dyn += step.dynamics_time
         t_qp += step.qp_time
         ts = time.perf_counter()
-        tau = step.outputs.tau
+        out = step.outputs
+        tau = out.tau
         # Record the state this tick acted on.
-        rec["t"][k] = d.time
-        rec["q"][k] = d.qpos
-        rec["v"][k] = d.qvel
-        rec["y"][k] = step.outputs.y
-        rec["dy"][k] = step.outputs.dy
-        rec["V"][k] = step.V
-        rec["Vdot"][k] = step.Vdot
-        rec["qp_ok"][k] = step.found
-        rec["stance"][k] = stance
-        rec["tau"][k] = tau
-        rec["qp_time"][k] = step.qp_time
-        rec["u_ff"][k, act[stance]] = u_nominal(tau)
+        qs[k] = d.qpos
+        vs[k] = d.qvel
+        ys[k] = out.y
+        dys[k] = out.dy
+        scalars[k] = (d.time, step.V, step.Vdot, tau, step.qp_time)
+        qp_ok[k] = step.found
+        stances[k] = stance
         if pending:
             pending.append(step.u)
             applied = pending.pop(0)
         else:
             applied = step.u
-        np.clip(applied, -config.torque_limit, config.torque_limit, out=d.ctrl)
-        rec["u"][k] = d.ctrl
+        d.ctrl[:] = applied  # MuJoCo clamps to ctrlrange (the QP's bounds)
+        us[k] = d.ctrl
         v_before = d.qvel.copy()
         mujoco.mj_step(m, d)
         n = k + 1
-        if not math.isfinite(d.qpos.sum() + d.qvel.sum()) or d.warning.number[bad_state].any():
-            # MuJoCo resets the state itself on a non-finite acceleration; either way the
-            # episode has diverged.
+        if not math.isfinite(d.qpos.sum() + d.qvel.sum()):
             diverged, reason = True, "non-finite state"
             t_sim += time.perf_counter() - ts
             break
@@ -274,26 +253,35 @@ def simulate(
             ctrl.swap_stance()
         t_sim += time.perf_counter() - ts
         if fell:
+            # MuJoCo resets a state whose acceleration blew up (the hip then "falls" to
+            # the floor): that is a divergence.
+            if d.warning.number[bad_state].any():
+                fell, diverged, reason = False, True, "non-finite state"
             break
     wall = time.perf_counter() - t_start
     sl = slice(0, max(n, 1))
     base = np.zeros((sl.stop, 3))
-    base[:, 0] = rec["q"][sl, QPOS_X]
-    base[:, 2] = rec["q"][sl, QPOS_Z]
+    base[:, 0] = qs[sl, QPOS_X]
+    base[:, 2] = qs[sl, QPOS_Z]
+    tau_rec = scalars[sl, 3]
+    u_ff = np.zeros((sl.stop, 4))
+    for st in (0, 1):
+        rows = stances[sl] == st
+        u_ff[np.ix_(rows, act[st])] = u_nominal(tau_rec[rows])
     return Trajectory(
-        t=rec["t"][sl],
-        q=rec["q"][sl],
-        v=rec["v"][sl],
-        u=rec["u"][sl],
-        u_ff=rec["u_ff"][sl],
-        y=rec["y"][sl],
-        dy=rec["dy"][sl],
-        V=rec["V"][sl],
-        Vdot=rec["Vdot"][sl],
-        qp_ok=rec["qp_ok"][sl],
-        stance=rec["stance"][sl],
+        t=scalars[sl, 0].copy(),
+        q=qs[sl],
+        v=vs[sl],
+        u=us[sl],
+        u_ff=u_ff,
+        y=ys[sl],
+        dy=dys[sl],
+        V=scalars[sl, 1].copy(),
+        Vdot=scalars[sl, 2].copy(),
+        qp_ok=qp_ok[sl],
+        stance=stances[sl],
         base=base,
-        joint_velocity=rec["v"][sl, 3:7],
+        joint_velocity=vs[sl, 3:7],
         impacts=np.asarray(impacts),
         impact_velocity=np.asarray(impact_speed),
         output_names=OUTPUT_NAMES,
@@ -303,8 +291,8 @@ def simulate(
         diverged=diverged,
         timings={"dynamics": t_dyn, "qp": t_qp, "simulation": t_sim, "total": wall},
         extra={
-            "tau": rec["tau"][sl],
-            "qp_time": rec["qp_time"][sl],
+            "tau": tau_rec.copy(),
+            "qp_time": scalars[sl, 4].copy(),
             "end_reason": reason,
             "seed": seed,
         },

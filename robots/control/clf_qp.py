@@ -34,7 +34,7 @@ from robots.control.qp import DEFAULT_SOLVER, QPResult, solve
 __all__ = ["ClfQpPlus", "ClfQpSolution"]
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class ClfQpSolution:
     """One CLF-QP+ solve.
 
@@ -90,6 +90,7 @@ class ClfQpPlus:
         self._problem = qpsolvers.Problem(self._P, self._q, lb=self.u_min, ub=self.u_max)
         self._Pe = clf.P_eps
         self._p = clf.n_outputs
+        self.V = 0.0
         self.lfv = 0.0
         self.lgv = np.zeros(m)
 
@@ -106,11 +107,12 @@ class ClfQpPlus:
             lglfy: ``L_g L_f y`` (p, m).
 
         Returns:
-            The (reused) ``qpsolvers.Problem``; :attr:`lfv` and :attr:`lgv` hold
-            ``L_f V`` and ``L_g V`` (m,) of this state.
+            The (reused) ``qpsolvers.Problem``; :attr:`V`, :attr:`lfv` and :attr:`lgv` hold
+            ``V``, ``L_f V`` and ``L_g V`` (m,) of this state.
         """
         p = self._p
         w = 2.0 * (self._Pe @ eta)  # dV/d eta
+        self.V = 0.5 * float(w @ eta)
         self.lfv = float(w[:p] @ eta[p:] + w[p:] @ lf2y)
         self.lgv = w[p:] @ lglfy
         np.matmul(lglfy.T, lglfy, out=self._P)
@@ -134,15 +136,14 @@ class ClfQpPlus:
         t1 = time.perf_counter()
         res: QPResult = solve(problem, self.solver)
         if res.found:
-            u = np.clip(res.x, self.u_min, self.u_max)
+            u = res.x  # within the bounds up to the solver's tolerance
         else:
             base = np.zeros(self.n_inputs) if fallback is None else fallback
             u = np.clip(base, self.u_min, self.u_max)
-        V = float(eta @ self._Pe @ eta)
         return ClfQpSolution(
             u=u,
             found=res.found,
-            V=V,
+            V=self.V,
             Vdot=self.lfv + float(self.lgv @ u),
             solve_time=res.solve_time,
             build_time=t1 - t0,
