@@ -8,7 +8,8 @@ Prints (and writes as JSON with ``--json``):
 * the real-time factor of a ``--duration`` s episode (simulated time / wall time) and the
   split of its wall time: dynamics (Pinocchio, constrained dynamics, outputs and Lie
   derivatives), qp (CLF and QP build + solve), simulation (sensors, MuJoCo step, contacts,
-  recording).
+  recording). The episode runs ``--repeat`` times; the fastest run is reported (the
+  least disturbed by other processes on a shared machine) with the median beside it.
 
 Run::
 
@@ -30,7 +31,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--solver", default="piqp")
-    parser.add_argument("--repeats", type=int, default=5000)
+    parser.add_argument("--repeats", type=int, default=5000, help="solver calls timed")
+    parser.add_argument("--repeat", type=int, default=3, help="episodes timed")
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
@@ -49,11 +51,18 @@ def main(argv: list[str] | None = None) -> dict:
     dyn = AmberDynamics()
     config = SimulationConfig(duration=args.duration, solver=args.solver)
     simulate(PAPER_GAINS, SimulationConfig(duration=0.2, solver=args.solver), dynamics=dyn)
-    t0 = time.perf_counter()
-    traj = simulate(PAPER_GAINS, config, gait=gait, dynamics=dyn)
-    wall = time.perf_counter() - t0
+    runs = []
+    for _ in range(max(1, args.repeat)):
+        t0 = time.perf_counter()
+        tr = simulate(PAPER_GAINS, config, gait=gait, dynamics=dyn)
+        runs.append((time.perf_counter() - t0, tr))
+    walls = sorted(w for w, _ in runs)
+    wall, traj = min(runs, key=lambda r: r[0])
     ticks = len(traj.t)
     qp_tick = np.asarray(traj.extra["qp_time"]) * 1e6
+    medians = {
+        k: float(np.median(traj.extra[f"{k}_time"]) * 1e6) for k in ("dynamics", "qp", "simulation")
+    }
 
     # The solver call alone, on one state of the orbit.
     ctrl = AmberController(gait, PAPER_GAINS, dynamics=dyn, solver=args.solver)
@@ -72,6 +81,7 @@ def main(argv: list[str] | None = None) -> dict:
         "fell": bool(traj.fell),
         "wall_s": wall,
         "real_time_factor": traj.duration / wall,
+        "real_time_factor_median": traj.duration / walls[len(walls) // 2],
         "clf_qp_per_tick_median_us": float(np.median(qp_tick)),
         "clf_qp_per_tick_p90_us": float(np.percentile(qp_tick, 90)),
         "qp_solver_call_median_us": float(np.median(times) * 1e6),
@@ -82,6 +92,11 @@ def main(argv: list[str] | None = None) -> dict:
             for k, v in traj.timings.items()
             if k != "total"
         },
+        **{f"{k}_median_us_per_tick": v for k, v in medians.items()},
+        # What one tick costs when the process is not preempted: the sum of the medians.
+        "real_time_factor_from_medians": 1e6 * config.duration / ticks / sum(medians.values())
+        if ticks
+        else 0.0,
         "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
     }
     for k, val in res.items():

@@ -93,7 +93,7 @@ class AmberController:
     def step(self, q: np.ndarray, v: np.ndarray, stance: int) -> ControlStep:
         """One tick: outputs from ``(q, v)`` (measured qpos/qvel, (7,)) and the QP torque."""
         t0 = time.perf_counter()
-        out = self.outputs.evaluate(q, v, stance)
+        out = self.outputs.from_terms(q, v, stance, self.dynamics.compute(q, v, stance))
         eta = self._eta
         eta[:4] = out.y
         eta[4:] = out.dy

@@ -31,6 +31,7 @@ class ConstrainedDynamics:
         H: bias forces (7,). J: stance foot Jacobian (2, 7). Jdv: ``Jdot v`` of the
         stance foot (2,). Dinv: ``D^-1`` (7, 7). N: constrained inverse inertia (7, 7).
         drift: ``qdd`` at ``u = 0`` (7,). foot: stance foot position ``(x, z)`` [m] (2,).
+        block: ``[N | drift]`` (7, 8); ``N`` and ``drift`` are views into it.
     """
 
     H: np.ndarray
@@ -40,6 +41,7 @@ class ConstrainedDynamics:
     N: np.ndarray
     drift: np.ndarray
     foot: np.ndarray
+    block: np.ndarray
 
     def qdd(self, tau: np.ndarray) -> np.ndarray:
         """Constrained acceleration for generalized joint forces ``tau`` (7,)."""
@@ -69,14 +71,18 @@ class AmberDynamics:
         self._zero = np.zeros(nv)
         self._frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         self._lower = np.tril_indices(nv, -1)
+        # N and the drift share one block, [N | drift] (nv, nv + 1), so that outputs can
+        # read both with one product.
+        self._block = np.zeros((nv, nv + 1))
         self.terms = ConstrainedDynamics(
             H=np.zeros(nv),
             J=np.zeros((2, nv)),
             Jdv=np.zeros(2),
             Dinv=np.zeros((nv, nv)),
-            N=np.zeros((nv, nv)),
-            drift=np.zeros(nv),
+            N=self._block[:, :nv],
+            drift=self._block[:, nv],
             foot=np.zeros(2),
+            block=self._block,
         )
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
@@ -107,13 +113,9 @@ class AmberDynamics:
         J6 = pin.getFrameJacobian(m, d, fid, self._frame)
         acc = pin.getFrameClassicalAcceleration(m, d, fid, self._frame).linear
         J = t.J
-        J[0] = J6[0]
-        J[1] = J6[2]
-        t.Jdv[0] = acc[0]
-        t.Jdv[1] = acc[2]
-        pos = d.oMf[fid].translation
-        t.foot[0] = pos[0]
-        t.foot[1] = pos[2]
+        J[:] = J6[0:3:2]  # rows x, z
+        t.Jdv[:] = acc[0:3:2]
+        t.foot[:] = d.oMf[fid].translation[0:3:2]
         Dinv = t.Dinv
         Dinv[:] = pin.computeMinverse(m, d, q)
         Dinv[self._lower] = Dinv.T[self._lower]
@@ -124,5 +126,6 @@ class AmberDynamics:
         K = DJt @ np.array([[e, -b], [-c, a]]) / det  # D^-1 J' (J D^-1 J')^-1, (7, 2)
         np.subtract(Dinv, K @ DJt.T, out=t.N)
         np.add(t.N @ t.H, K @ t.Jdv, out=t.drift)
-        np.negative(t.drift, out=t.drift)
+        # Not np.negative(..., out=...): NumPy 2.4.6 gets that wrong on a strided view.
+        t.drift *= -1.0
         return t

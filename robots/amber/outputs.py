@@ -95,6 +95,13 @@ class AmberOutputs:
         self.curve = BezierPolynomial(gait.alpha)
         self.dp = gait.p_max - gait.p_min
         self._idx = (actuated_indices(0), actuated_indices(1))
+        # Columns of [N | drift] read per stance: the outputs' joints, then the drift.
+        self._cols = tuple(np.r_[idx, 7] for idx in self._idx)
+        self._S = []  # joint selection (4, 7) per stance
+        for idx in self._idx:
+            S = np.zeros((4, 7))
+            S[np.arange(4), idx] = 1.0
+            self._S.append(S)
         self._e_x = np.zeros(7)
         self._e_x[QPOS_X] = 1.0
         self._zero4 = np.zeros(4)
@@ -119,8 +126,9 @@ class AmberOutputs:
             dyd = ddyd = self._zero4
         y = q[idx] - yd
         dy = v[idx] - dyd * tau_dot
-        # J_y = S - y_d' J_tau applied without forming it.
-        Nb = t.N[:, idx]  # (7, 4)
-        lf2y = t.drift[idx] - dyd * (j_tau @ t.drift + jdv_tau) - ddyd * tau_dot**2
-        lglfy = Nb[idx] - dyd[:, None] * (j_tau @ Nb)
+        # [L_g L_f y | J_y a] = J_y [N B | a] with J_y = S - y_d' J_tau.
+        Jy = self._S[stance] - dyd[:, None] * j_tau
+        R = Jy @ t.block[:, self._cols[stance]]
+        lglfy = R[:, :4]
+        lf2y = R[:, 4] - dyd * jdv_tau - ddyd * tau_dot**2
         return OutputState(tau, tau_dot, y, dy, lf2y, lglfy, yd)

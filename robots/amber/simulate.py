@@ -168,7 +168,7 @@ def simulate(
     us = np.zeros((n_ticks, 4))
     ys = np.zeros((n_ticks, 4))
     dys = np.zeros((n_ticks, 4))
-    scalars = np.zeros((n_ticks, 5))  # t, V, Vdot, tau, qp_time
+    scalars = np.zeros((n_ticks, 7))  # t, V, Vdot, tau, qp / dynamics / simulation time
     qp_ok = np.zeros(n_ticks, dtype=bool)
     stances = np.zeros(n_ticks, dtype=np.int64)
     pending = [np.zeros(4) for _ in range(hw.delay_ticks)]
@@ -194,7 +194,7 @@ def simulate(
     for k in range(n_ticks):
         ts = time.perf_counter()
         q_meas, v_meas = sensors.measure(d.qpos, d.qvel)
-        t_sim += time.perf_counter() - ts
+        t_sense = time.perf_counter() - ts
         try:
             step = ctrl.step(q_meas, v_meas, stance)
         except np.linalg.LinAlgError:
@@ -210,7 +210,7 @@ def simulate(
         vs[k] = d.qvel
         ys[k] = out.y
         dys[k] = out.dy
-        scalars[k] = (d.time, step.V, step.Vdot, tau, step.qp_time)
+        scalars[k, :6] = (d.time, step.V, step.Vdot, tau, step.qp_time, step.dynamics_time)
         qp_ok[k] = step.found
         stances[k] = stance
         if pending:
@@ -220,12 +220,10 @@ def simulate(
             applied = step.u
         d.ctrl[:] = applied  # MuJoCo clamps to ctrlrange (the QP's bounds)
         us[k] = d.ctrl
-        v_before = d.qvel.copy()
         mujoco.mj_step(m, d)
         n = k + 1
         if not math.isfinite(d.qpos.sum() + d.qvel.sum()):
             diverged, reason = True, "non-finite state"
-            t_sim += time.perf_counter() - ts
             break
         swing_contact = False
         for i in range(d.ncon):
@@ -246,12 +244,14 @@ def simulate(
             and not fell
         ):
             mujoco.mj_jacSite(m, d, jacp, None, site_ids[1 - stance])
-            impact_speed.append(float(np.linalg.norm(jacp @ v_before)))
+            impact_speed.append(float(np.linalg.norm(jacp @ vs[k])))  # pre-step velocity
             impacts.append(float(d.time))
             last_strike = d.time
             stance = 1 - stance
             ctrl.swap_stance()
-        t_sim += time.perf_counter() - ts
+        t_tick = t_sense + time.perf_counter() - ts
+        scalars[k, 6] = t_tick
+        t_sim += t_tick
         if fell:
             # MuJoCo resets a state whose acceleration blew up (the hip then "falls" to
             # the floor): that is a divergence.
@@ -293,6 +293,8 @@ def simulate(
         extra={
             "tau": tau_rec.copy(),
             "qp_time": scalars[sl, 4].copy(),
+            "dynamics_time": scalars[sl, 5].copy(),
+            "simulation_time": scalars[sl, 6].copy(),
             "end_reason": reason,
             "seed": seed,
         },
