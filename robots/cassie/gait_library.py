@@ -220,27 +220,41 @@ def generate(
         cands = [k for k in steps if ok[k] and abs(k[1] - b) < 1e-9 and k[0] != a]
         return min(cands, key=lambda k: abs(k[0] - a), default=None)
 
-    def solve(keys):
+    def attempt(keys, near) -> object:
+        r = warm.solve(keys, guesses=[opt.guess_from(steps[n]) for n in near])
+        log(f"  {keys} from {near}: {r.status} iters {r.iterations}")
+        return r
+
+    def solve(keys, depth: int = 0) -> bool:
+        """Solve ``keys`` (one step, or a +-vy pair); True when it converged."""
         keys = [(float(a) + 0.0, float(b) + 0.0) for a, b in keys]
         if all(k in steps and ok[k] for k in keys):
-            return
-        tries = []
-        for along in (True, False):
-            near = [nearest(k, along) for k in keys]
-            if all(n is not None for n in near) and near not in tries:
-                tries.append(near)
+            return True
         t0 = time.perf_counter()
         res = None
-        for near in tries:
-            guesses = [opt.guess_from(steps[n]) for n in near]
-            r = warm.solve(keys, guesses=guesses)
-            log(f"  {keys} from {near}: {r.status} iters {r.iterations}")
+        # 1. the nearest converged gait at another vx, same vy; 2. smaller |vy|, same vx
+        for along in (False, True):
+            near = [nearest(k, along) for k in keys]
+            if any(n is None for n in near):
+                continue
+            r = attempt(keys, near)
             if res is None or r.success or (not res.success and r.cost < res.cost):
                 res = r
             if r.success:
                 break
-        if res is None or not res.success:  # from the crude guess
-            r = opt.solve(keys)
+        if (res is None or not res.success) and depth < 2:
+            # 3. continuation through the midpoint in vy (checkpointed, not in the grid)
+            near = [nearest(k, True) for k in keys]
+            if all(n is not None for n in near) and abs(keys[0][1] - near[0][1]) > 0.05:
+                mid = [
+                    (k[0], round(0.5 * (k[1] + n[1]), 4)) for k, n in zip(keys, near, strict=True)
+                ]
+                if solve(mid, depth + 1):
+                    r = attempt(keys, mid)
+                    if res is None or r.success or r.cost < res.cost:
+                        res = r
+        if res is None or (not res.success and len(keys) == 1):
+            r = opt.solve(keys)  # 4. from the crude guess
             if res is None or r.success or r.cost < res.cost:
                 res = r
         log(
@@ -251,6 +265,7 @@ def generate(
             steps[k], ok[k] = st, res.success
             with open(key_path(*k), "wb") as fh:
                 pickle.dump((st, res.success), fh)
+        return res.success
 
     t_start = time.perf_counter()
     pos_vy = sorted(float(b) for b in vy if b > 0)
