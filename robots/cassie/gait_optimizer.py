@@ -18,7 +18,7 @@ Constraints:
     * integration ``q+ = q + h v + h^2/6 (2a + a+)``, ``v+ = v + h/2 (a + a+)``;
     * unilateral contact at toe and heel, friction pyramid ``mu = 0.4`` (margin below the
       paper's 0.6), stance toe torque 0 (passive ankle), torque and joint limits;
-    * swing-foot clearance ``z >= 0.08 sin(pi tau)`` and a stance width of 0.12 m;
+    * swing-foot clearance ``z >= 0.08 sin(pi tau)``, a stance width of 0.08 m (centre lines);
     * the swing foot lands level at ``tau = 1`` moving down; plastic impact
       ``M (v+ - v-) = J_sw' Lambda``, ``J_sw v+ = 0``, ``Lambda_z >= 0``;
     * periodicity through the mirror map; the pelvis moves ``(vx, vy) T`` per step.
@@ -76,6 +76,9 @@ class GaitOptions:
         degree: Bézier degree ``M`` of the fitted outputs.
         friction: friction coefficient used in the design [-].
         clearance: swing-foot clearance at mid-step [m].
+        min_width: least lateral distance of the swing foot from the stance foot [m]
+            (0.12 made side-stepping beyond 0.15 m/s infeasible: the narrow step needs
+            less).
         max_iter: IPOPT iteration limit.
     """
 
@@ -84,7 +87,7 @@ class GaitOptions:
     degree: int = 6
     friction: float = 0.4
     clearance: float = 0.08
-    min_width: float = 0.12
+    min_width: float = 0.08
     max_iter: int = 1500
     tol: float = 1e-6
 
