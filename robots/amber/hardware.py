@@ -129,6 +129,10 @@ class Sensors:
             step[[QPOS_X, QPOS_Z]] = hw.position_resolution
         self._quantized = bool(np.any(step > 0))
         self._step = np.where(step > 0, step, 1e-12)
+        self._inv_step = 1.0 / self._step
+        if self._alpha is not None:
+            self._keep = 1.0 - self._alpha
+            self._gain = self._alpha / dt
         self._noise = np.zeros(7)
         self._noisy = np.array([i for i in range(7) if i not in (QPOS_X, QPOS_Z)])
         self._q = np.zeros(7)
@@ -149,18 +153,18 @@ class Sensors:
             self._noise[self._noisy] = self.rng.normal(0.0, hw.angle_noise, self._noisy.size)
             q += self._noise
         if self._quantized:
-            np.divide(q, self._step, out=q)
-            np.round(q, out=q)
+            q *= self._inv_step
+            np.rint(q, out=q)
             q *= self._step
         if self._alpha is None or not self._started:
             # Exact velocity, or the filter has settled on the initial motion.
             self._v[:] = qvel
         else:
+            # v <- v + alpha ((q - q_prev) / dt - v)
             fd = self._fd
             np.subtract(q, self._q_prev, out=fd)
-            fd *= 1.0 / self.dt
-            fd -= self._v
-            fd *= self._alpha
+            fd *= self._gain
+            self._v *= self._keep
             self._v += fd
         self._q_prev[:] = q
         self._started = True

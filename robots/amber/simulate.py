@@ -11,7 +11,6 @@ the floor) or on divergence (non-finite state); both are recorded, never raised.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -222,9 +221,6 @@ def simulate(
         us[k] = d.ctrl
         mujoco.mj_step(m, d)
         n = k + 1
-        if not math.isfinite(d.qpos.sum() + d.qvel.sum()):
-            diverged, reason = True, "non-finite state"
-            break
         swing_contact = False
         for i in range(d.ncon):
             c = d.contact[i]
@@ -253,11 +249,11 @@ def simulate(
         scalars[k, 6] = t_tick
         t_sim += t_tick
         if fell:
-            # MuJoCo resets a state whose acceleration blew up (the hip then "falls" to
-            # the floor): that is a divergence.
-            if d.warning.number[bad_state].any():
-                fell, diverged, reason = False, True, "non-finite state"
             break
+    # MuJoCo checks the state at every step and resets it when a position, velocity or
+    # acceleration is not finite (the hip then "falls" to the floor): a divergence.
+    if d.warning.number[bad_state].any():
+        fell, diverged, reason = False, True, "non-finite state"
     wall = time.perf_counter() - t_start
     sl = slice(0, max(n, 1))
     base = np.zeros((sl.stop, 3))
