@@ -85,9 +85,8 @@ class ControllerConfig:
             (8 to 10 step) growing oscillation of the lateral speed; ``kp_y = 0.15``,
             ``kd_y = 0.3`` damps it.
         ki_x, ki_y: integral of the step-average velocity error (per step) [rad/(m/s)]:
-            the gait follows the walked velocity, so without it a steady forward speed
-            error remains (laterally the integral made the oscillation worse: 0);
-            ``max_integral`` clamps the sum [m/s].
+            the gait follows the walked velocity, so without it a steady speed error
+            remains (0.03 m/s sideways at 0.2 m/s); ``max_integral`` clamps the sum [m/s].
         max_step_offset: clamp of the sagittal / lateral foot placement offsets [rad].
         max_turn: clamp of the heading correction per step [rad]: the stance hip yaw
             turns the pelvis back to the commanded heading (0) over each step.
@@ -112,7 +111,7 @@ class ControllerConfig:
     kp_y: float = 0.15
     kd_y: float = 0.3
     ki_x: float = 0.1
-    ki_y: float = 0.0
+    ki_y: float = 0.03
     max_integral: float = 1.0
     max_step_offset: tuple[float, float] = (0.25, 0.15)
     max_turn: float = 0.15
