@@ -121,6 +121,9 @@ class AmberGainsEnv(GainsEnv):
             plant mismatch).
         torque_limit: actuator bound [N m].
         solver: ``qpsolvers`` solver of the CLF-QP+ (default PIQP).
+        qp_interior_shortcut: take the unconstrained QP minimizer when it lies within the
+            torque bounds (then it is the QP's exact solution) and call ``solver`` only
+            otherwise; faster, off by default.
         gait: path of a gait JSON file (default: the package's optimized gait).
         score: the reward (default :data:`DEFAULT_REWARD`).
         render_mode: ``None``, ``"rgb_array"`` or ``"rgb_array_list"``.
@@ -163,6 +166,7 @@ class AmberGainsEnv(GainsEnv):
         hardware: Any = "realistic",
         torque_limit: float = 22.0,
         solver: str = "piqp",
+        qp_interior_shortcut: bool = False,
         gait: str | Path | None = None,
         score: ScoreTerms | None = None,
         render_mode: str | None = None,
@@ -188,7 +192,11 @@ class AmberGainsEnv(GainsEnv):
             hardware, HardwareModel, "hardware", {"realistic": HardwareModel(), "ideal": IDEAL}
         )
         self.config = SimulationConfig(
-            duration=float(duration), torque_limit=float(torque_limit), hardware=hw, solver=solver
+            duration=float(duration),
+            torque_limit=float(torque_limit),
+            hardware=hw,
+            solver=solver,
+            qp_interior_shortcut=bool(qp_interior_shortcut),
         )
         self.initial_state = _dataclass_option(initial_state, InitialState, "initial_state")
         self.gait = load_gait(gait) if gait is not None else load_gait()

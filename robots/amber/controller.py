@@ -62,6 +62,8 @@ class AmberController:
         torque_limit: symmetric torque bound [N m].
         dynamics: Pinocchio model (a new one when None).
         solver: ``qpsolvers`` solver.
+        interior_shortcut: skip the solver when the unconstrained minimizer is within the
+            bounds (exact; see :class:`robots.control.clf_qp.ClfQpPlus`).
     """
 
     def __init__(
@@ -72,6 +74,7 @@ class AmberController:
         torque_limit: float = 22.0,
         dynamics: AmberDynamics | None = None,
         solver: str = DEFAULT_SOLVER,
+        interior_shortcut: bool = False,
     ):
         gains = np.asarray(gains, dtype=float)
         if gains.shape != (6,) or not np.all(np.isfinite(gains)):
@@ -81,7 +84,9 @@ class AmberController:
         self.outputs = AmberOutputs(gait, self.dynamics)
         self.clf = ResClf.from_gains(q_diagonal(gains), float(gains[4]))
         lim = np.full(4, float(torque_limit))
-        self.qp = ClfQpPlus(self.clf, float(gains[5]), -lim, lim, solver)
+        self.qp = ClfQpPlus(
+            self.clf, float(gains[5]), -lim, lim, solver, interior_shortcut=interior_shortcut
+        )
         # Output order -> MuJoCo actuator order, per stance leg: u_act = u_out[perm].
         self._perm = tuple(np.argsort(actuated_indices(st) - 3) for st in (0, 1))
         self._last = np.zeros(4)  # last torque in output order

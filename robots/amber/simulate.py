@@ -70,6 +70,8 @@ class SimulationConfig:
         torque_limit: actuator bound [N m] (the plant's ``ctrlrange`` and the QP's bounds).
         hardware: sensing/actuation/plant deviations.
         solver: ``qpsolvers`` solver of the CLF-QP+.
+        qp_interior_shortcut: take the unconstrained QP minimizer when it is within the
+            torque bounds (the QP's exact solution) and call the solver only otherwise.
         fall_height: the hip below this height is a fall [m].
         max_pitch: torso pitch beyond this is a fall [rad].
         strike_phase: least phase at which a swing-foot contact counts as a strike.
@@ -81,6 +83,7 @@ class SimulationConfig:
     torque_limit: float = DEFAULT_PARAMETERS.torque_limit
     hardware: HardwareModel = field(default_factory=HardwareModel)
     solver: str = DEFAULT_SOLVER
+    qp_interior_shortcut: bool = False
     fall_height: float = 0.55
     max_pitch: float = 1.0
     strike_phase: float = 0.5
@@ -149,7 +152,12 @@ def simulate(
     dt = m.opt.timestep
     n_ticks = int(round(config.duration / dt))
     ctrl = AmberController(
-        gait, gains, torque_limit=config.torque_limit, dynamics=dynamics, solver=config.solver
+        gait,
+        gains,
+        torque_limit=config.torque_limit,
+        dynamics=dynamics,
+        solver=config.solver,
+        interior_shortcut=config.qp_interior_shortcut,
     )
     sensors = Sensors(hw, dt, rng)
     qpos0, qvel0, stance = initial_state(gait, init, rng)  # stance foot on the floor at x = 0

@@ -63,6 +63,11 @@ class ClfQpPlus:
         w_vdot: weight of ``Vdot`` in the cost, ``> 0``.
         u_min, u_max: torque bounds (m,) [N m].
         solver: ``qpsolvers`` solver name.
+        interior_shortcut: when True, first take the unconstrained minimizer
+            ``u = -P^-1 q``; if it lies within the bounds it *is* the QP's unique solution
+            (the cost is strictly convex), and the solver is called only otherwise. Off by
+            default (every tick goes through ``solver``); a speed option, exact up to
+            round-off.
     """
 
     def __init__(
@@ -72,6 +77,7 @@ class ClfQpPlus:
         u_min: np.ndarray,
         u_max: np.ndarray,
         solver: str = DEFAULT_SOLVER,
+        interior_shortcut: bool = False,
     ):
         u_min = np.asarray(u_min, dtype=float).copy()
         u_max = np.asarray(u_max, dtype=float).copy()
@@ -84,6 +90,7 @@ class ClfQpPlus:
         self.u_min = u_min
         self.u_max = u_max
         self.solver = solver
+        self.interior_shortcut = bool(interior_shortcut)
         m = u_min.size
         self._P = np.zeros((m, m))
         self._q = np.zeros(m)
@@ -122,6 +129,16 @@ class ClfQpPlus:
         self._q += self.w_vdot * self.lgv
         return self._problem
 
+    def _interior(self, t0: float) -> QPResult | None:
+        """The unconstrained minimizer when it satisfies the bounds, else None."""
+        try:
+            u = np.linalg.solve(self._P, -self._q)
+        except np.linalg.LinAlgError:
+            return None
+        if not (np.all(u >= self.u_min) and np.all(u <= self.u_max)):
+            return None  # also rejects NaN
+        return QPResult(x=u, found=True, solver="interior", solve_time=time.perf_counter() - t0)
+
     def solve(
         self,
         eta: np.ndarray,
@@ -134,7 +151,9 @@ class ClfQpPlus:
         t0 = time.perf_counter()
         problem = self.build(eta, lf2y, lglfy)
         t1 = time.perf_counter()
-        res: QPResult = solve(problem, self.solver)
+        res: QPResult | None = self._interior(t1) if self.interior_shortcut else None
+        if res is None:
+            res = solve(problem, self.solver)
         if res.found:
             u = res.x  # within the bounds up to the solver's tolerance
         else:

@@ -133,3 +133,18 @@ def test_bad_configuration_is_rejected():
     qp = ClfQpPlus(clf, 1.0, -np.ones(4), np.ones(4), solver="no-such-solver")
     with pytest.raises(UnknownName):
         qp.solve(np.zeros(8), np.zeros(4), np.eye(4))
+
+
+@pytest.mark.parametrize("limit", [1e6, 1.0])
+def test_interior_shortcut_gives_the_solver_solution(limit):
+    rng = np.random.default_rng(4)
+    clf = ResClf.from_gains(q_diagonal(LEARNED), LEARNED[4])
+    lo, hi = -np.full(4, limit), np.full(4, limit)
+    ref = ClfQpPlus(clf, LEARNED[5], lo, hi)
+    fast = ClfQpPlus(clf, LEARNED[5], lo, hi, interior_shortcut=True)
+    for _ in range(10):
+        eta, lf2y, A = random_qp_data(rng, scale=20.0 if limit < 10 else 1.0)
+        a, b = ref.solve(eta, lf2y, A), fast.solve(eta, lf2y, A)
+        assert a.found and b.found
+        np.testing.assert_allclose(b.u, a.u, atol=1e-5)
+        assert b.Vdot == pytest.approx(a.Vdot, rel=1e-5, abs=1e-5)
