@@ -60,6 +60,14 @@ class InitialState:
     qvel: tuple[float, ...] | None = None
     stance: int = 0
 
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.velocity_scale) and self.velocity_scale >= 0):
+            raise InvalidConfiguration("velocity_scale must be a non-negative number.")
+        if not (self.position_noise >= 0 and self.velocity_noise >= 0):
+            raise InvalidConfiguration("Initial-state noise must be non-negative.")
+        if self.stance not in (0, 1):
+            raise InvalidConfiguration("stance must be 0 (left) or 1 (right).")
+
 
 @dataclass(frozen=True)
 class SimulationConfig:

@@ -46,6 +46,10 @@ def test_bad_options_are_rejected():
         AmberGainsEnv(solver="nope")
     with pytest.raises(InvalidConfiguration):
         AmberGainsEnv(duration=-1.0)
+    with pytest.raises(InvalidConfiguration):
+        AmberGainsEnv(initial_state={"position_noise": -0.1})
+    with pytest.raises(InvalidConfiguration):
+        AmberGainsEnv(hardware={"encoder_bits": 2})
 
 
 def test_step_returns_metrics_reward_terms_and_trajectory(env):
