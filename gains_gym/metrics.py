@@ -34,6 +34,8 @@ def walking_metrics(traj: Trajectory, *, limit_margin: float = 0.99) -> dict[str
         ``tracking_rms``: RMS over all outputs [rad or m];
         ``mean_V``: mean CLF value;
         ``torque_tv``: torque total variation per second, sum over joints [N m / s];
+        ``torque_chatter``: RMS over time of the torques' second difference (tick to tick),
+        summed over joints [N m] -- white-noise-like chatter scores high, smooth walking low;
         ``peak_torque``: largest absolute torque [N m];
         ``saturation_fraction``: fraction of ticks with a joint at ``limit_margin`` of its bound;
         ``steps``: foot strikes that switched the stance leg;
@@ -55,6 +57,11 @@ def walking_metrics(traj: Trajectory, *, limit_margin: float = 0.99) -> dict[str
     out["mean_V"] = float(np.mean(traj.V)) if n else 0.0
     du = np.abs(np.diff(traj.u, axis=0)).sum() if n > 1 else 0.0
     out["torque_tv"] = float(du) / duration
+    if n > 2:
+        d2 = np.diff(traj.u, n=2, axis=0)
+        out["torque_chatter"] = float(np.sqrt(np.mean(np.sum(d2**2, axis=1))))
+    else:
+        out["torque_chatter"] = 0.0
     out["peak_torque"] = float(np.max(np.abs(traj.u))) if n else 0.0
     at_limit = np.abs(traj.u) >= limit_margin * np.asarray(traj.torque_limit)
     out["saturation_fraction"] = float(np.mean(at_limit.any(axis=1))) if n else 0.0

@@ -9,9 +9,8 @@ metrics :attr:`AmberGainsEnv.metric_names`; the reward is :data:`DEFAULT_REWARD`
 named terms; ``info`` holds every metric, the reward terms, the gains and (on request)
 the trajectory.
 
-Metrics (units), beyond :func:`gains_gym.metrics.walking_metrics`:
-    ``torque_chatter``: RMS over time of the torques' second difference, summed over the
-    joints [N m] (white-noise-like chatter scores high, smooth walking low);
+Metrics (units), beyond :func:`gains_gym.metrics.walking_metrics` (which has
+``torque_chatter``, the RMS of the torques' tick-to-tick second difference):
     ``speed_error``: ``|speed - gait speed|`` [m/s]; ``walked_fraction``: share of the
     episode walked before a fall [-].
 """
@@ -73,12 +72,6 @@ DEFAULT_UTILITY_WEIGHTS: dict[str, float] = {
 def amber_metrics(traj: Trajectory, *, duration: float, gait_speed: float) -> dict[str, float]:
     """Named metrics of one AMBER episode (see the module docstring)."""
     out = walking_metrics(traj)
-    n = len(traj.t)
-    if n > 2:
-        d2 = np.diff(traj.u, n=2, axis=0)
-        out["torque_chatter"] = float(np.sqrt(np.mean(np.sum(d2**2, axis=1))))
-    else:
-        out["torque_chatter"] = 0.0
     out["speed_error"] = abs(out["speed"] - gait_speed)
     out["walked_fraction"] = min(out["walked_time"] / duration, 1.0) if duration > 0 else 0.0
     if traj.fell or traj.diverged:
