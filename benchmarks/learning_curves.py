@@ -231,14 +231,20 @@ def main(argv: list[str] | None = None) -> dict:
                 if operator not in curves:
                     continue
                 finals = {t: e["mean"][n - 1] for t, e in curves[operator].items()}
-                best = max(finals, key=finals.get)
-                report["targets"][operator] = {
-                    "target": target,
-                    "best_tuner": best,
-                    "value": finals[best],
-                    "met": bool(finals[best] >= target),
-                    "iteration": n,
-                }
+                # metric-bo measures the distance itself (no preference noise): listed apart.
+                human = {t: v for t, v in finals.items() if not t.startswith("metric-bo")}
+                for scope, pool in (("preferences/labels", human), ("any feedback", finals)):
+                    if not pool:
+                        continue
+                    best = max(pool, key=pool.get)
+                    report["targets"].setdefault(operator, {})[scope] = {
+                        "target": target,
+                        "best_tuner": best,
+                        "value": pool[best],
+                        "se": curves[operator][best]["se"][n - 1],
+                        "met": bool(pool[best] >= target),
+                        "iteration": n,
+                    }
     report["wall_seconds"] = time.perf_counter() - t_start
     (out / "learning_curves.json").write_text(json.dumps(report, indent=1))
     print(_format(report))
@@ -269,12 +275,13 @@ def _format(report: dict) -> str:
         )
     if report["targets"]:
         lines += ["", "targets (check-12, best tuner at the last iteration)"]
-        for operator, t in report["targets"].items():
-            verdict = "met" if t["met"] else "NOT met"
-            lines.append(
-                f"  {operator:<13} {t['best_tuner']:<21} {t['value']:.3f} vs >= {t['target']}"
-                f"  {verdict}"
-            )
+        for operator, scopes in report["targets"].items():
+            for scope, t in scopes.items():
+                verdict = "met" if t["met"] else "NOT met"
+                lines.append(
+                    f"  {operator:<13} {scope:<20} {t['best_tuner']:<21} {t['value']:.3f}"
+                    f" ± {t['se']:.3f} vs >= {t['target']}  {verdict}"
+                )
     return "\n".join(lines)
 
 

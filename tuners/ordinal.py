@@ -22,7 +22,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from gains_gym.errors import InvalidConfiguration, InvalidFeedback
+from gains_gym.errors import InvalidFeedback
 from gains_gym.feedback import Feedback
 from gains_gym.spaces import GainSpace
 from tuners.gp.laplace import Observations, point_design
@@ -41,6 +41,7 @@ class OrdinalTuner(PreferenceTuner):
         thresholds: ``R - 1`` increasing latent thresholds, or ``None`` for
             :func:`~tuners.gp.likelihoods.default_thresholds` of the labels' ``R``.
         ordinal_noise: ``c_o > 0`` of the ordinal likelihood (latent units).
+        ordinal_lapse: probability ``eps`` of a label given at random.
         preference_noise: ``c_p`` of the preference likelihood (latent units).
         preference_lapse: lapse rate ``eps`` of the preference likelihood.
         **options: :class:`~tuners.preference.PreferenceTuner` options.
@@ -56,6 +57,7 @@ class OrdinalTuner(PreferenceTuner):
         seed: int | None = None,
         thresholds: Sequence[float] | None = None,
         ordinal_noise: float = 0.3,
+        ordinal_lapse: float = 0.0,
         preference_noise: float = 0.1,
         preference_lapse: float = 0.05,
         **options: Any,
@@ -67,17 +69,20 @@ class OrdinalTuner(PreferenceTuner):
             seed=seed,
             thresholds=thresholds,
             ordinal_noise=ordinal_noise,
+            ordinal_lapse=ordinal_lapse,
             preference_noise=preference_noise,
             preference_lapse=preference_lapse,
             **options,
         )
         self._fixed_thresholds = thresholds
         self.ordinal_noise = float(ordinal_noise)
-        if thresholds is not None:
-            # Validates the thresholds and the noise now rather than at the first label.
-            OrdinalLikelihood(thresholds, self.ordinal_noise)
-        elif not np.isfinite(self.ordinal_noise) or self.ordinal_noise <= 0:
-            raise InvalidConfiguration(f"ordinal_noise must be positive, got {ordinal_noise!r}.")
+        self.ordinal_lapse = float(ordinal_lapse)
+        # Validates thresholds, noise and lapse now rather than at the first label.
+        OrdinalLikelihood(
+            default_thresholds(3) if thresholds is None else thresholds,
+            self.ordinal_noise,
+            self.ordinal_lapse,
+        )
         self.ordinal_likelihood: OrdinalLikelihood | None = None
         self._labels: list[tuple[int, int]] = []  # (point, level)
 
@@ -94,7 +99,7 @@ class OrdinalTuner(PreferenceTuner):
             self.ordinal_noise = float(value)
             if self.ordinal_likelihood is not None:
                 self.ordinal_likelihood = OrdinalLikelihood(
-                    self.ordinal_likelihood.thresholds, self.ordinal_noise
+                    self.ordinal_likelihood.thresholds, self.ordinal_noise, self.ordinal_lapse
                 )
         else:
             super()._set_hyperparameter(name, value)
@@ -112,7 +117,7 @@ class OrdinalTuner(PreferenceTuner):
                         f"{label.n_levels - 1} thresholds (or thresholds=None)."
                     )
                 thr = default_thresholds(label.n_levels) if b is None else b
-                lik = OrdinalLikelihood(thr, self.ordinal_noise)
+                lik = OrdinalLikelihood(thr, self.ordinal_noise, self.ordinal_lapse)
             elif label.n_levels != lik.n_levels:
                 raise InvalidFeedback(
                     f"Ordinal label with {label.n_levels} categories after labels with "

@@ -95,7 +95,7 @@ def test_ordinal_labels_must_match_the_thresholds_and_each_other():
         free.tell(Feedback(g, ordinal=OrdinalLabel(g, 1, n_levels=3)))
     with pytest.raises(InvalidConfiguration, match="increasing"):
         make_tuner("ordinal", space, thresholds=[1.0, -1.0])
-    with pytest.raises(InvalidConfiguration, match="ordinal_noise"):
+    with pytest.raises(InvalidConfiguration, match="c_o"):
         make_tuner("ordinal", space, ordinal_noise=0.0)
 
 

@@ -103,6 +103,25 @@ def test_ordinal_derivatives_match_finite_differences(level):
     assert np.all(w >= 0)  # log-concave
 
 
+@pytest.mark.parametrize("level", [1, 2, 3])
+def test_ordinal_lapse_derivatives_and_fisher_information(level):
+    lik = OrdinalLikelihood([-1.0, 1.0], noise=0.3, lapse=0.1)
+    f = np.linspace(-4, 4, 41)
+    y = np.full(f.shape, level)
+    logp, g, w = lik.derivatives(f, y)
+    g_fd, w_fd = _fd(lik, f, y)
+    np.testing.assert_allclose(g, g_fd, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(w, np.maximum(w_fd, 0.0), rtol=1e-3, atol=1e-3)
+    assert np.all(logp >= np.log(0.1 / 3) - 1e-12)
+    # Fisher information by finite differences of the three category probabilities.
+    probs = lambda x: np.stack(  # noqa: E731
+        [np.exp(lik.log_prob(x, np.full(x.shape, r))) for r in (1, 2, 3)]
+    )
+    dp = (probs(f + H) - probs(f - H)) / (2 * H)
+    np.testing.assert_allclose(lik.information(f, y), np.sum(dp**2 / probs(f), 0), rtol=1e-5)
+    np.testing.assert_allclose(probs(f).sum(0), 1.0)
+
+
 def test_ordinal_probabilities_sum_to_one_and_follow_the_paper():
     b = np.array([-1.0, 1.0])
     lik = OrdinalLikelihood(b, noise=0.5)
@@ -153,6 +172,8 @@ def test_bad_parameters_are_refused():
         OrdinalLikelihood([1.0, 0.0])
     with pytest.raises(InvalidConfiguration, match="c_o"):
         OrdinalLikelihood([0.0], noise=-1)
+    with pytest.raises(InvalidConfiguration, match="lapse"):
+        OrdinalLikelihood([0.0], lapse=1.0)
     with pytest.raises(InvalidConfiguration, match="levels"):
         OrdinalLikelihood([0.0, 1.0]).derivatives(np.zeros(1), np.array([4]))
     with pytest.raises(InvalidConfiguration):

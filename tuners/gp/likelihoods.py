@@ -167,15 +167,23 @@ def default_thresholds(n_levels: int, low: float = -1.0, high: float = 1.0) -> n
 class OrdinalLikelihood(Likelihood):
     """The paper's ordinal model with ``z = f(a)`` and label ``r in 1..R``:
 
-    ``P(r | f) = sigmoid((b_r - f) / c_o) - sigmoid((b_{r-1} - f) / c_o)``
-    with ``b_0 = -inf``, ``b_R = +inf``.
+    ``pi_r(f) = sigmoid((b_r - f) / c_o) - sigmoid((b_{r-1} - f) / c_o)``
+    with ``b_0 = -inf``, ``b_R = +inf``, and ``P(r | f) = (1 - eps) pi_r(f) + eps / R``: with
+    the lapse rate ``eps > 0`` a label may also be given at random, so that a wrong label
+    ("neutral" for a very bad action) cannot pin the utility of its action. ``eps = 0``
+    (the paper's model) is log-concave; with ``eps > 0`` Newton uses the curvature clipped
+    at 0 and the covariance the Fisher information of the categorical answer
+    (:meth:`information`), as for :class:`PreferenceLikelihood`.
 
     Args:
         thresholds: ``(R - 1,)`` increasing finite thresholds ``b_1 .. b_{R-1}`` (latent units).
         noise: ``c_o > 0``, the spread of the category boundaries.
+        lapse: ``eps`` in ``[0, 1)``.
     """
 
-    def __init__(self, thresholds: Sequence[float] | np.ndarray, noise: float = 0.1):
+    def __init__(
+        self, thresholds: Sequence[float] | np.ndarray, noise: float = 0.1, lapse: float = 0.0
+    ):
         b = np.asarray(thresholds, dtype=float).reshape(-1)
         if b.size == 0 or not np.all(np.isfinite(b)) or np.any(np.diff(b) <= 0):
             raise InvalidConfiguration(
@@ -183,17 +191,19 @@ class OrdinalLikelihood(Likelihood):
             )
         if not np.isfinite(noise) or noise <= 0:
             raise InvalidConfiguration(f"Ordinal noise c_o must be positive, got {noise!r}.")
+        if not (np.isfinite(lapse) and 0.0 <= lapse < 1.0):
+            raise InvalidConfiguration(f"Ordinal lapse must lie in [0, 1), got {lapse!r}.")
         self.thresholds = b
         self.noise = float(noise)
+        self.lapse = float(lapse)
         self._edges = np.concatenate([[-np.inf], b, [np.inf]])
 
     @property
     def n_levels(self) -> int:
         return int(self.thresholds.size + 1)
 
-    def derivatives(self, z, y):
-        f = np.asarray(z, dtype=float)
-        r = np.asarray(y, dtype=np.int64)
+    def _model(self, f: np.ndarray, r: np.ndarray):
+        """``log pi_r``, ``pi_r' / pi_r`` and ``pi_r'' / pi_r`` of the paper's model."""
         if np.any(r < 1) or np.any(r > self.n_levels):
             raise InvalidConfiguration(
                 f"Ordinal levels must lie in 1..{self.n_levels} for thresholds "
@@ -203,24 +213,53 @@ class OrdinalLikelihood(Likelihood):
         with np.errstate(invalid="ignore"):
             z_hi = (self._edges[r] - f) / c
             z_lo = (self._edges[r - 1] - f) / c
-        logp = log_sigmoid_diff(z_hi, z_lo)
+        log_pi = log_sigmoid_diff(z_hi, z_lo)
 
         def ratio(zk: np.ndarray) -> np.ndarray:
-            # sigmoid'(zk) / (sigmoid(z_hi) - sigmoid(z_lo)), computed in log space.
+            # sigmoid'(zk) / pi, computed in log space.
             with np.errstate(invalid="ignore"):
                 log_dens = log_expit(zk) + log_expit(-zk)
-            out = np.exp(log_dens - logp)
-            return np.where(np.isinf(zk), 0.0, out)
+            return np.where(np.isinf(zk), 0.0, np.exp(log_dens - log_pi))
 
         q_hi, q_lo = ratio(z_hi), ratio(z_lo)
         t_hi = np.where(np.isinf(z_hi), 0.0, 1.0 - 2.0 * expit(z_hi))
         t_lo = np.where(np.isinf(z_lo), 0.0, 1.0 - 2.0 * expit(z_lo))
-        g = -(q_hi - q_lo) / c
-        w = ((q_hi - q_lo) ** 2 - q_hi * t_hi + q_lo * t_lo) / c**2
-        return logp, g, np.maximum(w, 0.0)
+        return log_pi, -(q_hi - q_lo) / c, (q_hi * t_hi - q_lo * t_lo) / c**2
+
+    def _mixture(self, f: np.ndarray, r: np.ndarray):
+        """``log p``, ``g``, ``d2 log p / df2`` of the lapse mixture."""
+        log_pi, d1, d2 = self._model(f, r)
+        if self.lapse == 0.0:
+            return log_pi, d1, d2 - d1**2
+        eps = self.lapse
+        log_p = np.logaddexp(np.log1p(-eps) + log_pi, np.log(eps / self.n_levels))
+        rho = np.exp(np.log1p(-eps) + log_pi - log_p)  # share of the model in p
+        g = rho * d1
+        return log_p, g, rho * d2 - g**2
+
+    def derivatives(self, z, y):
+        f = np.asarray(z, dtype=float)
+        logp, g, curvature = self._mixture(f, np.asarray(y, dtype=np.int64))
+        return logp, g, np.maximum(-curvature, 0.0)
+
+    def information(self, z, y):
+        """``w`` for ``eps = 0``; otherwise the Fisher information
+        ``sum_r (dP(r | f) / df)^2 / P(r | f)`` of the categorical answer, ``(m,)``."""
+        if self.lapse == 0.0:
+            return self.derivatives(z, y)[2]
+        f = np.asarray(z, dtype=float)
+        total = np.zeros_like(f)
+        for level in range(1, self.n_levels + 1):
+            log_p, g, _ = self._mixture(f, np.full(f.shape, level))
+            total += g**2 * np.exp(log_p)  # (dp/df)^2 / p = g^2 p
+        return total
 
     def __repr__(self) -> str:
-        return f"OrdinalLikelihood(thresholds={self.thresholds.tolist()}, noise={self.noise:g})"
+        lapse = f", lapse={self.lapse:g}" if self.lapse else ""
+        return (
+            f"OrdinalLikelihood(thresholds={self.thresholds.tolist()}, noise={self.noise:g}"
+            f"{lapse})"
+        )
 
 
 class GaussianLikelihood(Likelihood):
