@@ -273,8 +273,10 @@ def generate(
     # the vy = 0 row outward from standing still, then each +-vy pair outward in |vy|
     for i in order:
         solve([(vx[i], 0.0)])
+    # side-stepping: forward speeds first (backward side-stepping converges slowest)
+    order_pairs = sorted(range(len(vx)), key=lambda i: (vx[i] < 0, abs(vx[i])))
     for b in pos_vy:
-        for i in order:
+        for i in order_pairs:
             solve([(vx[i], b), (vx[i], -b)])
     log(f"generation took {time.perf_counter() - t_start:.0f} s")
     lib = assemble(steps, ok, vx, vy, opt.opt.step_time)
