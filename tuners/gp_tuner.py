@@ -16,7 +16,7 @@ a function of the feedback log alone, so :meth:`Tuner.from_state` (which re-tell
 and restores the generator) reproduces the next ask exactly.
 
 Default hyperparameters (unit coordinates; chosen on the 12-gain check with seeds
-100-119, not on the benchmark's seeds 0-9; see ``benchmarks/learning_curves.py``):
+100-159, not on the benchmark's seeds 0-9; see ``benchmarks/learning_curves.py``):
 
 * RBF kernel with lengthscale 0.6 of each gain's range for every gain: 0.4 and 1.0 (and
   Matern-5/2 with 0.8-1.0) were clearly worse, 0.5 about as good. In 12 dimensions two

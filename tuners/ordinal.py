@@ -7,12 +7,13 @@ Each ordinal label ``r`` of an action ``a`` ("very bad" .. "very good") is model
 labels; the thresholds ``b_1 < .. < b_{R-1}`` are given in latent units (default: evenly
 from -1 to 1, i.e. ``(-1, 1)`` for 3 categories, within one prior standard deviation).
 
-Defaults (see :mod:`tuners.gp_tuner`): ``c_o = 0.3``; preferences with ``c_p = 0.1`` and a
-lapse rate of 0.05 (:class:`~tuners.gp.likelihoods.PreferenceLikelihood`), so that one
-flipped answer cannot outweigh many right ones. The labels anchor the latent scale, which
-is what makes the lapse rate pay here: on the 12-gain check with 90 %-correct feedback it
-improved the best guess at iteration 100 from -0.31 to -0.23 (seeds 100-119) at no cost
-noise-free.
+Defaults (see :mod:`tuners.gp_tuner`): ``c_o = 0.3``, no label lapse; preferences with
+``c_p = 0.1`` and a lapse rate of 0.1 (:class:`~tuners.gp.likelihoods.PreferenceLikelihood`),
+so that one flipped answer cannot outweigh many right ones. The labels anchor the latent
+scale, which is what makes the lapse rate pay here. On the 12-gain check with 90 %-correct
+feedback (EUBO, seeds 120-159, best guess at iteration 100) the preference lapse rate gave
+-0.310 (0), -0.294 (0.05), -0.270 (0.1), -0.293 (0.15); noise-free it costs little (-0.042
+with 0.1). A label lapse (``ordinal_lapse``) did not help there (-0.286 with both at 0.1).
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ class OrdinalTuner(PreferenceTuner):
         ordinal_noise: float = 0.3,
         ordinal_lapse: float = 0.0,
         preference_noise: float = 0.1,
-        preference_lapse: float = 0.05,
+        preference_lapse: float = 0.1,
         **options: Any,
     ):
         if thresholds is not None:
