@@ -4,13 +4,13 @@ One step = one episode: the gains (the paper's a1..a12, bounds of ``cassie_space
 set the tuned Q entries; Cassie walks in MuJoCo for ``duration`` seconds following a
 velocity-command schedule (like an operator's joystick); the observation is a vector of
 named metrics (:attr:`CassieGainsEnv.metric_names`), the reward a weighted sum of named
-terms (:data:`DEFAULT_REWARD`), and ``info`` carries every metric, the reward terms,
-timings and (optionally) the trajectory.
+terms (:data:`DEFAULT_REWARD`), and ``info`` carries every metric, the reward terms and
+(optionally) the wall-clock split and the trajectory.
 
 Metrics (units):
     ``tuned_rms`` / ``untuned_rms``: RMS of the position errors of the six tuned outputs
-    and of the three fixed ones [rad or m]; ``torque_chatter``: RMS of the second
-    difference of the torques, summed over joints [N m]; ``torque_tv``: torque total
+    and of the three fixed ones [rad or m]; ``torque_chatter``: root mean square over ticks
+    of the second difference of the torque vector (its norm) [N m]; ``torque_tv``: torque total
     variation per second [N m / s]; ``base_drift``: final distance of the pelvis from where
     the commanded velocity would have taken it [m]; ``yaw_drift``: final heading error
     [rad]; ``velocity_error``: RMS of step-average velocity minus command [m/s];
