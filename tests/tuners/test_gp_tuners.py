@@ -179,3 +179,18 @@ def test_eubo_finds_the_optimum_of_a_small_noise_free_check():
         tuner = make_tuner("preference", space, seed=seed, acquisition="eubo")
         found.append(run_experiment(tuner, operator, 40).best_utilities()[-1])
     assert np.mean(found) > -0.1, found
+
+
+def test_newton_converges_at_every_tell_with_noisy_feedback():
+    """Regression: with the lapse likelihoods Newton once stalled at rounding level."""
+    from gains_gym.experiment import Experiment
+    from gains_gym.spaces import cassie_space
+
+    problem = CheckProblem(cassie_space(), seed=1)
+    operator = SyntheticOperator(problem.utility, seed=1, flip_probability=0.1)
+    tuner = make_tuner("ordinal", problem.space, seed=1, acquisition="eubo")
+    experiment = Experiment(tuner, operator)
+    for _ in range(40):
+        experiment.step()
+        post = tuner.posterior()
+        assert post.converged and post.n_iter < 40, (post.n_iter, experiment.iteration)

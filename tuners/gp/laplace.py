@@ -223,9 +223,10 @@ class LaplacePosterior:
             c = solve_triangular(L, SA @ (self.K @ b), lower=True)
             step = b - SA.T @ solve_triangular(L.T, c, lower=False) - alpha
             t = 1.0
+            slack = 1e-12 * (1.0 + abs(psi))  # rounding of Psi near the mode
             for _ in range(30):  # backtracking: never accept a lower objective
                 trial = self._objective(alpha + t * step)
-                if trial[0] >= psi:
+                if trial[0] >= psi - slack:
                     break
                 t *= 0.5
             else:
