@@ -128,29 +128,26 @@ def _paired(curves: dict, at: list[int]) -> list[dict]:
 
 
 def _plot(problem: str, curves: dict, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """One panel per operator, mean and standard-error band per tuner."""
     import numpy as np
+    from matplotlib.figure import Figure
 
-    fig, axes = plt.subplots(1, len(curves), figsize=(6.0 * len(curves), 4.2), sharey=True)
-    axes = np.atleast_1d(axes)
+    from gains_gym.plots import draw_learning_curves
+
+    fig = Figure(figsize=(6.0 * len(curves), 4.2))
+    axes = fig.subplots(1, len(curves), sharey=True, squeeze=False)[0]
     for ax, (operator, by_tuner) in zip(axes, curves.items(), strict=True):
-        for tuner, entry in by_tuner.items():
-            mean, se = np.array(entry["mean"]), np.array(entry["se"])
-            it = np.arange(1, len(mean) + 1)
-            style = "--" if tuner.endswith("thompson") else "-"
-            (line,) = ax.plot(it, mean, style, label=tuner, lw=1.6)
-            ax.fill_between(it, mean - se, mean + se, color=line.get_color(), alpha=0.18)
-        ax.set_title(f"{problem}, {operator} feedback ({len(entry['per_seed'])} seeds)")
+        per_seed = {tuner: np.array(entry["per_seed"]) for tuner, entry in by_tuner.items()}
+        styles = {tuner: "--" if tuner.endswith("thompson") else "-" for tuner in per_seed}
+        draw_learning_curves(ax, per_seed, optimum=0.0, linestyles=styles)
+        seeds = len(next(iter(per_seed.values())))
+        ax.set_title(f"{problem}, {operator} feedback ({seeds} seeds)")
         ax.set_xlabel("iteration")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("true utility of the best guess  (-||x - x*||, unit coords)")
     axes[-1].legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def _table(problem: str, curves: dict, at: list[int]) -> list[dict]:
