@@ -178,6 +178,7 @@ class AmberGainsEnv(GainsEnv):
             score or DEFAULT_REWARD,
             render_mode=render_mode,
             return_trajectory=return_trajectory,
+            timings_in_info=timings_in_info,
         )
         if solver not in qpsolvers.available_solvers:
             raise UnknownName("QP solver", solver, qpsolvers.available_solvers)
@@ -193,20 +194,11 @@ class AmberGainsEnv(GainsEnv):
         )
         self.initial_state = _dataclass_option(initial_state, InitialState, "initial_state")
         self.gait = load_gait(gait) if gait is not None else load_gait()
-        self.timings_in_info = bool(timings_in_info)
         self._dynamics = AmberDynamics()
 
     @property
     def duration(self) -> float:
         return self.config.duration
-
-    def step(self, action):
-        obs, reward, terminated, truncated, info = super().step(action)
-        if not self.timings_in_info:
-            info.pop("timings", None)
-            if "trajectory" in info:
-                info["trajectory"].pop("timings", None)
-        return obs, reward, terminated, truncated, info
 
     def _simulate(self, gains: np.ndarray) -> Trajectory:
         from robots.amber.simulate import simulate

@@ -35,6 +35,9 @@ class GainsEnv(gym.Env):
         render_mode: ``None``, ``"rgb_array"`` (last frame) or ``"rgb_array_list"``
             (every frame of the last episode).
         return_trajectory: put the trajectory (a dict of arrays) in ``info["trajectory"]``.
+        timings_in_info: put the episode's wall-clock split in ``info["timings"]`` (off by
+            default so that ``info`` is deterministic, as Gymnasium's checker requires;
+            ``env.last_trajectory.timings`` always has it).
     """
 
     metadata = {"render_modes": ["rgb_array", "rgb_array_list"], "render_fps": 30}
@@ -48,6 +51,7 @@ class GainsEnv(gym.Env):
         *,
         render_mode: str | None = None,
         return_trajectory: bool = False,
+        timings_in_info: bool = False,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             from gains_gym.errors import UnknownName
@@ -57,6 +61,7 @@ class GainsEnv(gym.Env):
         self.score = score
         self.render_mode = render_mode
         self.return_trajectory = return_trajectory
+        self.timings_in_info = bool(timings_in_info)
         self.action_space = gym.spaces.Box(space.low, space.high, dtype=np.float64)
         self.observation_space = gym.spaces.Box(
             -np.inf, np.inf, shape=(len(self.metric_names),), dtype=np.float64
@@ -98,10 +103,13 @@ class GainsEnv(gym.Env):
             "metrics": metrics,
             "reward_terms": terms,
             "gains": self.space.as_dict(gains),
-            "timings": dict(traj.timings),
         }
+        if self.timings_in_info:
+            info["timings"] = dict(traj.timings)
         if self.return_trajectory:
             info["trajectory"] = traj.as_dict()
+            if not self.timings_in_info:
+                info["trajectory"].pop("timings", None)
         return obs, reward, True, False, info
 
     def observation(self, metrics: Mapping[str, float]) -> np.ndarray:

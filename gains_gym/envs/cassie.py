@@ -180,25 +180,17 @@ class CassieGainsEnv(GainsEnv):
             score or DEFAULT_REWARD,
             render_mode=render_mode,
             return_trajectory=return_trajectory,
+            timings_in_info=timings_in_info,
         )
         if not np.isfinite(duration) or duration <= 0:
             raise InvalidConfiguration(
                 f"duration must be a positive number of seconds, got {duration}."
             )
         self.duration = float(duration)
-        self.timings_in_info = bool(timings_in_info)
         self.command = _schedule(command, VelocitySchedule)
         self.library = GaitLibrary.load(library or LIBRARY_PATH)
         self._model = None
         self._dynamics = None
-
-    def step(self, action):
-        obs, reward, terminated, truncated, info = super().step(action)
-        if not self.timings_in_info:
-            info.pop("timings", None)
-            if "trajectory" in info:
-                info["trajectory"].pop("timings", None)
-        return obs, reward, terminated, truncated, info
 
     def _simulate(self, gains: np.ndarray) -> Trajectory:
         from robots.cassie.dynamics import CassieDynamics
