@@ -258,6 +258,18 @@ class SweepStore:
         )
 
 
+def _tuner_modules(cells: list[Cell]) -> list[str]:
+    """Modules that define the cells' tuners (registered as lazy ``"module:Class"``)."""
+    from tuners.base import TUNERS
+
+    modules = set()
+    for cell in cells:
+        target = TUNERS.target(cell.config.tuner)
+        if isinstance(target, str):
+            modules.add(target.split(":", 1)[0])
+    return sorted(modules)
+
+
 def _iter_local(cells: list[Cell], workers: int) -> Iterable[CellResult]:
     if workers <= 1:
         for cell in cells:
@@ -265,7 +277,11 @@ def _iter_local(cells: list[Cell], workers: int) -> Iterable[CellResult]:
         return
     import multiprocessing
 
-    ctx = multiprocessing.get_context("spawn")
+    # Workers fork from a server that has imported the experiment code and the cells'
+    # tuner modules once, so starting them costs little (and, unlike "fork", no thread of
+    # this process is forked).
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(["gains_gym.experiment", "gains_gym.sweep", *_tuner_modules(cells)])
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         futures = [pool.submit(run_cell, c.config.to_dict(), c.key) for c in cells]
         for future in as_completed(futures):
