@@ -70,7 +70,8 @@ class AmberDynamics:
         nv = self.model.nv
         self._zero = np.zeros(nv)
         self._frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        self._lower = np.tril_indices(nv, -1)
+        self._lower = np.tril(np.ones((nv, nv), dtype=bool), -1)
+        self._inv2 = np.zeros((2, 2))
         # N and the drift share one block, [N | drift] (nv, nv + 1), so that outputs can
         # read both with one product.
         self._block = np.zeros((nv, nv + 1))
@@ -88,7 +89,7 @@ class AmberDynamics:
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """``D(q)`` (7, 7), symmetric, armature included."""
         M = pin.crba(self.model, self.data, q).copy()
-        M[self._lower] = M.T[self._lower]
+        np.copyto(M, M.T, where=self._lower)
         return M
 
     def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -118,12 +119,14 @@ class AmberDynamics:
         t.foot[:] = d.oMf[fid].translation[0:3:2]
         Dinv = t.Dinv
         Dinv[:] = pin.computeMinverse(m, d, q)
-        Dinv[self._lower] = Dinv.T[self._lower]
+        np.copyto(Dinv, Dinv.T, where=self._lower)  # Pinocchio fills the upper triangle
         t.H[:] = pin.nonLinearEffects(m, d, q, v)
         DJt = Dinv @ J.T  # (7, 2)
         (a, b), (c, e) = (J @ DJt).tolist()
         det = a * e - b * c
-        K = DJt @ np.array([[e, -b], [-c, a]]) / det  # D^-1 J' (J D^-1 J')^-1, (7, 2)
+        inv = self._inv2  # (J D^-1 J')^-1
+        inv[0, 0], inv[0, 1], inv[1, 0], inv[1, 1] = e / det, -b / det, -c / det, a / det
+        K = DJt @ inv  # D^-1 J' (J D^-1 J')^-1, (7, 2)
         np.subtract(Dinv, K @ DJt.T, out=t.N)
         np.add(t.N @ t.H, K @ t.Jdv, out=t.drift)
         # Not np.negative(..., out=...): NumPy 2.4.6 gets that wrong on a strided view.

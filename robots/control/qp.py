@@ -50,5 +50,5 @@ def solve(problem: qpsolvers.Problem, solver: str = DEFAULT_SOLVER, **options) -
         # A solver that rejects or cannot solve the problem is a recorded failure.
         x = None
     dt = time.perf_counter() - t0
-    found = x is not None and bool(np.all(np.isfinite(x)))
+    found = x is not None and bool(np.isfinite(x).all())
     return QPResult(x=np.asarray(x) if found else None, found=found, solver=solver, solve_time=dt)
