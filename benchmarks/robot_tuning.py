@@ -13,6 +13,7 @@ resumes). Run::
 
     python -m benchmarks.robot_tuning --robot amber [--seeds 3] [--iterations 50]
                                       [--workers 2] [--out results/robot_tuning]
+                                      [--problem-option library=path/to/gait_library.npz]
 """
 
 from __future__ import annotations
@@ -41,11 +42,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--iterations", type=int)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--duration", type=float, help="episode length [s] (default: the env's)")
+    parser.add_argument(
+        "--problem-option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="another option of the environment (repeatable; VALUE parsed as JSON if it can be)",
+    )
     parser.add_argument("--out", default="results/robot_tuning")
     args = parser.parse_args(argv)
 
     iterations = args.iterations or ITERATIONS[args.robot]
-    problem_options = {} if args.duration is None else {"duration": args.duration}
+    from gains_gym.cli import _parse_options
+
+    problem_options = _parse_options(args.problem_option)
+    if args.duration is not None:
+        problem_options["duration"] = args.duration
     spec = SweepSpec(
         problems=[args.robot],
         tuners=args.tuners,
