@@ -280,7 +280,7 @@ class EpisodeRecorder:
     Args:
         problem: the experiment's problem; only problems with an environment (``.env``)
             have videos, others get none.
-        folder: where ``iteration_XXXX.mp4`` files go.
+        folder: where the ``iteration_0007.mp4`` files (four-digit iteration numbers) go.
         rerun: run the episode again before rendering (needed when episodes were
             evaluated in a batch, so the environment's last episode is another one; the
             episode is seeded by its iteration, so it is the same episode).
