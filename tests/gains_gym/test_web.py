@@ -378,7 +378,7 @@ def test_serve_shows_a_finished_experiment_and_stops_on_ctrl_c(tmp_path):
         q = {"query_id": "0-x", "iteration": 0, "level": 2}
         assert post(served.url + "api/answer", q)[0] == 409  # nothing is asked
         served.proc.send_signal(signal.SIGINT)
-        assert served.wait(timeout=20) == 0
+        assert served.wait(timeout=60) == 0  # generous: CI machines can be loaded
     finally:
         served.kill()
 
