@@ -13,7 +13,9 @@ Regenerate the package data file (the paper's grid, 171 gaits) with::
 which solves the ``vy = 0`` row outward from standing still, then each ``+-vy`` pair
 outward from its inner neighbour (warm starts), checkpointing every solved problem to
 ``--checkpoint`` so that an interrupted run resumes. ``--vx-step``/``--vy-step`` give a
-coarser sub-grid with the same command.
+coarser sub-grid with the same command. The full grid took about 45 minutes on one core
+(IPOPT time summed over the 98 periodic problems: 2730 s, most of it in the widest
+side steps; each ``vy = 0`` gait takes about 1 s once warm-started).
 """
 
 from __future__ import annotations

@@ -26,6 +26,18 @@ Constraints:
 Cost: ``sum h (|u / u_max|^2 + 1e-3 |a|^2 / 100) + 10 |Lambda|^2 / (m g T)^2`` plus small
 penalties on pelvis roll, pitch and the hip yaws.
 
+Scaling: IPOPT sees accelerations in units of 10, torques in units of their limits,
+forces in units of half the weight, impulses in units of 10 N s, and the inverse-dynamics
+and impact rows divided by 100 N (m) and 10 N s (``SCALE_*``). Unscaled, the torques and
+forces (hundreds of N (m)) had objective curvature near 1e-6, so any Hessian
+regularization froze them: warm starts crawled at ``mu = 1e-11`` for hundreds of
+iterations (backward side-stepping never converged in 600), and a gait from the crude
+guess took about 800 iterations; scaled, that gait takes about 25 and the side-stepping
+neighbours tens.
+
+The NLP is built once per number of steps with the target velocities as parameters and
+reused for every gait.
+
 After the solve, the nine outputs (``outputs.py``) at the nodes are fitted with Bézier
 polynomials of degree ``M`` over ``tau = t / T``.
 """
@@ -44,6 +56,17 @@ from robots.cassie.outputs import outputs_left_stance
 from robots.cassie.rigid_model import N_RIGID, RigidCassie
 
 __all__ = ["GaitOptions", "StepSolution", "GaitOptimizer", "mirror16", "bernstein"]
+
+#: Scales of the decision variables and constraint rows, so that IPOPT sees numbers of
+#: order one: accelerations [rad/s^2 or m/s^2], foot forces [N], impact impulses [N s],
+#: and the inverse-dynamics rows [N m or N]; torques are scaled by their limits.
+SCALE_A = 10.0
+SCALE_F = 0.5 * C.TOTAL_MASS * C.GRAVITY
+SCALE_IMPULSE = 10.0
+SCALE_TORQUE = 100.0
+
+#: IPOPT statuses taken as a converged gait (see ``GaitOptions.acceptable_tol``).
+CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 STANCE_ROWS = [0, 1, 2, 4, 5]  # left toe xyz, left heel yz in the stacked foot points
 SWING_ROWS = [6, 7, 8, 10, 11]  # right toe xyz, right heel yz
@@ -80,6 +103,15 @@ class GaitOptions:
             (0.12 made side-stepping beyond 0.15 m/s infeasible: the narrow step needs
             less).
         max_iter: IPOPT iteration limit.
+        tol: IPOPT convergence tolerance (scaled KKT error).
+        acceptable_tol, acceptable_constr_viol_tol: IPOPT's "acceptable" stop: KKT
+            error below ``acceptable_tol`` with the constraints (dynamics, contact,
+            impact, periodicity) met to ``acceptable_constr_viol_tol`` for 10 iterations
+            in a row. Wide side steps approach their optimum with a KKT error that
+            creeps below 1e-4 but not to 1e-6 in hundreds of iterations (the Hessian
+            needs a large inertia correction there); such a gait is exactly feasible
+            and optimal to 1e-4, and is taken as converged.
+        mu_strategy: IPOPT barrier update (``"adaptive"`` or ``"monotone"``).
     """
 
     step_time: float = 0.4
@@ -90,6 +122,9 @@ class GaitOptions:
     min_width: float = 0.08
     max_iter: int = 1500
     tol: float = 1e-6
+    acceptable_tol: float = 1e-4
+    acceptable_constr_viol_tol: float = 1e-8
+    mu_strategy: str = "adaptive"
 
 
 @dataclass
@@ -118,6 +153,18 @@ class StepSolution:
     outputs: np.ndarray = field(default=None)  # type: ignore[assignment]
     alpha: np.ndarray = field(default=None)  # type: ignore[assignment]
     fit_rms: np.ndarray = field(default=None)  # type: ignore[assignment]
+
+
+@dataclass
+class _Problem:
+    """A built NLP: the Opti stack, per step the physical expressions ``(Q, V, A, U, F,
+    Vp, Lam)``, the scaled decision variables, the velocity parameters, the cost."""
+
+    opti: ca.Opti
+    steps: list[tuple]
+    raw: list[tuple]
+    params: list
+    cost: ca.MX
 
 
 @dataclass
@@ -165,6 +212,7 @@ class GaitOptimizer:
         self.q_lo, self.q_hi, self.u_max = _limits()
         z = ca.SX.sym("z", 12)
         self.y_fn = ca.Function("y", [z], [outputs_left_stance(z)])
+        self._problems: dict[tuple[int, bool], _Problem] = {}
 
     # ------------------------------------------------------------------ guesses
     def initial_guess(self, velocity: tuple[float, float]) -> dict[str, np.ndarray]:
@@ -212,87 +260,79 @@ class GaitOptimizer:
             "impulse": step.impulse,
         }
 
-    # ------------------------------------------------------------------ solve
-    def solve(
-        self,
-        velocities: list[tuple[float, float]],
-        guesses: list[dict[str, np.ndarray]] | None = None,
-        verbose: bool = False,
-    ) -> GaitResult:
-        """Solve a periodic chain of left-stance steps; step ``i`` is followed by the
-        mirror of step ``i + 1`` (cyclically).
-
-        Args:
-            velocities: per step the target pelvis velocity ``(vx, vy)`` [m/s] of that
-                (left-stance) step.
-            guesses: per step a dict as from :meth:`initial_guess` (default: crude).
-        """
+    # ------------------------------------------------------------------ problem
+    def _build(self, n_steps: int, verbose: bool = False) -> _Problem:
+        """The periodic NLP of ``n_steps`` left-stance steps, target velocities as
+        parameters (built once per ``n_steps`` and reused across gaits)."""
         o = self.opt
         N, T = o.intervals, o.step_time
         h = T / N
-        n_steps = len(velocities)
-        guesses = guesses or [self.initial_guess(vel) for vel in velocities]
         opti = ca.Opti()
         fid, fjac, fjd = self.fn["id"], self.fn["jac_feet"], self.fn["jdot_v"]
-        fmass = self.fn["mass"]
+        fmass, ffeet = self.fn["mass"], self.fn["feet"]
         B = ca.DM(self.model.B)
         mg = C.TOTAL_MASS * C.GRAVITY
         mu = o.friction
         r = C.FOOT_RADIUS
-        steps = []
+        su = ca.DM(self.u_max)
+        steps, raw, params = [], [], []
         cost = 0
-        for s, vel in enumerate(velocities):
+        for _ in range(n_steps):
+            # decision variables in scaled units (see SCALE_*), physical expressions below
             Q = opti.variable(N_RIGID, N + 1)
             V = opti.variable(N_RIGID, N + 1)
-            A = opti.variable(N_RIGID, N + 1)
-            U = opti.variable(10, N + 1)
-            F = opti.variable(5, N + 1)
+            As = opti.variable(N_RIGID, N + 1)
+            Us = opti.variable(10, N + 1)
+            Fs = opti.variable(5, N + 1)
             Vp = opti.variable(N_RIGID)
-            Lam = opti.variable(5)
+            Ls = opti.variable(5)
+            vel = opti.parameter(2)
+            A, U, F, Lam = SCALE_A * As, ca.diag(su) @ Us, SCALE_F * Fs, SCALE_IMPULSE * Ls
             steps.append((Q, V, A, U, F, Vp, Lam))
-            g = guesses[s]
-            opti.set_initial(Q, g["q"].T)
-            opti.set_initial(V, g["v"].T)
-            opti.set_initial(A, g["a"].T)
-            opti.set_initial(U, g["u"].T)
-            opti.set_initial(F, g["f"].T)
-            opti.set_initial(Vp, g["v_post"])
-            opti.set_initial(Lam, g["impulse"])
+            raw.append((Q, V, As, Us, Fs, Vp, Ls))
+            params.append(vel)
             for k in range(N + 1):
                 q, v, a, u, f = Q[:, k], V[:, k], A[:, k], U[:, k], F[:, k]
                 J = fjac(q)
                 Jst = J[STANCE_ROWS, :]
-                opti.subject_to(fid(q, v, a) - B @ u - Jst.T @ f == 0)
-                opti.subject_to(Jst @ a + fjd(q, v)[STANCE_ROWS] == 0)
+                opti.subject_to((fid(q, v, a) - B @ u - Jst.T @ f) / SCALE_TORQUE == 0)
+                opti.subject_to((Jst @ a + fjd(q, v)[STANCE_ROWS]) / SCALE_A == 0)
                 opti.subject_to(opti.bounded(self.q_lo, q, self.q_hi))
-                opti.subject_to(opti.bounded(-self.u_max, u, self.u_max))
-                opti.subject_to(u[4] == 0)  # passive stance ankle
-                fz = f[2] + f[4]
-                opti.subject_to(f[2] >= 0)
-                opti.subject_to(f[4] >= 0)
-                opti.subject_to(opti.bounded(-mu * fz, f[0], mu * fz))
-                opti.subject_to(opti.bounded(-mu * fz, f[1] + f[3], mu * fz))
-                pts = self.fn["feet"](q)
+                opti.subject_to(opti.bounded(-1, Us[:, k], 1))
+                opti.subject_to(Us[4, k] == 0)  # passive stance ankle
+                fs = Fs[:, k]
+                fz = fs[2] + fs[4]
+                opti.subject_to(fs[2] >= 0)
+                opti.subject_to(fs[4] >= 0)
+                opti.subject_to(opti.bounded(-mu * fz, fs[0], mu * fz))
+                opti.subject_to(opti.bounded(-mu * fz, fs[1] + fs[3], mu * fz))
+                pts = ffeet(q)
                 tau = k / N
                 if 0 < k < N:
                     lift = r + o.clearance * np.sin(np.pi * tau)
                     opti.subject_to(pts[8] >= lift)
                     opti.subject_to(pts[11] >= lift)
-                opti.subject_to(pts[7] <= -o.min_width)
-                opti.subject_to(pts[10] <= -o.min_width)
-                cost += h * ca.sumsqr(u / self.u_max) + h * 1e-5 * ca.sumsqr(a)
+                if 0 < k < N:
+                    opti.subject_to(pts[7] <= -o.min_width)
+                    opti.subject_to(pts[10] <= -o.min_width)
+                else:
+                    # the foot is level along x at lift-off and touch-down (toe y = heel
+                    # y): one row for its centre, so that an active width does not give
+                    # two dependent rows (which stalled IPOPT on wide side steps)
+                    opti.subject_to(pts[7] + pts[10] <= -2 * o.min_width)
+                cost += h * ca.sumsqr(Us[:, k]) + h * 1e-5 * ca.sumsqr(a)
                 cost += h * (10 * ca.sumsqr(q[3:6]) + 5 * (q[7] ** 2 + q[12] ** 2))
                 if k < N:
                     q1, v1, a1 = Q[:, k + 1], V[:, k + 1], A[:, k + 1]
                     opti.subject_to(q1 == q + h * v + h * h / 6 * (2 * a + a1))
                     opti.subject_to(v1 == v + h / 2 * (a + a1))
             # first node: stance toe at the origin of the step's frame
-            p0 = self.fn["feet"](Q[:, 0])
+            p0 = ffeet(Q[:, 0])
             opti.subject_to(p0[0] == C.FOOT_HALF_LENGTH)
             opti.subject_to(p0[1] == 0)
             # last node: swing foot lands level, moving down
             qN, vN = Q[:, N], V[:, N]
-            pN = self.fn["feet"](qN)
+            pN = ffeet(qN)
             opti.subject_to(pN[8] == r)
             opti.subject_to(pN[11] == r)
             opti.subject_to(pN[7] == pN[10])
@@ -302,10 +342,10 @@ class GaitOptimizer:
             opti.subject_to(opti.bounded(-0.8, dN[11], -0.05))
             # plastic impact of the swing foot
             Jsw = JN[SWING_ROWS, :]
-            opti.subject_to(fmass(qN) @ (Vp - vN) == Jsw.T @ Lam)
+            opti.subject_to((fmass(qN) @ (Vp - vN) - Jsw.T @ Lam) / SCALE_IMPULSE == 0)
             opti.subject_to(Jsw @ Vp == 0)
-            opti.subject_to(Lam[2] >= 0)
-            opti.subject_to(Lam[4] >= 0)
+            opti.subject_to(Ls[2] >= 0)
+            opti.subject_to(Ls[4] >= 0)
             cost += 10 * ca.sumsqr(Lam) / (mg * T) ** 2
             # average velocity of the step
             opti.subject_to(Q[0, N] - Q[0, 0] == vel[0] * T)
@@ -320,30 +360,71 @@ class GaitOptimizer:
                 opti.subject_to(Qn[i, 0] == mq[i])
             opti.subject_to(Vn[:, 0] == mv)
         opti.minimize(cost)
-        opts = {
+        opti.solver("ipopt", self._ipopt_options(verbose))
+        return _Problem(opti, steps, raw, params, cost)
+
+    def _ipopt_options(self, verbose: bool) -> dict:
+        o = self.opt
+        return {
             "ipopt.max_iter": o.max_iter,
             "ipopt.tol": o.tol,
             "ipopt.print_level": 5 if verbose else 0,
             "print_time": False,
-            "ipopt.mu_strategy": "adaptive",
+            "ipopt.acceptable_tol": o.acceptable_tol,
+            "ipopt.acceptable_constr_viol_tol": o.acceptable_constr_viol_tol,
+            "ipopt.acceptable_compl_inf_tol": 1e-5,
+            "ipopt.acceptable_iter": 10,
+            "ipopt.mu_strategy": o.mu_strategy,
             "expand": True,
         }
-        opti.solver("ipopt", opts)
+
+    # ------------------------------------------------------------------ solve
+    def solve(
+        self,
+        velocities: list[tuple[float, float]],
+        guesses: list[dict[str, np.ndarray]] | None = None,
+        verbose: bool = False,
+    ) -> GaitResult:
+        """Solve a periodic chain of left-stance steps; step ``i`` is followed by the
+        mirror of step ``i + 1`` (cyclically).
+
+        Args:
+            velocities: per step the target pelvis velocity ``(vx, vy)`` [m/s] of that
+                (left-stance) step.
+            guesses: per step a dict as from :meth:`initial_guess` (default: crude).
+            verbose: print IPOPT's iterations.
+        """
+        o = self.opt
+        N, T = o.intervals, o.step_time
+        n_steps = len(velocities)
+        guesses = guesses or [self.initial_guess(vel) for vel in velocities]
+        key = (n_steps, verbose)
+        if key not in self._problems:
+            self._problems[key] = self._build(n_steps, verbose)
+        prob = self._problems[key]
+        opti = prob.opti
+        scale = (1.0, 1.0, SCALE_A, self.u_max[:, None], SCALE_F, 1.0, SCALE_IMPULSE)
+        names = ("q", "v", "a", "u", "f", "v_post", "impulse")
+        for s, vel in enumerate(velocities):
+            opti.set_value(prob.params[s], np.asarray(vel, dtype=float))
+            g = guesses[s]
+            for var, name, sc in zip(prob.raw[s], names, scale, strict=True):
+                x = np.asarray(g[name], dtype=float)
+                opti.set_initial(var, (x.T if x.ndim == 2 else x) / sc)
         t0 = time.perf_counter()
         try:
             sol = opti.solve()
-            success = True
             getter = sol.value
             stats = sol.stats()
         except RuntimeError:
-            success = False
             getter = opti.debug.value
             stats = opti.debug.stats()
+        success = stats.get("return_status") in CONVERGED
         dt = time.perf_counter() - t0
         out = []
         tnodes = np.linspace(0.0, T, N + 1)
         for s, vel in enumerate(velocities):
-            Q, V, A, U, F, Vp, Lam = steps[s]
+            Q, V, A, U, F, Vp, Lam = prob.steps[s]
             st = StepSolution(
                 velocity=(float(vel[0]), float(vel[1])),
                 t=tnodes,
@@ -361,7 +442,7 @@ class GaitOptimizer:
             steps=out,
             success=success,
             status=str(stats.get("return_status", "")),
-            cost=float(getter(cost)),
+            cost=float(getter(prob.cost)),
             iterations=int(stats.get("iter_count", -1)),
             solve_time=dt,
         )

@@ -8,7 +8,7 @@ import pytest
 from gains_gym.errors import InvalidConfiguration
 from robots.cassie import constants as C
 from robots.cassie.gait_library import PAPER_VX, PAPER_VY, GaitLibrary
-from robots.cassie.gait_optimizer import GaitOptimizer, mirror16
+from robots.cassie.gait_optimizer import GaitOptimizer, GaitOptions, mirror16
 from robots.cassie.rigid_model import RigidCassie
 
 
@@ -59,18 +59,10 @@ def test_package_library_is_a_converged_grid():
 
 def test_package_library_covers_the_paper_grid():
     lib = GaitLibrary.load()
-    covered = (
-        lib.vx[0] <= PAPER_VX[0] + 1e-9
-        and lib.vx[-1] >= PAPER_VX[-1] - 1e-9
-        and lib.vy[0] <= PAPER_VY[0] + 1e-9
-        and lib.vy[-1] >= PAPER_VY[-1] - 1e-9
-    )
-    if not covered:
-        pytest.xfail(
-            f"the packaged library is a sub-grid (vx {lib.vx.tolist()}, vy {lib.vy.tolist()}); "
-            "finish it with `nice python -m robots.cassie.gait_library generate`"
-        )
-    assert covered
+    # the paper's 171 gaits: vx -0.6..1.2, vy -0.4..0.4 in 0.1 m/s steps, all converged
+    assert lib.size == 171
+    assert np.allclose(lib.vx, PAPER_VX) and np.allclose(lib.vy, PAPER_VY)
+    assert lib.success.shape == (19, 9) and np.all(lib.success)
 
 
 def test_library_gaits_start_with_the_stance_foot_flat_on_the_ground():
@@ -85,6 +77,25 @@ def test_library_gaits_start_with_the_stance_foot_flat_on_the_ground():
             assert np.mean(g.pelvis_velocity[:, 0]) == pytest.approx(vx, abs=0.05)
 
 
+def test_every_library_gait_is_within_torque_friction_and_velocity_targets():
+    lib = GaitLibrary.load()
+    u_max = np.array([C.JOINT_TORQUE_LIMIT[j] for _ in C.LEGS for j in C.MOTOR_JOINTS])
+    u, f, pv = lib.arrays["u"], lib.arrays["f"], lib.arrays["pelvis_velocity"]
+    assert np.all(np.abs(u) <= u_max * (1 + 1e-6))
+    assert np.allclose(u[..., 4], 0.0, atol=1e-6)  # passive stance ankle
+    fz = f[..., 2] + f[..., 4]
+    assert np.all(f[..., [2, 4]] >= -1e-6)
+    mu = GaitOptions().friction
+    # 1e-4 N: IPOPT meets the (scaled) cone rows to ~1e-8, forces are scaled by ~150 N
+    assert np.all(np.abs(f[..., 0]) <= mu * fz + 1e-4)
+    assert np.all(np.abs(f[..., 1] + f[..., 3]) <= mu * fz + 1e-4)
+    # the average pelvis velocity of each step is its grid velocity (trapezoid over nodes)
+    mean_v = 0.5 * (pv[:, :, 1:] + pv[:, :, :-1]).mean(axis=2)
+    X, Y = np.meshgrid(lib.vx, lib.vy, indexing="ij")
+    assert np.allclose(mean_v[..., 0], X, atol=0.02)
+    assert np.allclose(mean_v[..., 1], Y, atol=0.02)
+
+
 def test_mirror_is_an_involution():
     x = np.arange(16.0)
     assert np.array_equal(mirror16(mirror16(x)), x)
@@ -93,7 +104,7 @@ def test_mirror_is_an_involution():
 @pytest.mark.slow
 def test_optimizer_designs_a_periodic_gait_from_scratch():
     opt = GaitOptimizer()
-    res = opt.solve([(0.0, 0.0)])  # from the crude guess: about 800 IPOPT iterations
+    res = opt.solve([(0.0, 0.0)])  # from the crude guess: about 25 IPOPT iterations
     assert res.success
     s = res.steps[0]
     f = opt.fn

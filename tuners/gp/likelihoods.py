@@ -257,8 +257,7 @@ class OrdinalLikelihood(Likelihood):
     def __repr__(self) -> str:
         lapse = f", lapse={self.lapse:g}" if self.lapse else ""
         return (
-            f"OrdinalLikelihood(thresholds={self.thresholds.tolist()}, noise={self.noise:g}"
-            f"{lapse})"
+            f"OrdinalLikelihood(thresholds={self.thresholds.tolist()}, noise={self.noise:g}{lapse})"
         )
 
 
