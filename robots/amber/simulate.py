@@ -204,11 +204,14 @@ def simulate(
             )
         ]
     )
+    # MuJoCo's state arrays, fetched once (each attribute access builds a new view)
+    qpos, qvel, ctrl_in = d.qpos, d.qvel, d.ctrl
+    swing_foot = (foot_ids[1], foot_ids[0])  # by stance leg
     t_start = time.perf_counter()
     n = 0
     for k in range(n_ticks):
         ts = time.perf_counter()
-        q_meas, v_meas = sensors.measure(d.qpos, d.qvel)
+        q_meas, v_meas = sensors.measure(qpos, qvel)
         t_sense = time.perf_counter() - ts
         try:
             step = ctrl.step(q_meas, v_meas, stance)
@@ -221,8 +224,8 @@ def simulate(
         out = step.outputs
         tau = out.tau
         # Record the state this tick acted on.
-        qs[k] = d.qpos
-        vs[k] = d.qvel
+        qs[k] = qpos
+        vs[k] = qvel
         ys[k] = out.y
         dys[k] = out.dy
         scalars[k, :6] = (d.time, step.V, step.Vdot, tau, step.qp_time, step.dynamics_time)
@@ -233,21 +236,21 @@ def simulate(
             applied = pending.pop(0)
         else:
             applied = step.u
-        d.ctrl[:] = applied  # MuJoCo clamps to ctrlrange (the QP's bounds)
-        us[k] = d.ctrl
+        ctrl_in[:] = applied  # MuJoCo clamps to ctrlrange (the QP's bounds)
+        us[k] = ctrl_in
         mujoco.mj_step(m, d)
         n = k + 1
         swing_contact = False
-        for i in range(d.ncon):
-            c = d.contact[i]
-            other = c.geom2 if c.geom1 == floor_id else c.geom1
-            if other == foot_ids[1 - stance]:
-                swing_contact = True
-            elif other != foot_ids[stance]:
-                fell, reason = True, f"{m.geom(other).name} touched the floor"
-        if d.qpos[QPOS_Z] < config.fall_height:
+        if d.ncon:
+            for g1, g2 in d.contact.geom.tolist():  # (ncon, 2), fetched after the step
+                other = g2 if g1 == floor_id else g1
+                if other == swing_foot[stance]:
+                    swing_contact = True
+                elif other != foot_ids[stance]:
+                    fell, reason = True, f"{m.geom(other).name} touched the floor"
+        if qpos[QPOS_Z] < config.fall_height:
             fell, reason = True, "hip too low"
-        if abs(d.qpos[QPOS_PITCH]) > config.max_pitch:
+        if abs(qpos[QPOS_PITCH]) > config.max_pitch:
             fell, reason = True, "torso pitched over"
         if (
             swing_contact

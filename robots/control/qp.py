@@ -7,6 +7,7 @@ it returns ``QPResult(found=False)`` so that the controller can fall back.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -21,7 +22,7 @@ __all__ = ["QPResult", "solve", "DEFAULT_SOLVER"]
 DEFAULT_SOLVER = "piqp"
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class QPResult:
     """Outcome of one QP solve.
 
@@ -50,5 +51,6 @@ def solve(problem: qpsolvers.Problem, solver: str = DEFAULT_SOLVER, **options) -
         # A solver that rejects or cannot solve the problem is a recorded failure.
         x = None
     dt = time.perf_counter() - t0
-    found = x is not None and bool(np.isfinite(x).all())
+    # x.sum() is finite iff every entry is (short of an overflow, also a failure)
+    found = x is not None and math.isfinite(x.sum())
     return QPResult(x=np.asarray(x) if found else None, found=found, solver=solver, solve_time=dt)
