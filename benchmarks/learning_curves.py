@@ -17,6 +17,7 @@ interrupted run resumes; the cells are keyed by their configuration, not by the 
 pass ``--fresh`` after changing a tuner. Run::
 
     python -m benchmarks.learning_curves [--problems check-12 check-6] [--seeds 10]
+                                         [--first-seed 0]
                                          [--workers 2] [--out results/learning]
 
 Takes about 5 minutes for both problems with 2 workers on an idle 2-core machine.
@@ -57,14 +58,14 @@ OPERATORS = {
 TARGETS = {"noise-free": -0.12, "90%-correct": -0.25}
 
 
-def _spec(problem: str, tuners: list[str], seeds: int, iterations: int | None):
+def _spec(problem: str, tuners: list[str], seeds: int, iterations: int | None, first_seed: int = 0):
     from gains_gym.sweep import SweepSpec, Variant
 
     return SweepSpec(
         problems=[problem],
         tuners=[Variant(TUNERS[t][0], t, TUNERS[t][1]) for t in tuners],
         operators=[Variant("synthetic", label, opts) for label, opts in OPERATORS.items()],
-        seeds=list(range(seeds)),
+        seeds=list(range(first_seed, first_seed + seeds)),
         iterations=iterations or ITERATIONS[problem],
     )
 
@@ -174,7 +175,13 @@ def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problems", nargs="+", default=list(ITERATIONS), choices=list(ITERATIONS))
     parser.add_argument("--tuners", nargs="+", default=list(TUNERS), choices=list(TUNERS))
-    parser.add_argument("--seeds", type=int, default=10, help="seeds 0 .. N-1")
+    parser.add_argument("--seeds", type=int, default=10, help="number of seeds")
+    parser.add_argument(
+        "--first-seed",
+        type=int,
+        default=0,
+        help="seeds FIRST .. FIRST+N-1 (default 0; the tuners' defaults were chosen on 100-159)",
+    )
     parser.add_argument("--iterations", type=int, default=None, help="override per problem")
     parser.add_argument("--workers", type=int, default=1, choices=(1, 2))
     parser.add_argument("--out", default="results/learning")
@@ -190,7 +197,7 @@ def main(argv: list[str] | None = None) -> dict:
     report: dict = {"problems": {}, "table": [], "paired": [], "targets": {}}
     t_start = time.perf_counter()
     for problem in args.problems:
-        spec = _spec(problem, args.tuners, args.seeds, args.iterations)
+        spec = _spec(problem, args.tuners, args.seeds, args.iterations, args.first_seed)
         done = [0]
         total = len(spec.cells())
 

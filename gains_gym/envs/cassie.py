@@ -51,10 +51,13 @@ DEFAULT_COMMAND = ((0.0, 0.0, 0.0), (2.0, 0.3, 0.0), (6.0, 0.0, 0.0))
 #: who dislikes torque chatter, violent impacts, a sluggish response to the joystick,
 #: drift of the floating base and falls (the paper's criteria), and watches how well the
 #: tuned outputs are tracked. ``walked_fraction`` (1 for a whole episode) carries the
-#: offset. Calibrated on 10 s episodes of :data:`DEFAULT_COMMAND`: with the synthetic
-#: operator's default thresholds (-1.2, -0.6) the paper's gains rate "very good" (-0.47),
-#: the all-low corner (-0.68) and the box centre (-0.99) "neutral", the all-high corner
-#: (-1.59) and high position / low velocity gains (-1.84) "very bad"; a fall far below.
+#: offset. On 10 s episodes of :data:`DEFAULT_COMMAND` with the package's gait library
+#: (the full 171-gait grid) and gains snapped to the grid, against the synthetic operator's
+#: default thresholds (-1.2, -0.6): the paper's gains -0.07 and the all-low corner -0.25
+#: rate "very good", the box centre (-1.06) "neutral", the all-high corner (-1.61) and
+#: high position / low velocity gains (-1.92) "very bad"; a fall far below. (Stiffer
+#: gains track the tuned outputs better, 0.0064 rad RMS at the all-high corner against
+#: 0.0080 for the paper's gains, but chatter and strike harder: the paper's trade-off.)
 DEFAULT_UTILITY_WEIGHTS: dict[str, float] = {
     "walked_fraction": 11.0,
     "tuned_rms": -100.0,
@@ -66,7 +69,7 @@ DEFAULT_UTILITY_WEIGHTS: dict[str, float] = {
 }
 
 #: The default reward: the same named terms plus the untracked outputs and QP failures
-#: (higher is better; about -0.9 for the paper's gains on the default command).
+#: (higher is better; -0.35 for the paper's gains snapped to the grid, on the default command).
 DEFAULT_REWARD = ScoreTerms(
     {
         **DEFAULT_UTILITY_WEIGHTS,
