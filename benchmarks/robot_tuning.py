@@ -14,6 +14,7 @@ resumes). Run::
     python -m benchmarks.robot_tuning --robot amber [--seeds 3] [--iterations 50]
                                       [--workers 2] [--out results/robot_tuning]
                                       [--problem-option library=path/to/gait_library.npz]
+                                      [--tuners ordinal/eubo random]
 """
 
 from __future__ import annotations
@@ -30,14 +31,25 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 ITERATIONS = {"amber": 50, "cassie": 100}
 
+#: Tuner labels with options (any other registered tuner name is taken as it is).
+VARIANTS = {
+    "ordinal/eubo": ("ordinal", {"acquisition": "eubo"}),
+    "preference/eubo": ("preference", {"acquisition": "eubo"}),
+}
+
 
 def main(argv: list[str] | None = None) -> int:
     from gains_gym.problems import make_problem
-    from gains_gym.sweep import SweepSpec, format_report, run_sweep, sweep_report
+    from gains_gym.sweep import SweepSpec, Variant, format_report, run_sweep, sweep_report
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--robot", default="amber", choices=sorted(ITERATIONS))
-    parser.add_argument("--tuners", nargs="+", default=["ordinal", "random"])
+    parser.add_argument(
+        "--tuners",
+        nargs="+",
+        default=["ordinal", "random"],
+        help=f"registered tuner names, or {sorted(VARIANTS)} (a tuner with options)",
+    )
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--iterations", type=int)
     parser.add_argument("--workers", type=int, default=2)
@@ -60,7 +72,9 @@ def main(argv: list[str] | None = None) -> int:
         problem_options["duration"] = args.duration
     spec = SweepSpec(
         problems=[args.robot],
-        tuners=args.tuners,
+        tuners=[
+            Variant(VARIANTS[t][0], t, VARIANTS[t][1]) if t in VARIANTS else t for t in args.tuners
+        ],
         operators=[
             {"name": "synthetic", "label": "90%-correct", "options": {"flip_probability": 0.1}}
         ],
@@ -105,11 +119,11 @@ def main(argv: list[str] | None = None) -> int:
             }
         )
     print(f"\nfinal best guesses (reference episode), sweep wall time {wall:.0f} s")
-    print(f"{'tuner':<12}{'seed':>5}{'utility':>10}{'steps':>7}{'fell':>6}{'speed':>8}  gains")
+    print(f"{'tuner':<16}{'seed':>5}{'utility':>10}{'steps':>7}{'fell':>6}{'speed':>8}  gains")
     for f in finals:
         gains = ", ".join(f"{v:.4g}" for v in f["gains"].values())
         print(
-            f"{f['tuner']:<12}{f['seed']:>5}{f['utility']:>+10.3f}{f['steps']:>7.0f}"
+            f"{f['tuner']:<16}{f['seed']:>5}{f['utility']:>+10.3f}{f['steps']:>7.0f}"
             f"{f['fell']:>6.0f}{f['speed']:>8.3f}  [{gains}]"
         )
     (out / f"robot_tuning_{args.robot}.json").write_text(
