@@ -20,7 +20,7 @@ ITERATIONS = 200
 def _recorded(path) -> int:
     """Iterations recorded so far (read-only, so the watched run is not slowed down)."""
     try:
-        db = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=1.0)
+        db = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=0.05)
     except sqlite3.Error:
         return 0
     try:
@@ -49,16 +49,22 @@ def _comparable(path):
 
 def test_sigkill_during_tune_then_resume_matches_an_uninterrupted_run(tmp_path):
     kill_after = int(np.random.default_rng(20240611).integers(5, 30))
-    killed = tmp_path / "killed"
-    command = [sys.executable, "-m", "gains_gym.cli", *_tune_args(killed)]
-    proc = subprocess.Popen(command, env=os.environ)
-    store = killed / "experiment.sqlite"
-    deadline = time.monotonic() + 120
-    while _recorded(store) < kill_after and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.002)
-    proc.send_signal(signal.SIGKILL)
-    assert proc.wait(timeout=30) == -signal.SIGKILL, "tune finished before it could be killed"
-    done = _recorded(store)
+    # On a loaded machine the watcher can be descheduled while the whole run is written;
+    # such an attempt killed nothing mid-run and is repeated in a fresh folder.
+    for attempt in range(5):
+        killed = tmp_path / f"killed{attempt}"
+        command = [sys.executable, "-m", "gains_gym.cli", *_tune_args(killed)]
+        proc = subprocess.Popen(command, env=os.environ)
+        store = killed / "experiment.sqlite"
+        deadline = time.monotonic() + 120
+        while _recorded(store) < kill_after and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.002)
+        proc.send_signal(signal.SIGKILL)
+        returncode = proc.wait(timeout=30)
+        done = _recorded(store)
+        if returncode == -signal.SIGKILL and done < ITERATIONS:
+            break
+    assert returncode == -signal.SIGKILL, "tune finished before it could be killed"
     assert kill_after <= done < ITERATIONS
 
     assert main(["resume", str(killed), "--quiet"]) == EXIT_OK
