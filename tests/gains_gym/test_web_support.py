@@ -36,6 +36,10 @@ def chromium_path() -> str:
     return path
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 class ServingProcess:
     """``gains-gym ARGS`` in a subprocess; :attr:`url` is the page it announces."""
 
@@ -47,6 +51,10 @@ class ServingProcess:
             stderr=subprocess.PIPE,
             text=True,
             env=env,
+            # Ctrl-C reaches it as in a terminal, even when the test run itself was started
+            # in the background (a shell starts background jobs with SIGINT ignored, and
+            # children inherit that).
+            preexec_fn=_default_sigint,
         )
         self.lines: list[str] = []
         self._out: list[str] = []
