@@ -100,11 +100,6 @@ def cassie_metrics(traj: Trajectory) -> dict[str, float]:
     out["walked_fraction"] = float(min(out["walked_time"] / duration, 1.0))
     out["tuned_rms"] = float(np.sqrt(np.mean(tuned**2))) if tuned.size else 0.0
     out["untuned_rms"] = float(np.sqrt(np.mean(untuned**2))) if untuned.size else 0.0
-    if n > 2:
-        d2 = np.diff(traj.u, n=2, axis=0)
-        out["torque_chatter"] = float(np.sqrt(np.mean(np.sum(d2**2, axis=1))))
-    else:
-        out["torque_chatter"] = 0.0
     cmd = np.asarray(traj.extra.get("command", np.zeros((n, 2))))
     if n > 1:
         dt = float(np.median(np.diff(traj.t)))
