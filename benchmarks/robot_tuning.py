@@ -31,14 +31,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 ITERATIONS = {"amber": 50, "cassie": 100}
 
-#: Tuner labels with options (any other registered tuner name is taken as it is).
-VARIANTS = {
-    "ordinal/eubo": ("ordinal", {"acquisition": "eubo"}),
-    "preference/eubo": ("preference", {"acquisition": "eubo"}),
-}
-
 
 def main(argv: list[str] | None = None) -> int:
+    from benchmarks.learning_curves import TUNERS as VARIANTS  # label -> (tuner, options)
     from gains_gym.problems import make_problem
     from gains_gym.sweep import SweepSpec, Variant, format_report, run_sweep, sweep_report
 
@@ -48,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
         "--tuners",
         nargs="+",
         default=["ordinal", "random"],
-        help=f"registered tuner names, or {sorted(VARIANTS)} (a tuner with options)",
+        help=f"registered tuner names, or {sorted(VARIANTS)} (tuners with options)",
     )
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--iterations", type=int)
