@@ -8,6 +8,11 @@ the floating planar coordinates ``q = qpos`` (7), ``v = qvel`` (7):
 with ``J`` the stance foot's ``(x, z)`` Jacobian (2, 7) and ``B`` (7, 4) selecting the
 actuated joints. Eliminating ``lambda`` gives ``qdd = a(x) + N(q) B u`` with
 ``N = D^-1 - D^-1 J' (J D^-1 J')^-1 J D^-1`` and ``a = -N H - D^-1 J' (J D^-1 J')^-1 Jdot v``.
+
+Pinocchio computes all of it in C++ (one ``computeAllTerms`` pass, then its contact
+dynamics): ``N`` is the upper-left block of the inverse KKT matrix ``[[D, J'], [J, 0]]^-1``
+and ``a`` the constrained acceleration at ``u = 0``, so the controller's tick spends a few
+microseconds here instead of a dozen small NumPy products.
 """
 
 from __future__ import annotations
@@ -29,15 +34,16 @@ class ConstrainedDynamics:
 
     Attributes:
         H: bias forces (7,). J: stance foot Jacobian (2, 7). Jdv: ``Jdot v`` of the
-        stance foot (2,). Dinv: ``D^-1`` (7, 7). N: constrained inverse inertia (7, 7).
-        drift: ``qdd`` at ``u = 0`` (7,). foot: stance foot position ``(x, z)`` [m] (2,).
-        block: ``[N | drift]`` (7, 8); ``N`` and ``drift`` are views into it.
+        stance foot (2,). kkt_inverse: ``[[D, J'], [J, 0]]^-1`` (9, 9). N: constrained
+        inverse inertia (7, 7). drift: ``qdd`` at ``u = 0`` (7,). foot: stance foot
+        position ``(x, z)`` [m] (2,). block: ``[N | drift]`` (7, 8); ``N`` and ``drift``
+        are views into it.
     """
 
     H: np.ndarray
     J: np.ndarray
     Jdv: np.ndarray
-    Dinv: np.ndarray
+    kkt_inverse: np.ndarray
     N: np.ndarray
     drift: np.ndarray
     foot: np.ndarray
@@ -50,10 +56,10 @@ class ConstrainedDynamics:
     def force(self, tau: np.ndarray) -> np.ndarray:
         """Stance foot force ``lambda`` (2,) [N] for generalized forces ``tau`` (7,).
 
-        From ``J qdd + Jdot v = 0``: ``lambda = (J D^-1 J')^-1 (-Jdot v - J D^-1 (tau - H))``.
+        From the KKT system ``[[D, J'], [J, 0]] [qdd; -lambda] = [tau - H; -Jdot v]``.
         """
-        JDJ = self.J @ self.Dinv @ self.J.T
-        return np.linalg.solve(JDJ, -self.Jdv - self.J @ self.Dinv @ (tau - self.H))
+        rhs = np.concatenate([np.asarray(tau, dtype=float) - self.H, -self.Jdv])
+        return -(self.kkt_inverse @ rhs)[-2:]
 
 
 class AmberDynamics:
@@ -71,7 +77,6 @@ class AmberDynamics:
         self._zero = np.zeros(nv)
         self._frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         self._lower = np.tril(np.ones((nv, nv), dtype=bool), -1)
-        self._inv2 = np.zeros((2, 2))
         # N and the drift share one block, [N | drift] (nv, nv + 1), so that outputs can
         # read both with one product.
         self._block = np.zeros((nv, nv + 1))
@@ -79,7 +84,7 @@ class AmberDynamics:
             H=np.zeros(nv),
             J=np.zeros((2, nv)),
             Jdv=np.zeros(2),
-            Dinv=np.zeros((nv, nv)),
+            kkt_inverse=np.zeros((nv + 2, nv + 2)),
             N=self._block[:, :nv],
             drift=self._block[:, nv],
             foot=np.zeros(2),
@@ -108,27 +113,17 @@ class AmberDynamics:
         """
         m, d, t = self.model, self.data, self.terms
         fid = self.foot_frames[stance]
-        pin.forwardKinematics(m, d, q, v, self._zero)
-        pin.computeJointJacobians(m, d)
+        # Kinematics with the velocity, joint Jacobians, D (upper triangle) and H.
+        pin.computeAllTerms(m, d, q, v)
         pin.updateFramePlacement(m, d, fid)
-        J6 = pin.getFrameJacobian(m, d, fid, self._frame)
-        acc = pin.getFrameClassicalAcceleration(m, d, fid, self._frame).linear
-        J = t.J
-        J[:] = J6[0:3:2]  # rows x, z
-        t.Jdv[:] = acc[0:3:2]
+        J, nv = t.J, m.nv
+        J[:] = pin.getFrameJacobian(m, d, fid, self._frame)[0:3:2]  # rows x, z
+        # Classical acceleration of the foot at qdd = 0: Jdot v.
+        t.Jdv[:] = pin.getFrameClassicalAcceleration(m, d, fid, self._frame).linear[0:3:2]
         t.foot[:] = d.oMf[fid].translation[0:3:2]
-        Dinv = t.Dinv
-        Dinv[:] = pin.computeMinverse(m, d, q)
-        np.copyto(Dinv, Dinv.T, where=self._lower)  # Pinocchio fills the upper triangle
-        t.H[:] = pin.nonLinearEffects(m, d, q, v)
-        DJt = Dinv @ J.T  # (7, 2)
-        (a, b), (c, e) = (J @ DJt).tolist()
-        det = a * e - b * c
-        inv = self._inv2  # (J D^-1 J')^-1
-        inv[0, 0], inv[0, 1], inv[1, 0], inv[1, 1] = e / det, -b / det, -c / det, a / det
-        K = DJt @ inv  # D^-1 J' (J D^-1 J')^-1, (7, 2)
-        np.subtract(Dinv, K @ DJt.T, out=t.N)
-        np.add(t.N @ t.H, K @ t.Jdv, out=t.drift)
-        # Not np.negative(..., out=...): NumPy 2.4.6 gets that wrong on a strided view.
-        t.drift *= -1.0
+        t.H[:] = d.nle
+        # J qdd + Jdot v = 0 with u = 0 gives the drift; the KKT inverse gives N.
+        t.drift[:] = pin.forwardDynamics(m, d, self._zero, J, t.Jdv, 0.0)
+        t.kkt_inverse[:] = pin.getKKTContactDynamicMatrixInverse(m, d, J)
+        t.N[:] = t.kkt_inverse[:nv, :nv]
         return t

@@ -94,6 +94,9 @@ class AmberOutputs:
         self.dynamics = dynamics
         self.curve = BezierPolynomial(gait.alpha)
         self.dp = gait.p_max - gait.p_min
+        self._inv_dp = 1.0 / self.dp
+        self._p_min = float(gait.p_min)
+        self._j_tau = np.zeros(7)
         self._idx = (actuated_indices(0), actuated_indices(1))
         # Columns of [N | drift] read per stance: the outputs' joints, then the drift.
         self._cols = tuple(np.r_[idx, 7] for idx in self._idx)
@@ -113,11 +116,13 @@ class AmberOutputs:
     def from_terms(self, q, v, stance, t) -> OutputState:
         """Outputs from already computed :class:`ConstrainedDynamics` terms ``t``."""
         idx = self._idx[stance]
-        g = self.gait
-        j_tau = (self._e_x - t.J[0]) / self.dp
-        tau = (q[QPOS_X] - t.foot[0] - g.p_min) / self.dp
+        inv_dp = self._inv_dp
+        j_tau = self._j_tau  # phase Jacobian (7,), reused
+        np.subtract(self._e_x, t.J[0], out=j_tau)
+        j_tau *= inv_dp
+        tau = (q.item(QPOS_X) - t.foot.item(0) - self._p_min) * inv_dp
         tau_dot = float(j_tau @ v)
-        jdv_tau = -t.Jdv[0] / self.dp
+        jdv_tau = -t.Jdv.item(0) * inv_dp
         lo, hi = PHASE_RANGE
         if lo <= tau <= hi:
             yd, dyd, ddyd = self.curve(tau)
@@ -130,5 +135,5 @@ class AmberOutputs:
         Jy = self._S[stance] - dyd[:, None] * j_tau
         R = Jy @ t.block[:, self._cols[stance]]
         lglfy = R[:, :4]
-        lf2y = R[:, 4] - dyd * jdv_tau - ddyd * tau_dot**2
+        lf2y = R[:, 4] - dyd * jdv_tau - ddyd * (tau_dot * tau_dot)
         return OutputState(tau, tau_dot, y, dy, lf2y, lglfy, yd)

@@ -97,6 +97,7 @@ class ClfQpPlus:
         self._problem = qpsolvers.Problem(self._P, self._q, lb=self.u_min, ub=self.u_max)
         self._Pe = clf.P_eps
         self._p = clf.n_outputs
+        self._ext = np.zeros((self._p, m + 1))  # [L_g L_f y | c], reused
         self.V = 0.0
         self.lfv = 0.0
         self.lgv = np.zeros(m)
@@ -117,16 +118,21 @@ class ClfQpPlus:
             The (reused) ``qpsolvers.Problem``; :attr:`V`, :attr:`lfv` and :attr:`lgv` hold
             ``V``, ``L_f V`` and ``L_g V`` (m,) of this state.
         """
-        p = self._p
-        w = 2.0 * (self._Pe @ eta)  # dV/d eta
-        self.V = 0.5 * float(w @ eta)
-        self.lfv = float(w[:p] @ eta[p:] + w[p:] @ lf2y)
-        self.lgv = w[p:] @ lglfy
-        np.matmul(lglfy.T, lglfy, out=self._P)
-        self._P *= 2.0
-        np.matmul(lglfy.T, lf2y, out=self._q)
-        self._q *= 2.0
-        self._q += self.w_vdot * self.lgv
+        p, m = self._p, self._P.shape[0]
+        pe = self._Pe @ eta  # dV/d eta = 2 pe
+        pe_v = pe[p:]
+        self.V = float(pe @ eta)
+        self.lfv = 2.0 * float(pe[:p] @ eta[p:] + pe_v @ lf2y)
+        self.lgv = 2.0 * (pe_v @ lglfy)
+        # q = 2 A'b + w L_g V' = 2 A'(b + w pe_v): P and q from one product A'[A | c].
+        ext = self._ext
+        ext[:, :m] = lglfy
+        c = ext[:, m]
+        np.multiply(pe_v, self.w_vdot, out=c)
+        c += lf2y
+        AtE = lglfy.T @ ext
+        np.multiply(AtE[:, :m], 2.0, out=self._P)
+        np.multiply(AtE[:, m], 2.0, out=self._q)
         return self._problem
 
     def _interior(self, t0: float) -> QPResult | None:

@@ -57,7 +57,10 @@ def test_pinocchio_mass_matrix_and_bias_match_mujoco(mj, dyn):
         mujoco.mj_fullM(m, d, M)
         t = dyn.compute(q, v, stance=0)
         np.testing.assert_allclose(dyn.mass_matrix(q), M, atol=1e-10)
-        np.testing.assert_allclose(np.linalg.inv(M), t.Dinv, atol=1e-9)
+        # N = D^-1 - D^-1 J' (J D^-1 J')^-1 J D^-1 from MuJoCo's mass matrix.
+        Mi = np.linalg.inv(M)
+        K = Mi @ t.J.T @ np.linalg.inv(t.J @ Mi @ t.J.T)
+        np.testing.assert_allclose(t.N, Mi - K @ t.J @ Mi, atol=1e-9)
         np.testing.assert_allclose(t.H, d.qfrc_bias, atol=1e-9)
         np.testing.assert_allclose(dyn.bias(q, v), d.qfrc_bias, atol=1e-9)
         for leg, site in enumerate(FOOT_SITES):
