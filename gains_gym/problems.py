@@ -152,7 +152,12 @@ class EnvProblem(Problem):
             raise InvalidConfiguration(
                 f"{env_id} defines no default_utility_weights; pass utility_weights."
             )
-        self.utility = MetricUtility(dict(weights))
+        thresholds = None
+        if utility_weights is None:  # the weights' calibrated label thresholds, if any
+            thresholds = getattr(base, "default_label_thresholds", None)
+        self.utility = MetricUtility(
+            dict(weights), label_thresholds=None if thresholds is None else tuple(thresholds)
+        )
 
     def episode_seed(self, iteration: int | None) -> int:
         """Seed of the episode of ``iteration`` (``None``: the reference episode)."""

@@ -58,10 +58,14 @@ class MetricUtility:
     Attributes:
         weights: ``{metric name: weight}`` (negative weights penalize).
         offset: constant added.
+        label_thresholds: the utility values between a synthetic operator's ordinal
+            categories ("very bad" / "neutral" / "very good"), calibrated with the weights
+            on the robot's landscape (``None``: the operator's defaults).
     """
 
     weights: Mapping[str, float] = field(default_factory=dict)
     offset: float = 0.0
+    label_thresholds: tuple[float, ...] | None = None
     #: The utility needs the metrics of an episode of the action.
     needs_metrics = True
 

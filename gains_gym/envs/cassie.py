@@ -38,6 +38,7 @@ __all__ = [
     "DEFAULT_REWARD",
     "DEFAULT_COMMAND",
     "DEFAULT_UTILITY_WEIGHTS",
+    "DEFAULT_LABEL_THRESHOLDS",
     "cassie_metrics",
     "BAD_GAINS",
     "PAPER_GAINS_IN_BOX",
@@ -52,12 +53,13 @@ DEFAULT_COMMAND = ((0.0, 0.0, 0.0), (2.0, 0.3, 0.0), (6.0, 0.0, 0.0))
 #: drift of the floating base and falls (the paper's criteria), and watches how well the
 #: tuned outputs are tracked. ``walked_fraction`` (1 for a whole episode) carries the
 #: offset. On 10 s episodes of :data:`DEFAULT_COMMAND` with the package's gait library
-#: (the full 171-gait grid) and gains snapped to the grid, against the synthetic operator's
-#: default thresholds (-1.2, -0.6): the paper's gains -0.07 and the all-low corner -0.25
-#: rate "very good", the box centre (-1.06) "neutral", the all-high corner (-1.61) and
-#: high position / low velocity gains (-1.92) "very bad"; a fall far below. (Stiffer
-#: gains track the tuned outputs better, 0.0064 rad RMS at the all-high corner against
-#: 0.0080 for the paper's gains, but chatter and strike harder: the paper's trade-off.)
+#: (the full 171-gait grid) and gains snapped to the grid: the paper's gains -0.07, the
+#: all-low corner -0.25, the box centre -1.06, the all-high corner -1.61, high position /
+#: low velocity gains -1.92; a fall far below. Over 300 uniform random actions the median
+#: is -1.0 and the best 7 % form a separate cluster from 0.4 to 0.75 (the next cluster
+#: ends at 0.3). (Stiffer gains track the tuned outputs better, 0.0064 rad RMS at the
+#: all-high corner against 0.0080 for the paper's gains, but chatter and strike harder:
+#: the paper's trade-off.)
 DEFAULT_UTILITY_WEIGHTS: dict[str, float] = {
     "walked_fraction": 11.0,
     "tuned_rms": -100.0,
@@ -67,6 +69,13 @@ DEFAULT_UTILITY_WEIGHTS: dict[str, float] = {
     "base_drift": -2.0,
     "fell": -5.0,
 }
+
+#: The synthetic operator's ordinal thresholds for this utility: "very bad" below -1.2
+#: (about a third of the box: falls, heavy chatter), "very good" above 0.35 (the top
+#: cluster only). The generic defaults (-1.2, -0.6) would call a quarter of the box "very
+#: good", the paper's gains included, and then the labels could not tell the top cluster
+#: from the next one, nor help a tuner keep its best guess in it (``benchmarks/robot_tuning``).
+DEFAULT_LABEL_THRESHOLDS = (-1.2, 0.35)
 
 #: The default reward: the same named terms plus the untracked outputs and QP failures
 #: (higher is better; -0.35 for the paper's gains snapped to the grid, on the default command).
@@ -158,6 +167,7 @@ class CassieGainsEnv(GainsEnv):
         "steps",
     )
     default_utility_weights = DEFAULT_UTILITY_WEIGHTS
+    default_label_thresholds = DEFAULT_LABEL_THRESHOLDS
 
     def __init__(
         self,

@@ -36,7 +36,11 @@ from gains_gym.feedback import (
 from gains_gym.operators.base import Response
 from gains_gym.utilities import Utility
 
-__all__ = ["SyntheticOperator"]
+__all__ = ["SyntheticOperator", "DEFAULT_THRESHOLDS"]
+
+#: Ordinal thresholds of a utility that names none (calibrated on the paper's check,
+#: ``f = -distance`` in unit coordinates: "very good" within 0.6 of the optimum).
+DEFAULT_THRESHOLDS = (-1.2, -0.6)
 
 
 class SyntheticOperator:
@@ -49,7 +53,8 @@ class SyntheticOperator:
         flip_probability: probability that a strict preference is reversed.
         tie_margin: utility differences at most this small give "no preference".
         thresholds: increasing utility thresholds between the ordinal categories
-            (``n_levels - 1`` of them).
+            (``n_levels - 1`` of them); default: the utility's own ``label_thresholds``
+            (a robot's utility is calibrated with them), else ``(-1.2, -0.6)``.
         threshold_noise: standard deviation of the per-answer jitter of the thresholds.
         ordinal_flip_probability: probability that a label moves to an adjacent category
             (default: ``flip_probability``).
@@ -65,7 +70,7 @@ class SyntheticOperator:
         preference_noise: float = 0.0,
         flip_probability: float = 0.0,
         tie_margin: float = 0.0,
-        thresholds: Sequence[float] = (-1.2, -0.6),
+        thresholds: Sequence[float] | None = None,
         threshold_noise: float = 0.0,
         ordinal_flip_probability: float | None = None,
         n_levels: int = 3,
@@ -85,6 +90,10 @@ class SyntheticOperator:
         ):
             if not 0.0 <= value <= 1.0:
                 raise InvalidConfiguration(f"{name} must lie in [0, 1], got {value}.")
+        if thresholds is None:
+            thresholds = getattr(utility, "label_thresholds", None)
+            if thresholds is None:
+                thresholds = DEFAULT_THRESHOLDS
         thr = np.asarray(thresholds, dtype=float)
         if int(n_levels) != n_levels or n_levels < 2:
             raise InvalidConfiguration(f"n_levels must be an integer >= 2, got {n_levels}.")

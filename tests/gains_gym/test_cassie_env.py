@@ -74,3 +74,19 @@ def test_render_rgb_array():
     env.step(PAPER_GAINS_IN_BOX)
     frame = env.render()
     assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8
+
+
+def test_problem_utility_carries_the_calibrated_label_thresholds():
+    from gains_gym.envs.cassie import DEFAULT_LABEL_THRESHOLDS
+    from gains_gym.operators import make_operator
+    from gains_gym.problems import make_problem
+
+    problem = make_problem("cassie", duration=0.5)
+    assert problem.utility.label_thresholds == DEFAULT_LABEL_THRESHOLDS
+    op = make_operator("synthetic", problem.utility, seed=0, flip_probability=0.1)
+    assert tuple(op.thresholds) == DEFAULT_LABEL_THRESHOLDS
+    problem.close()
+    # Other weights are not calibrated with these thresholds: the operator's defaults.
+    other = make_problem("cassie", duration=0.5, utility_weights={"speed": 1.0})
+    assert other.utility.label_thresholds is None
+    other.close()

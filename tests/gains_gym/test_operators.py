@@ -98,3 +98,21 @@ def test_ordinal_flip_moves_to_adjacent_category(utility):
     a = utility.optimum  # very good (3) when noise-free
     levels = {op.respond(a, iteration=i).feedback.ordinal.level for i in range(20)}
     assert levels == {2}
+
+
+def test_thresholds_default_to_the_utilitys_own():
+    from gains_gym.operators.synthetic import DEFAULT_THRESHOLDS
+    from gains_gym.utilities import MetricUtility
+
+    weights = {"speed": 1.0}
+    calibrated = MetricUtility(weights, label_thresholds=(-0.5, 0.5))
+    op = SyntheticOperator(calibrated, seed=0)
+    np.testing.assert_array_equal(op.thresholds, [-0.5, 0.5])
+    for speed, level in ((-0.6, 1), (0.0, 2), (0.6, 3)):
+        r = op.respond(np.zeros(1), None, {"speed": speed}, iteration=0)
+        assert r.feedback.ordinal.level == level
+    # Explicit thresholds win; a utility without its own gets the defaults.
+    assert SyntheticOperator(calibrated, thresholds=(0.0, 1.0)).thresholds.tolist() == [0.0, 1.0]
+    assert tuple(SyntheticOperator(MetricUtility(weights)).thresholds) == DEFAULT_THRESHOLDS
+    with pytest.raises(InvalidConfiguration, match="thresholds"):
+        SyntheticOperator(MetricUtility(weights, label_thresholds=(1.0, 0.0)))
