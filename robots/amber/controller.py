@@ -107,7 +107,7 @@ class AmberController:
         t2 = time.perf_counter()
         self._last[:] = sol.u
         return ControlStep(
-            sol.u[self._perm[stance]], out, sol.V, sol.Vdot, sol.found, t1 - t0, t2 - t1
+            sol.u.take(self._perm[stance]), out, sol.V, sol.Vdot, sol.found, t1 - t0, t2 - t1
         )
 
     def swap_stance(self) -> None:

@@ -56,7 +56,7 @@ class BezierPolynomial:
         self.p = p
 
     def __call__(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        out = self._c @ (s**self._exp)
+        out = self._c.dot(s**self._exp)
         p = self.p
         return out[:p], out[p : 2 * p], out[2 * p :]
 
@@ -121,7 +121,7 @@ class AmberOutputs:
         np.subtract(self._e_x, t.J[0], out=j_tau)
         j_tau *= inv_dp
         tau = (q.item(QPOS_X) - t.foot.item(0) - self._p_min) * inv_dp
-        tau_dot = float(j_tau @ v)
+        tau_dot = float(j_tau.dot(v))
         jdv_tau = -t.Jdv.item(0) * inv_dp
         lo, hi = PHASE_RANGE
         if lo <= tau <= hi:
@@ -129,11 +129,11 @@ class AmberOutputs:
         else:
             yd, _, _ = self.curve(min(max(tau, lo), hi))
             dyd = ddyd = self._zero4
-        y = q[idx] - yd
-        dy = v[idx] - dyd * tau_dot
+        y = q.take(idx) - yd
+        dy = v.take(idx) - dyd * tau_dot
         # [L_g L_f y | J_y a] = J_y [N B | a] with J_y = S - y_d' J_tau.
         Jy = self._S[stance] - dyd[:, None] * j_tau
-        R = Jy @ t.block[:, self._cols[stance]]
+        R = Jy.dot(t.block.take(self._cols[stance], axis=1))
         lglfy = R[:, :4]
         lf2y = R[:, 4] - dyd * jdv_tau - ddyd * (tau_dot * tau_dot)
         return OutputState(tau, tau_dot, y, dy, lf2y, lglfy, yd)

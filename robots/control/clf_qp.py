@@ -119,18 +119,18 @@ class ClfQpPlus:
             ``V``, ``L_f V`` and ``L_g V`` (m,) of this state.
         """
         p, m = self._p, self._P.shape[0]
-        pe = self._Pe @ eta  # dV/d eta = 2 pe
+        pe = self._Pe.dot(eta)  # dV/d eta = 2 pe
         pe_v = pe[p:]
-        self.V = float(pe @ eta)
-        self.lfv = 2.0 * float(pe[:p] @ eta[p:] + pe_v @ lf2y)
-        self.lgv = 2.0 * (pe_v @ lglfy)
+        self.V = float(pe.dot(eta))
+        self.lfv = 2.0 * float(pe[:p].dot(eta[p:]) + pe_v.dot(lf2y))
+        self.lgv = 2.0 * pe_v.dot(lglfy)
         # q = 2 A'b + w L_g V' = 2 A'(b + w pe_v): P and q from one product A'[A | c].
         ext = self._ext
         ext[:, :m] = lglfy
         c = ext[:, m]
         np.multiply(pe_v, self.w_vdot, out=c)
         c += lf2y
-        AtE = lglfy.T @ ext
+        AtE = lglfy.T.dot(ext)
         np.multiply(AtE[:, :m], 2.0, out=self._P)
         np.multiply(AtE[:, m], 2.0, out=self._q)
         return self._problem
@@ -169,7 +169,7 @@ class ClfQpPlus:
             u=u,
             found=res.found,
             V=self.V,
-            Vdot=self.lfv + float(self.lgv @ u),
+            Vdot=self.lfv + float(self.lgv.dot(u)),
             solve_time=res.solve_time,
             build_time=t1 - t0,
         )

@@ -51,6 +51,6 @@ def solve(problem: qpsolvers.Problem, solver: str = DEFAULT_SOLVER, **options) -
         # A solver that rejects or cannot solve the problem is a recorded failure.
         x = None
     dt = time.perf_counter() - t0
-    # x @ x is finite iff every entry is (short of an overflow, also a failure)
-    found = x is not None and math.isfinite(x @ x)
+    # x.x is finite iff every entry is (short of an overflow, also a failure)
+    found = x is not None and math.isfinite(x.dot(x))
     return QPResult(x=np.asarray(x) if found else None, found=found, solver=solver, solve_time=dt)
