@@ -54,7 +54,7 @@ class SyntheticOperator:
         tie_margin: utility differences at most this small give "no preference".
         thresholds: increasing utility thresholds between the ordinal categories
             (``n_levels - 1`` of them); default: the utility's own ``label_thresholds``
-            (a robot's utility is calibrated with them), else ``(-1.2, -0.6)``.
+            (a robot's utility is calibrated with them), else :data:`DEFAULT_THRESHOLDS`.
         threshold_noise: standard deviation of the per-answer jitter of the thresholds.
         ordinal_flip_probability: probability that a label moves to an adjacent category
             (default: ``flip_probability``).
