@@ -112,6 +112,15 @@ class GainsEnv(gym.Env):
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Seed the episode; ``options`` must be empty: an environment's options
+        (``hardware``, ``pushes``, ``command``, ...) are fixed when it is made, and one that
+        were silently ignored here would walk a different robot than the caller asked for."""
+        if options:
+            raise InvalidConfiguration(
+                f"{type(self).__name__}.reset() takes no options (got {sorted(options)}): "
+                f"pass them when making the environment, e.g. "
+                f"gym.make(env_id, {next(iter(sorted(options)))}=...)."
+            )
         super().reset(seed=seed)
         self.last_trajectory = None
         self._frames = []

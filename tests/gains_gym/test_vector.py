@@ -28,6 +28,17 @@ def test_gymnasium_and_sb3_checkers_pass(env_id):
     env.close()
 
 
+@pytest.mark.parametrize("env_id", GAINS_ENVS)
+def test_reset_options_are_refused_not_ignored(env_id):
+    from gains_core.errors import InvalidConfiguration
+
+    env = gym.make(env_id, **SHORT)
+    env.reset(seed=0, options={})  # empty: allowed (Gymnasium's checker passes {})
+    with pytest.raises(InvalidConfiguration, match=r"gym\.make\(env_id, hardware="):
+        env.reset(seed=0, options={"hardware": "harsh"})
+    env.close()
+
+
 @pytest.mark.parametrize("mode", ["sync", "async"])
 def test_make_vec_gives_the_single_env_episodes(mode):
     env_id = "gains_gym/AmberGains-v0"
