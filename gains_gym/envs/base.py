@@ -112,9 +112,9 @@ class GainsEnv(gym.Env):
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Seed the episode; ``options`` must be empty: an environment's options
-        (``hardware``, ``pushes``, ``command``, ...) are fixed when it is made, and one that
-        were silently ignored here would walk a different robot than the caller asked for."""
+        """Seed the next episode. ``options`` must be empty: an environment's options
+        (``hardware``, ``pushes``, ``command``, ...) are fixed when it is made, and an
+        option ignored here would walk another robot than the one the caller asked for."""
         if options:
             raise InvalidConfiguration(
                 f"{type(self).__name__}.reset() takes no options (got {sorted(options)}): "
