@@ -7,8 +7,8 @@
   best guesses are judged on several), with its cadence;
 * :func:`episode` -- one episode as the experiment's problem runs it, with its trajectory
   (for the figures);
-* :func:`parallel_map` -- jobs on local worker processes (``forkserver``, as
-  :mod:`gains_gym.sweep`), results in job order.
+* :data:`PRELOAD` -- the modules that :func:`benchmarks._parallel.parallel_map`'s workers
+  import once for these jobs.
 
 What an episode's seed randomizes: ``AmberGainsEnv`` draws one simulation seed from
 ``reset(seed=...)``; ``robots.amber.simulate`` uses it only for the sensor noise
@@ -20,9 +20,8 @@ explicit initial-state perturbation.
 
 from __future__ import annotations
 
-import os
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -33,7 +32,7 @@ __all__ = [
     "run_start",
     "episode",
     "START_KEYS",
-    "parallel_map",
+    "PRELOAD",
 ]
 
 #: Ordinal levels of the synthetic operator (3 categories), as the paper names them.
@@ -165,37 +164,5 @@ def run_start(job: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def _preload() -> list[str]:
-    return ["gains_gym.experiment", "gains_gym.envs.amber", "tuners.ordinal", __name__]
-
-
-def parallel_map(
-    fn: Callable[[Any], dict[str, Any]],
-    jobs: Sequence[Any],
-    *,
-    workers: int,
-    done: Callable[[int, dict[str, Any]], None] | None = None,
-) -> list[dict[str, Any]]:
-    """``[fn(job) for job in jobs]`` on ``workers`` local processes (in this process when
-    ``workers == 1``); ``done(k, result)`` is called as each job ``k`` finishes."""
-    results: list[dict[str, Any] | None] = [None] * len(jobs)
-    if workers <= 1 or len(jobs) <= 1:
-        for k, job in enumerate(jobs):
-            results[k] = fn(job)
-            if done is not None:
-                done(k, results[k])
-        return results  # type: ignore[return-value]
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the workers
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(_preload())
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
-        futures = {pool.submit(fn, job): k for k, job in enumerate(jobs)}
-        for future in as_completed(futures):
-            k = futures[future]
-            results[k] = future.result()
-            if done is not None:
-                done(k, results[k])
-    return results  # type: ignore[return-value]
+#: Modules the workers' forkserver imports once.
+PRELOAD = ("gains_gym.experiment", "gains_gym.envs.amber", "tuners.ordinal", __name__)

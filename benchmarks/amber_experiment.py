@@ -196,7 +196,8 @@ def _cell_file(folder: Path, cell, fingerprint: Mapping[str, Any]) -> Path:
 
 def _run_cells(spec, args: argparse.Namespace, out: Path) -> dict[str, list[dict]]:
     """Every tuner x seed run (kept ones read back): ``{tuner label: [runs by seed]}``."""
-    from benchmarks._amber_runs import parallel_map, run_tuning_cell
+    from benchmarks._amber_runs import PRELOAD, run_tuning_cell
+    from benchmarks._parallel import parallel_map
 
     folder = out / "cells"
     folder.mkdir(parents=True, exist_ok=True)
@@ -223,9 +224,8 @@ def _run_cells(spec, args: argparse.Namespace, out: Path) -> dict[str, list[dict
             flush=True,
         )
 
-    parallel_map(
-        run_tuning_cell, [cells[k].config.to_dict() for k in todo], workers=args.workers, done=done
-    )
+    configs = [cells[k].config.to_dict() for k in todo]
+    parallel_map(run_tuning_cell, configs, workers=args.workers, preload=PRELOAD, done=done)
     by_label: dict[str, list[dict]] = {t.label: [] for t in spec.tuners}
     for k, cell in enumerate(cells):
         runs[k]["label"] = cell.tuner
@@ -240,7 +240,8 @@ def _run_starts(
 ) -> tuple[dict, int]:
     """Every gain vector from every seeded start (each distinct vector once):
     ``({(label, seed): [starts]}, episodes run)``."""
-    from benchmarks._amber_runs import parallel_map, run_start
+    from benchmarks._amber_runs import PRELOAD, run_start
+    from benchmarks._parallel import parallel_map
 
     distinct = sorted({tuple(float(g) for g in v) for v in vectors.values()})
     jobs = [
@@ -256,7 +257,7 @@ def _run_starts(
         for k in range(args.starts)
     ]
     print(f"{len(jobs)} seeded-start episodes ({len(distinct)} distinct gain vectors)")
-    results = parallel_map(run_start, jobs, workers=args.workers)
+    results = parallel_map(run_start, jobs, workers=args.workers, preload=PRELOAD)
     by_gains: dict[tuple, list] = {}
     for r in results:
         by_gains.setdefault(tuple(r["gains"]), []).append(r)

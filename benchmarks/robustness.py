@@ -101,12 +101,10 @@ def _push(args):
 
 
 def _map(fn, jobs, workers):
-    if workers > 1:
-        import multiprocessing as mp
+    from benchmarks._parallel import parallel_map
 
-        with mp.get_context("spawn").Pool(workers) as pool:
-            return pool.map(fn, jobs, chunksize=1)
-    return [fn(j) for j in jobs]
+    preload = ("gains_gym.envs.cassie", "gains_gym.envs.amber")
+    return parallel_map(fn, jobs, workers=workers, preload=preload)
 
 
 def main(argv: list[str] | None = None) -> dict:
