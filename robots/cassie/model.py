@@ -1,12 +1,18 @@
-"""The project's own MJCF of Cassie, written from ``constants.py``.
+"""The project's own MJCF of Cassie, built with ``dm_control.mjcf`` from ``constants.py``.
+
+:func:`build_model` returns the robot as a PyMJCF :class:`~dm_control.mjcf.RootElement`
+with the ground of an arena of :mod:`robots.arenas` (default: the flat plane);
+:func:`build_mjcf` is its XML text and :func:`write_mjcf` regenerates the package data
+file ``cassie.xml`` that both MuJoCo and Pinocchio load (``MJCF_PATH``).
 
 Tree (per leg, from the floating pelvis): hip roll, hip yaw, hip pitch (thigh), knee,
-shin (knee spring), tarsus (passive), heel spring, foot (toe motor). All body frames are
-aligned with the pelvis when every joint is at 0; the sagittal joints turn about the
-pelvis ``-y`` axis, so a positive angle swings the link forward and the published joint
-conventions hold (hip pitch 0.497, knee -1.2, foot -1.597 rad stands the pelvis at
-1.006 m). The right leg mirrors the left one: its hip roll and yaw axes point the other
-way, so both legs share the same joint coordinates.
+shin (knee spring), tarsus (passive), heel spring, foot (toe motor). One function,
+:func:`_add_leg`, builds a leg and is called for both. All body frames are aligned with
+the pelvis when every joint is at 0; the sagittal joints turn about the pelvis ``-y``
+axis, so a positive angle swings the link forward and the published joint conventions
+hold (hip pitch 0.497, knee -1.2, foot -1.597 rad stands the pelvis at 1.006 m). The right
+leg mirrors the left one: its hip roll and yaw axes point the other way, so both legs
+share the same joint coordinates.
 
 Documented simplifications:
     * **Achilles rod.** The four-bar formed by the thigh, knee link, shin, tarsus and
@@ -20,23 +26,38 @@ Documented simplifications:
     * **Foot.** A line foot: a capsule from heel to toe (+-0.07 m) whose depth below the
       foot joint is chosen so that the published standing pose stands the pelvis at the
       published height (the sole is level in that pose).
-    * Only the feet collide (with the floor); falls are detected from the pelvis.
+    * Link inertias are those of solid boxes along the links (``constants.py``).
 
-``write_mjcf()`` regenerates the package data file ``cassie.xml`` that both MuJoCo and
-Pinocchio load (``MJCF_PATH``).
+Default classes (geoms; all massless, ``density="0"``: the masses are the inertials'):
+    * ``visual`` -- drawn (group 1), never in contact;
+    * ``body`` -- whole-body collision capsules/box of the pelvis, thigh, shin and tarsus
+      (group 3): they touch the ground (a fall, detected by the simulator), never each
+      other (``contype=1, conaffinity=0``, ``condim=3``, the ground friction);
+    * ``foot`` -- the sole capsules, the same contact parameters, drawn.
+
+Keyframe ``home``: standing in the published pose, springs at rest, soles on the floor.
+
+Numbers enter the model with the digits the data file has always carried (6 significant
+digits; the tarsus offset 9 in the equality and 10 in the keyframe): the model is the one
+the gait library and the benchmarks were computed with. Every element that MuJoCo or
+Pinocchio report has a name (PyMJCF would otherwise write ``//unnamed_geom_3``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 
 import mujoco
 import numpy as np
+from dm_control import mjcf
 
+from robots import arenas
 from robots.cassie import constants as C
 
 __all__ = [
     "MJCF_PATH",
+    "build_model",
     "build_mjcf",
     "write_mjcf",
     "load_mujoco",
@@ -55,6 +76,23 @@ IMU_POSITION = (0.03155, 0.0, -0.07996)
 #: Names of the MuJoCo sensors that read the IMU site exactly (noise is added in Python:
 #: ``robots.cassie.imu``), in the order of ``sensordata``.
 IMU_SENSORS = ("pelvis_gyro", "pelvis_accelerometer", "pelvis_orientation")
+#: Ground friction of the model (sliding, torsional, rolling), for the ground and every
+#: colliding geom of the robot.
+CONTACT_FRICTION = (C.GROUND_FRICTION, 0.02, 0.001)
+#: Pelvis: CoM offset in the pelvis frame [m] (approximate) and the box whose inertia it
+#: takes [m].
+PELVIS_COM = (0.05, 0.0, 0.03)
+PELVIS_INERTIA_BOX = (0.2, 0.3, 0.25)
+#: Pelvis shell: half-sizes and centre of the box geom, pelvis frame [m].
+PELVIS_HALF_SIZE = (0.1, 0.14, 0.08)
+PELVIS_GEOM_POS = (0.03, 0.0, 0.04)
+#: Sagittal joint axis (all links turn forward about the pelvis ``-y``).
+SAGITTAL_AXIS = (0.0, -1.0, 0.0)
+#: Radius of the sites that mark the toes and heels [m].
+FOOT_SITE_SIZE = 0.005
+
+#: The default classes by name (``visual``, ``body``, ``foot``).
+_Classes = dict[str, mjcf.Element]
 
 
 def joint_name(leg: str, joint: str) -> str:
@@ -68,12 +106,13 @@ def actuator_name(leg: str, joint: str) -> str:
 
 
 def _planar(along: float, perp: float) -> np.ndarray:
-    """A point of a sagittal link frame -> 3D body frame (links point down at q = 0)."""
+    """A point of a sagittal link frame -> 3D body frame [m] (links point down at q = 0)."""
     return np.array([perp, 0.0, -along])
 
 
 def _box_inertia(mass: float, sx: float, sy: float, sz: float) -> np.ndarray:
-    """Diagonal inertia of a solid box of edge lengths ``(sx, sy, sz)`` [kg m^2]."""
+    """Diagonal inertia of a solid box of mass ``mass`` [kg] and edge lengths
+    ``(sx, sy, sz)`` [m] about its centre [kg m^2]."""
     return mass / 12.0 * np.array([sy**2 + sz**2, sx**2 + sz**2, sx**2 + sy**2])
 
 
@@ -98,7 +137,8 @@ def _standing_foot_depth() -> float:
 
 
 def sole_geometry() -> dict[str, np.ndarray]:
-    """Toe, heel and sole-centre points in the foot-joint frame [m], shape ``(3,)`` each.
+    """Toe, heel and sole-centre points in the foot-joint frame [m], shape ``(3,)`` each,
+    with the sole's ``forward`` and ``down`` unit vectors.
 
     The sole is level in the standing pose and lies under the foot joint.
     """
@@ -116,109 +156,6 @@ def sole_geometry() -> dict[str, np.ndarray]:
     }
 
 
-def _fmt(v) -> str:
-    return " ".join(f"{float(x):.6g}" for x in np.atleast_1d(v))
-
-
-def _inertial(mass: float, com: np.ndarray, size: tuple[float, float, float]) -> str:
-    return (
-        f'<inertial pos="{_fmt(com)}" mass="{mass:.6g}" '
-        f'diaginertia="{_fmt(_box_inertia(mass, *size))}"/>'
-    )
-
-
-def _joint(name: str, axis, rng_deg, **attrs) -> str:
-    extra = "".join(f' {k}="{v}"' for k, v in attrs.items())
-    lo, hi = rng_deg
-    return (
-        f'<joint name="{name}" type="hinge" axis="{_fmt(axis)}" limited="true" '
-        f'range="{lo:.6g} {hi:.6g}"{extra}/>'
-    )
-
-
-def _leg(leg: str) -> str:
-    s = 1.0 if leg == "left" else -1.0
-    M = C.LINK_MASS
-    R = C.JOINT_RANGE_DEG
-    sag = (0.0, -1.0, 0.0)
-    sole = sole_geometry()
-
-    def motor(j):
-        return {"armature": C.ARMATURE[j], "damping": C.MOTOR_DAMPING}
-
-    def spring(j):
-        out = {"stiffness": C.SPRING_STIFFNESS[j], "damping": C.SPRING_DAMPING[j]}
-        if j == "heel_spring":
-            out["armature"] = C.PASSIVE_ARMATURE
-        return out
-
-    n = lambda j: joint_name(leg, j)  # noqa: E731
-    hip = np.array(C.HIP_ROLL_POS) * np.array([1.0, s, 1.0])
-    knee_pos = _planar(C.THIGH_LENGTH, 0.0)
-    shin_pos = _planar(*C.KNEE_TO_SHIN)
-    tarsus_pos = _planar(C.SHIN_LENGTH, 0.0)
-    foot_pos = _planar(*C.TARSUS_TO_FOOT)
-    foot_com = sole["centre"] * 0.6
-    # the tarsus collides along all but its last TARSUS_COLLISION_GAP (the foot's own
-    # capsule covers the ankle: a walking foot never lets the tarsus touch the floor)
-    tarsus_collision_end = foot_pos * (1.0 - TARSUS_COLLISION_GAP / np.linalg.norm(foot_pos))
-    return f"""
-    <body name="{leg}_hip_roll" pos="{_fmt(hip)}">
-      {_inertial(M["hip_roll"], np.array([-0.03, 0.0, -0.02]), (0.12, 0.08, 0.08))}
-      {_joint(n("hip_roll"), (s, 0, 0), R["hip_roll"], **motor("hip_roll"))}
-      <geom class="visual" type="capsule" fromto="0 0 0 {-C.HIP_YAW_OFFSET:.6g} 0 0" size="0.04"/>
-      <body name="{leg}_hip_yaw" pos="{-C.HIP_YAW_OFFSET:.6g} 0 0">
-        {_inertial(M["hip_yaw"], np.array([0.0, 0.0, -0.045]), (0.07, 0.07, 0.09))}
-        {_joint(n("hip_yaw"), (0, 0, s), R["hip_yaw"], **motor("hip_yaw"))}
-        <geom class="visual" type="capsule" fromto="0 0 0 0 0 {-C.HIP_PITCH_OFFSET:.6g}"
-              size="0.035"/>
-        <body name="{leg}_hip_pitch" pos="0 0 {-C.HIP_PITCH_OFFSET:.6g}">
-          {_inertial(M["hip_pitch"], _planar(0.06, 0.0), (0.12, 0.12, 0.2))}
-          {_joint(n("hip_pitch"), sag, R["hip_pitch"], **motor("hip_pitch"))}
-          <geom class="visual" type="capsule" fromto="0 0 0 {_fmt(knee_pos)}" size="0.05"/>
-          <geom name="{leg}_thigh_collision" class="body" type="capsule"
-                fromto="0 0 0 {_fmt(knee_pos)}" size="0.06"/>
-          <body name="{leg}_knee" pos="{_fmt(knee_pos)}">
-            {_inertial(M["knee"], _planar(0.04, 0.03), (0.05, 0.05, 0.1))}
-            {_joint(n("knee"), sag, R["knee"], **motor("knee"))}
-            <geom class="visual" type="capsule" fromto="0 0 0 {_fmt(shin_pos)}" size="0.02"/>
-            <body name="{leg}_shin" pos="{_fmt(shin_pos)}">
-              {_inertial(M["shin"], _planar(0.2, 0.0), (0.04, 0.04, 0.43))}
-              {_joint(n("shin"), sag, R["shin"], **spring("shin"))}
-              <geom class="visual" type="capsule" fromto="0 0 0 {_fmt(tarsus_pos)}"
-                    size="0.02"/>
-              <geom name="{leg}_shin_collision" class="body" type="capsule"
-                    fromto="0 0 0 {_fmt(tarsus_pos)}" size="0.03"/>
-              <body name="{leg}_tarsus" pos="{_fmt(tarsus_pos)}">
-                {_inertial(M["tarsus"], _planar(0.15, 0.0), (0.04, 0.04, 0.41))}
-                {
-        _joint(n("tarsus"), sag, R["tarsus"], damping=C.TARSUS_DAMPING, armature=C.PASSIVE_ARMATURE)
-    }
-                <geom class="visual" type="capsule" fromto="0 0 0 {_fmt(foot_pos)}"
-                      size="0.018"/>
-                <geom name="{leg}_tarsus_collision" class="body" type="capsule"
-                      fromto="0 0 0 {_fmt(tarsus_collision_end)}" size="0.025"/>
-                <body name="{leg}_heel_spring" pos="{_fmt(_planar(-0.01, -0.03))}">
-                  {_inertial(M["heel_spring"], _planar(0.05, 0.0), (0.02, 0.02, 0.1))}
-                  {_joint(n("heel_spring"), sag, R["heel_spring"], **spring("heel_spring"))}
-                </body>
-                <body name="{leg}_foot" pos="{_fmt(foot_pos)}">
-                  {_inertial(M["foot"], foot_com, (0.14, 0.03, 0.03))}
-                  {_joint(n("foot"), sag, R["foot"], **motor("foot"))}
-                  <geom name="{leg}_foot_sole" class="foot" type="capsule"
-                        fromto="{_fmt(sole["heel"])} {_fmt(sole["toe"])}"
-                        size="{C.FOOT_RADIUS:.6g}"/>
-                  <site name="{leg}_toe" pos="{_fmt(sole["toe"])}" size="0.005"/>
-                  <site name="{leg}_heel" pos="{_fmt(sole["heel"])}" size="0.005"/>
-                </body>
-              </body>
-            </body>
-          </body>
-        </body>
-      </body>
-    </body>"""
-
-
 def _home_qpos() -> np.ndarray:
     """``qpos (23,)`` of the ``home`` keyframe: the published standing pose.
 
@@ -232,96 +169,312 @@ def _home_qpos() -> np.ndarray:
     return np.concatenate([[0.0, 0.0, C.STANDING_HEIGHT, 1.0, 0.0, 0.0, 0.0], leg, leg])
 
 
-def build_mjcf() -> str:
-    """The Cassie MJCF as a string."""
-    px, py, pz = 0.05, 0.0, 0.03  # pelvis CoM offset [m] (approximate)
-    pelvis_inertia = _box_inertia(C.PELVIS_MASS, 0.2, 0.3, 0.25)
-    actuators = []
-    tendons = []
-    equalities = []
+# ---------------------------------------------------------------------------------------
+# PyMJCF building blocks
+
+
+def _digits(values: float | Iterable[float], significant: int = 6) -> float | list[float]:
+    """``values`` rounded to ``significant`` digits (a number, or a list for a sequence):
+    the digits the data file has always carried."""
+    if np.ndim(values) == 0:
+        return float(f"{float(values):.{significant}g}")
+    return [float(f"{float(x):.{significant}g}") for x in np.ravel(values)]
+
+
+def _add_default_classes(root: mjcf.RootElement) -> _Classes:
+    """The geom classes ``visual``, ``body`` and ``foot`` (see the module docstring)."""
+    friction = _digits(CONTACT_FRICTION)
+    contact = {"contype": 1, "conaffinity": 0, "condim": 3, "friction": friction}
+    geom_defaults = {
+        "visual": {"contype": 0, "conaffinity": 0, "group": 1, "rgba": [0.55, 0.55, 0.6, 1]},
+        # whole-body contact: pelvis and legs touch the floor (a fall), never each other
+        "body": {**contact, "group": 3, "rgba": [0.9, 0.3, 0.3, 0.3]},
+        "foot": {**contact, "rgba": [0.2, 0.2, 0.25, 1]},
+    }
+    classes = {}
+    for name, geom in geom_defaults.items():
+        classes[name] = root.default.add("default", dclass=name)
+        classes[name].geom.set_attributes(density=0, **geom)
+    return classes
+
+
+def _add_grid_material(root: mjcf.RootElement) -> None:
+    """A checker texture and the material ``grid`` that the ground uses."""
+    root.asset.add(
+        "texture",
+        name="grid",
+        type="2d",
+        builtin="checker",
+        rgb1=[0.8, 0.8, 0.8],
+        rgb2=[0.6, 0.6, 0.6],
+        width=512,
+        height=512,
+    )
+    root.asset.add("material", name="grid", texture="grid", texrepeat=[8, 8], reflectance=0)
+
+
+def _add_body(
+    parent: mjcf.Element, name: str, *, pos, mass: float, com, box: tuple[float, float, float]
+) -> mjcf.Element:
+    """A body at ``pos`` in ``parent`` [m] with mass ``mass`` [kg] at ``com`` [m] and the
+    inertia of a solid box of edges ``box`` [m]."""
+    body = parent.add("body", name=name, pos=_digits(pos))
+    body.add(
+        "inertial",
+        pos=_digits(com),
+        mass=_digits(mass),
+        diaginertia=_digits(_box_inertia(mass, *box)),
+    )
+    return body
+
+
+def _joint_dynamics(joint: str) -> dict[str, float]:
+    """Armature [kg m^2], damping [N m s/rad] and stiffness [N m/rad] of a leg joint."""
+    if joint in C.MOTOR_JOINTS:
+        return {"armature": C.ARMATURE[joint], "damping": C.MOTOR_DAMPING}
+    if joint == "tarsus":
+        return {"damping": C.TARSUS_DAMPING, "armature": C.PASSIVE_ARMATURE}
+    springs = {"stiffness": C.SPRING_STIFFNESS[joint], "damping": C.SPRING_DAMPING[joint]}
+    if joint == "heel_spring":
+        springs["armature"] = C.PASSIVE_ARMATURE
+    return springs
+
+
+def _add_hinge(body: mjcf.Element, leg: str, joint: str, axis=SAGITTAL_AXIS) -> None:
+    """The hinge of ``joint`` in ``body``: its range [deg] and dynamics from constants."""
+    body.add(
+        "joint",
+        name=joint_name(leg, joint),
+        type="hinge",
+        axis=list(axis),
+        limited="true",
+        range=_digits(C.JOINT_RANGE_DEG[joint]),
+        **_joint_dynamics(joint),
+    )
+
+
+def _add_link(parent: mjcf.Element, leg: str, joint: str, *, pos, com, box, axis=SAGITTAL_AXIS):
+    """The body of a leg link (named after its joint) with its hinge; mass from
+    ``constants.LINK_MASS``, CoM ``com`` [m], inertia of a box of edges ``box`` [m]."""
+    body = _add_body(
+        parent, joint_name(leg, joint), pos=pos, mass=C.LINK_MASS[joint], com=com, box=box
+    )
+    _add_hinge(body, leg, joint, axis)
+    return body
+
+
+def _add_capsule(
+    body: mjcf.Element, name: str, dclass: mjcf.Element, end, radius: float, start=(0, 0, 0)
+) -> None:
+    """A capsule geom of class ``dclass`` from ``start`` to ``end`` [m], radius [m]."""
+    fromto = _digits(np.concatenate([start, end]))
+    body.add("geom", name=name, dclass=dclass, type="capsule", fromto=fromto, size=[radius])
+
+
+# ---------------------------------------------------------------------------------------
+# The robot
+
+
+def _add_pelvis(worldbody: mjcf.Element, classes: _Classes) -> mjcf.Element:
+    """The floating pelvis at the standing height, with its shell, IMU site and camera."""
+    pelvis = _add_body(
+        worldbody,
+        "pelvis",
+        pos=(0.0, 0.0, C.STANDING_HEIGHT),
+        mass=C.PELVIS_MASS,
+        com=PELVIS_COM,
+        box=PELVIS_INERTIA_BOX,
+    )
+    pelvis.add("freejoint", name="pelvis")
+    shell = {"type": "box", "size": list(PELVIS_HALF_SIZE), "pos": list(PELVIS_GEOM_POS)}
+    pelvis.add("geom", name="pelvis_visual", dclass=classes["visual"], **shell)
+    pelvis.add("geom", name="pelvis_collision", dclass=classes["body"], **shell)
+    pelvis.add("site", name="imu", pos=_digits(IMU_POSITION), size=[0.01])
+    pelvis.add(
+        "camera", name="track", mode="trackcom", pos=[0, -3, 0.3], xyaxes=[1, 0, 0, 0, 0.1, 1]
+    )
+    return pelvis
+
+
+def _add_hip(pelvis: mjcf.Element, leg: str, classes: _Classes) -> mjcf.Element:
+    """Hip roll, hip yaw and hip pitch (the thigh) of ``leg``; returns the thigh body.
+
+    The right leg's hip roll and yaw axes point the other way (the mirror image).
+    """
+    side = 1.0 if leg == "left" else -1.0
+    visual = classes["visual"]
+    hip_yaw_pos = (-C.HIP_YAW_OFFSET, 0.0, 0.0)
+    hip_pitch_pos = (0.0, 0.0, -C.HIP_PITCH_OFFSET)
+    knee_pos = _planar(C.THIGH_LENGTH, 0.0)
+    roll = _add_link(
+        pelvis,
+        leg,
+        "hip_roll",
+        pos=np.multiply(C.HIP_ROLL_POS, (1.0, side, 1.0)),
+        com=(-0.03, 0.0, -0.02),
+        box=(0.12, 0.08, 0.08),
+        axis=(side, 0, 0),
+    )
+    _add_capsule(roll, f"{leg}_hip_roll_visual", visual, hip_yaw_pos, 0.04)
+    yaw = _add_link(
+        roll,
+        leg,
+        "hip_yaw",
+        pos=hip_yaw_pos,
+        com=(0.0, 0.0, -0.045),
+        box=(0.07, 0.07, 0.09),
+        axis=(0, 0, side),
+    )
+    _add_capsule(yaw, f"{leg}_hip_yaw_visual", visual, hip_pitch_pos, 0.035)
+    thigh = _add_link(
+        yaw, leg, "hip_pitch", pos=hip_pitch_pos, com=_planar(0.06, 0.0), box=(0.12, 0.12, 0.2)
+    )
+    _add_capsule(thigh, f"{leg}_thigh_visual", visual, knee_pos, 0.05)
+    _add_capsule(thigh, f"{leg}_thigh_collision", classes["body"], knee_pos, 0.06)
+    return thigh
+
+
+def _add_knee_and_shin(thigh: mjcf.Element, leg: str, classes: _Classes) -> mjcf.Element:
+    """The knee link and the shin (behind the knee spring) of ``leg``; returns the shin."""
+    shin_pos = _planar(*C.KNEE_TO_SHIN)
+    tarsus_pos = _planar(C.SHIN_LENGTH, 0.0)
+    knee = _add_link(
+        thigh,
+        leg,
+        "knee",
+        pos=_planar(C.THIGH_LENGTH, 0.0),
+        com=_planar(0.04, 0.03),
+        box=(0.05, 0.05, 0.1),
+    )
+    _add_capsule(knee, f"{leg}_knee_visual", classes["visual"], shin_pos, 0.02)
+    shin = _add_link(knee, leg, "shin", pos=shin_pos, com=_planar(0.2, 0.0), box=(0.04, 0.04, 0.43))
+    _add_capsule(shin, f"{leg}_shin_visual", classes["visual"], tarsus_pos, 0.02)
+    _add_capsule(shin, f"{leg}_shin_collision", classes["body"], tarsus_pos, 0.03)
+    return shin
+
+
+def _add_tarsus_and_foot(shin: mjcf.Element, leg: str, classes: _Classes) -> None:
+    """The tarsus of ``leg`` with the heel spring and the foot (sole capsule, toe and heel
+    sites) hanging on it."""
+    foot_pos = _planar(*C.TARSUS_TO_FOOT)
+    # the tarsus collides along all but its last TARSUS_COLLISION_GAP (the foot's own
+    # capsule covers the ankle: a walking foot never lets the tarsus touch the floor)
+    collision_end = foot_pos * (1.0 - TARSUS_COLLISION_GAP / np.linalg.norm(foot_pos))
+    tarsus = _add_link(
+        shin,
+        leg,
+        "tarsus",
+        pos=_planar(C.SHIN_LENGTH, 0.0),
+        com=_planar(0.15, 0.0),
+        box=(0.04, 0.04, 0.41),
+    )
+    _add_capsule(tarsus, f"{leg}_tarsus_visual", classes["visual"], foot_pos, 0.018)
+    _add_capsule(tarsus, f"{leg}_tarsus_collision", classes["body"], collision_end, 0.025)
+    _add_link(
+        tarsus,
+        leg,
+        "heel_spring",
+        pos=_planar(-0.01, -0.03),
+        com=_planar(0.05, 0.0),
+        box=(0.02, 0.02, 0.1),
+    )
+    sole = sole_geometry()
+    foot = _add_link(
+        tarsus, leg, "foot", pos=foot_pos, com=sole["centre"] * 0.6, box=(0.14, 0.03, 0.03)
+    )
+    _add_capsule(
+        foot, f"{leg}_foot_sole", classes["foot"], sole["toe"], C.FOOT_RADIUS, start=sole["heel"]
+    )
+    for point in ("toe", "heel"):
+        foot.add("site", name=f"{leg}_{point}", pos=_digits(sole[point]), size=[FOOT_SITE_SIZE])
+
+
+def _add_leg(pelvis: mjcf.Element, leg: str, classes: _Classes) -> None:
+    """One leg (``"left"`` or ``"right"``, the mirror image) on the pelvis."""
+    thigh = _add_hip(pelvis, leg, classes)
+    shin = _add_knee_and_shin(thigh, leg, classes)
+    _add_tarsus_and_foot(shin, leg, classes)
+
+
+def _add_achilles_rod(root: mjcf.RootElement, leg: str) -> None:
+    """The fixed tendon ``knee + shin + tarsus - heel_spring`` of ``leg`` and the equality
+    holding it at ``TARSUS_OFFSET`` [rad] (the achilles rod)."""
+    tendon = root.tendon.add("fixed", name=f"{leg}_achilles")
+    for joint, coef in (("knee", 1), ("shin", 1), ("tarsus", 1), ("heel_spring", -1)):
+        tendon.add("joint", joint=joint_name(leg, joint), coef=coef)
+    root.equality.add(
+        "tendon",
+        name=f"{leg}_achilles_rod",
+        tendon1=tendon,
+        polycoef=[_digits(C.TARSUS_OFFSET, 9), 0, 0, 0, 0],
+        solref=[0.004, 1],
+        solimp=[0.99, 0.995, 0.001],
+    )
+
+
+def _add_motors(root: mjcf.RootElement, leg: str) -> None:
+    """The motors of ``leg``: gear and rotor torque limits [N m] from constants."""
+    for joint in C.MOTOR_JOINTS:
+        limit = C.MOTOR_TORQUE_LIMIT[joint]
+        root.actuator.add(
+            "motor",
+            name=actuator_name(leg, joint),
+            joint=joint_name(leg, joint),
+            gear=[_digits(C.GEAR[joint])],
+            ctrllimited="true",
+            ctrlrange=_digits((-limit, limit)),
+        )
+
+
+def _add_imu_sensors(root: mjcf.RootElement) -> None:
+    """Gyro [rad/s], accelerometer [m/s^2] and orientation of the ``imu`` site."""
+    gyro, accelerometer, orientation = IMU_SENSORS
+    root.sensor.add("gyro", name=gyro, site="imu")
+    root.sensor.add("accelerometer", name=accelerometer, site="imu")
+    root.sensor.add("framequat", name=orientation, objtype="site", objname="imu")
+
+
+def build_model(*, arena: arenas.Arena | None = None) -> mjcf.RootElement:
+    """Cassie on the ground of ``arena`` (default :data:`robots.arenas.FLAT`), as PyMJCF.
+
+    Returns a fresh :class:`dm_control.mjcf.RootElement` (model ``cassie_gains_gym``):
+    options (timestep [s], gravity [m/s^2]), default classes, the grid material, a light,
+    the ground, the robot, the achilles rods, the motors, the IMU sensors and the ``home``
+    keyframe.
+    """
+    root = mjcf.RootElement(model="cassie_gains_gym")
+    root.compiler.angle = "degree"
+    root.compiler.autolimits = True
+    root.option.set_attributes(
+        timestep=_digits(C.TIMESTEP),
+        integrator="implicitfast",
+        gravity=_digits((0.0, 0.0, -C.GRAVITY)),
+    )
+    getattr(root.visual, "global").set_attributes(offwidth=640, offheight=480)
+    classes = _add_default_classes(root)
+    _add_grid_material(root)
+    root.worldbody.add("light", name="overhead", pos=[0, 0, 4], dir=[0, 0, -1], directional=True)
+    (arena or arenas.FLAT).add_to(root, friction=CONTACT_FRICTION, material="grid")
+    pelvis = _add_pelvis(root.worldbody, classes)
     for leg in C.LEGS:
-        for j in C.MOTOR_JOINTS:
-            lim = C.MOTOR_TORQUE_LIMIT[j]
-            actuators.append(
-                f'    <motor name="{actuator_name(leg, j)}" joint="{joint_name(leg, j)}" '
-                f'gear="{C.GEAR[j]:.6g}" ctrllimited="true" ctrlrange="{-lim:.6g} {lim:.6g}"/>'
-            )
-        tendons.append(
-            f'    <fixed name="{leg}_achilles">\n'
-            f'      <joint joint="{joint_name(leg, "knee")}" coef="1"/>\n'
-            f'      <joint joint="{joint_name(leg, "shin")}" coef="1"/>\n'
-            f'      <joint joint="{joint_name(leg, "tarsus")}" coef="1"/>\n'
-            f'      <joint joint="{joint_name(leg, "heel_spring")}" coef="-1"/>\n'
-            f"    </fixed>"
-        )
-        equalities.append(
-            f'    <tendon name="{leg}_achilles_rod" tendon1="{leg}_achilles" '
-            f'polycoef="{C.TARSUS_OFFSET:.9g} 0 0 0 0" solref="0.004 1" solimp="0.99 0.995 0.001"/>'
-        )
-    nl = "\n"
-    return f"""<mujoco model="cassie_gains_gym">
-  <!-- Generated by robots/cassie/model.py from robots/cassie/constants.py; do not edit. -->
-  <compiler angle="degree" autolimits="true"/>
-  <option timestep="{C.TIMESTEP:.6g}" integrator="implicitfast" gravity="0 0 {-C.GRAVITY:.6g}"/>
-  <default>
-    <default class="visual">
-      <geom contype="0" conaffinity="0" group="1" rgba="0.55 0.55 0.6 1" density="0"/>
-    </default>
-    <default class="body">
-      <!-- whole-body contact: pelvis and legs touch the floor (a fall), never each other -->
-      <geom contype="1" conaffinity="0" condim="3" friction="{C.GROUND_FRICTION:.6g} 0.02 0.001"
-            group="3" rgba="0.9 0.3 0.3 0.3" density="0"/>
-    </default>
-    <default class="foot">
-      <geom contype="1" conaffinity="0" condim="3" friction="{C.GROUND_FRICTION:.6g} 0.02 0.001"
-            rgba="0.2 0.2 0.25 1" density="0"/>
-    </default>
-  </default>
-  <visual>
-    <global offwidth="640" offheight="480"/>
-  </visual>
-  <asset>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.8 0.8 0.8" rgb2="0.6 0.6 0.6"
-             width="512" height="512"/>
-    <material name="grid" texture="grid" texrepeat="8 8" reflectance="0"/>
-  </asset>
-  <worldbody>
-    <light pos="0 0 4" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" size="0 0 0.05" material="grid" contype="1"
-          conaffinity="1" friction="{C.GROUND_FRICTION:.6g} 0.02 0.001"/>
-    <body name="pelvis" pos="0 0 {C.STANDING_HEIGHT:.6g}">
-      <freejoint name="pelvis"/>
-      <inertial pos="{px} {py} {pz}" mass="{C.PELVIS_MASS:.6g}"
-                diaginertia="{_fmt(pelvis_inertia)}"/>
-      <geom class="visual" type="box" size="0.1 0.14 0.08" pos="0.03 0 0.04"/>
-      <geom name="pelvis_collision" class="body" type="box" size="0.1 0.14 0.08"
-            pos="0.03 0 0.04"/>
-      <site name="imu" pos="{_fmt(IMU_POSITION)}" size="0.01"/>
-      <camera name="track" mode="trackcom" pos="0 -3 0.3" xyaxes="1 0 0 0 0.1 1"/>
-{_leg("left")}
-{_leg("right")}
-    </body>
-  </worldbody>
-  <tendon>
-{nl.join(tendons)}
-  </tendon>
-  <equality>
-{nl.join(equalities)}
-  </equality>
-  <actuator>
-{nl.join(actuators)}
-  </actuator>
-  <sensor>
-    <gyro name="{IMU_SENSORS[0]}" site="imu"/>
-    <accelerometer name="{IMU_SENSORS[1]}" site="imu"/>
-    <framequat name="{IMU_SENSORS[2]}" objtype="site" objname="imu"/>
-  </sensor>
-  <keyframe>
-    <!-- standing in the published pose, springs at rest, soles on the floor -->
-    <key name="home" qpos="{" ".join(f"{x:.10g}" for x in _home_qpos())}"/>
-  </keyframe>
-</mujoco>
-"""
+        _add_leg(pelvis, leg, classes)
+    for leg in C.LEGS:
+        _add_achilles_rod(root, leg)
+    for leg in C.LEGS:
+        _add_motors(root, leg)
+    _add_imu_sensors(root)
+    root.keyframe.add("key", name="home", qpos=_digits(_home_qpos(), 10))
+    return root
+
+
+#: Significant digits of the numbers in :func:`build_mjcf`'s text: every number of the
+#: model has at most this many (see :func:`_digits`), so the text is exact.
+XML_DIGITS = 10
+
+
+def build_mjcf() -> str:
+    """The XML text of :func:`build_model` (on the flat ground)."""
+    return build_model().to_xml_string(precision=XML_DIGITS)
 
 
 def write_mjcf(path: str | Path = MJCF_PATH) -> Path:
