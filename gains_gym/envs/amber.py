@@ -1,7 +1,7 @@
 """``gains_gym/AmberGains-v0``: one episode of AMBER-3M walking under six CLF-QP+ gains.
 
 One step = one episode: the gains (the paper's a1..a6, bounds of ``amber_space()``) set
-``Q(a)``, ``epsilon`` and ``w_Vdot`` of the CLF-QP+; AMBER walks on flat ground in MuJoCo
+``Q(a)``, ``epsilon`` and ``w_Vdot`` of the CLF-QP+; AMBER walks on ``terrain`` (flat by default) in MuJoCo
 for ``duration`` seconds from ``initial_state`` (default: just after a foot strike on
 the optimized gait's periodic orbit), through realistic sensing and actuation
 (:class:`robots.amber.hardware.HardwareModel`). The observation is the vector of named
@@ -15,7 +15,8 @@ Metrics (units), beyond :func:`gains_gym.metrics.walking_metrics` (which has
     episode walked before a fall [-]; ``scuffs``: times the swing foot touched the floor
     before the strike phase; ``tripped``: 1 if the robot fell within a step of a scuff;
     ``pushes``, ``push_survival``, ``fell_after_push``: what the pushes did
-    (:func:`robots.pushes.push_outcomes`).
+    (:func:`robots.pushes.push_outcomes`); ``slips``, ``slip_distance`` [m], ``speed_kept``:
+    how the walk coped with the ground (:func:`gains_gym.ground_metrics.ground_metrics`).
     :func:`amber_outcome` names an episode walk / chatter / trip / fall.
 """
 
@@ -28,6 +29,8 @@ from typing import Any
 import numpy as np
 
 from gains_core.errors import UnknownName
+from gains_gym.ground_metrics import ground_metrics
+from robots.arenas import as_arena
 from gains_core.spaces import amber_space
 from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed
 from gains_gym.metrics import ScoreTerms, walking_metrics
@@ -135,6 +138,13 @@ def amber_metrics(traj: Trajectory, *, duration: float, gait_speed: float) -> di
     end = float(traj.t[-1]) if len(traj.t) else 0.0
     out["tripped"] = float(bool(traj.fell) and bool(np.any(scuffs >= end - TRIP_WINDOW)))
     out["speed_error"] = abs(out["speed"] - gait_speed)
+    n = len(traj.t)
+    feet = np.asarray(traj.extra.get("stance_foot_xz", np.zeros((n, 2))))[:, :1]
+    if len(feet) != n:
+        feet = np.zeros((n, 1))
+    distance = out["speed"] * out["walked_time"]
+    out.update(ground_metrics(traj, horizontal=feet, distance=distance,
+                              expected_distance=gait_speed * out["walked_time"]))  # fmt: skip
     out["walked_fraction"] = min(out["walked_time"] / duration, 1.0) if duration > 0 else 0.0
     if traj.fell or traj.diverged:
         out["walked_fraction"] = min(out["walked_fraction"], 0.999)
@@ -166,6 +176,11 @@ class AmberGainsEnv(GainsEnv):
             :class:`robots.pushes.PushPlan` or a mapping of its fields (e.g.
             ``{"impulse": 15, "count": 2, "window": [2, 8]}``), drawn from the episode's
             seed; the metrics then report ``push_survival`` and ``fell_after_push``.
+        terrain: the ground (:mod:`robots.arenas`): ``"flat"`` (default), ``"slope"``,
+            ``"rough"``, ``"step"``, ``"curb"``, a mapping ``{"kind": ..., **fields}``
+            (e.g. ``{"kind": "step", "height": 0.02}``) or an
+            :class:`robots.arenas.Arena`; the controller assumes flat ground, as on the
+            real robot.
         score: the reward (default :data:`DEFAULT_REWARD`).
         render_mode: ``None``, ``"rgb_array"`` or ``"rgb_array_list"``.
         return_trajectory: put the trajectory in ``info["trajectory"]``.
@@ -194,6 +209,9 @@ class AmberGainsEnv(GainsEnv):
         "walked_time",
         "walked_fraction",
         "scuffs",
+        "slips",
+        "slip_distance",
+        "speed_kept",
         "tripped",
         "pushes",
         "push_survival",
@@ -215,6 +233,7 @@ class AmberGainsEnv(GainsEnv):
         qp_interior_shortcut: bool = False,
         gait: str | Path | None = None,
         pushes: Any = None,
+        terrain: Any = "flat",
         score: ScoreTerms | None = None,
         render_mode: str | None = None,
         return_trajectory: bool = False,
@@ -246,6 +265,7 @@ class AmberGainsEnv(GainsEnv):
             hardware=hw,
             solver=solver,
             qp_interior_shortcut=bool(qp_interior_shortcut),
+            arena=as_arena(terrain),
         )
         self.initial_state = dataclass_option(initial_state, InitialState, "initial_state")
         self.pushes = as_push_plan(pushes, body="torso", directions=(0.0, 180.0))

@@ -23,7 +23,9 @@ Metrics (units):
     ``pushes``, ``pushes_survived``, ``push_survival``, ``fell_after_push``
     (:func:`robots.pushes.push_outcomes`); ``estimator_tilt_error`` [rad] and
     ``estimator_velocity_error`` [m/s]: RMS of the estimator's pelvis tilt and velocity
-    errors (0 without an estimator).
+    errors (0 without an estimator); ``slips``, ``slip_distance`` [m], ``scuffs``,
+    ``speed_kept``: how the walk coped with the ground
+    (:func:`gains_gym.ground_metrics.ground_metrics`).
 
 :func:`cassie_outcome` names an episode ``walk``, ``chatter``, ``wander`` or ``fall``.
 """
@@ -38,6 +40,7 @@ import numpy as np
 
 from gains_core.errors import InvalidConfiguration
 from gains_core.spaces import cassie_space
+from robots.arenas import as_arena
 from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed
 from gains_gym.metrics import ScoreTerms, walking_metrics
 from robots.trajectory import Trajectory
@@ -236,10 +239,28 @@ def cassie_metrics(traj: Trajectory) -> dict[str, float]:
     end = float(traj.t[-1]) if n else 0.0
     out.update(push_outcomes(traj.extra.get("pushes", []), end_time=end, fell=bool(traj.fell)))
     out.update(_estimator_errors(traj))
+    out.update(_ground(traj, cmd))
     for k, v in out.items():
         if not np.isfinite(v):
             out[k] = 1e6
     return out
+
+
+def _ground(traj: Trajectory, cmd: np.ndarray) -> dict[str, float]:
+    """Slips, scuffs and the speed kept along the commanded direction (ground_metrics)."""
+    from gains_gym.ground_metrics import ground_metrics
+
+    n = len(traj.t)
+    feet = np.asarray(traj.extra.get("stance_foot_xy", np.zeros((n, 2))))
+    if n < 2 or len(feet) != n:
+        return ground_metrics(traj, horizontal=np.zeros((n, 2)), distance=0.0,
+                              expected_distance=0.0)  # fmt: skip
+    dt = float(np.median(np.diff(traj.t)))
+    expected = np.sum(cmd, axis=0) * dt  # where the joystick would have taken it [m]
+    length = float(np.linalg.norm(expected))
+    made = traj.base[-1, :2] - traj.base[0, :2]
+    along = float(made @ expected / length) if length > 0 else 0.0
+    return ground_metrics(traj, horizontal=feet, distance=along, expected_distance=length)
 
 
 def _estimator_errors(traj: Trajectory) -> dict[str, float]:
@@ -288,6 +309,11 @@ class CassieGainsEnv(GainsEnv):
         pushes: pushes on the pelvis: ``None`` (none), a :class:`robots.pushes.PushPlan`
             or a mapping of its fields (e.g. ``{"impulse": 30, "directions": [90]}``), drawn
             from the episode's seed.
+        terrain: the ground (:mod:`robots.arenas`): ``"flat"`` (default), ``"slope"``,
+            ``"rough"``, ``"step"``, ``"curb"``, a mapping ``{"kind": ..., **fields}``
+            (e.g. ``{"kind": "rough", "amplitude": 0.02, "seed": 3}``) or an
+            :class:`robots.arenas.Arena`; the controller assumes flat ground, as on the
+            real robot.
         render_mode: ``None``, ``"rgb_array"`` or ``"rgb_array_list"``.
         return_trajectory: put the trajectory in ``info["trajectory"]``.
         timings_in_info: keep the wall-clock split in ``info["timings"]`` (off by default so
@@ -317,6 +343,10 @@ class CassieGainsEnv(GainsEnv):
         "fell_after_push",
         "estimator_tilt_error",
         "estimator_velocity_error",
+        "slips",
+        "slip_distance",
+        "scuffs",
+        "speed_kept",
     )
     default_utility_weights = DEFAULT_UTILITY_WEIGHTS
     default_label_thresholds = DEFAULT_LABEL_THRESHOLDS
@@ -330,6 +360,7 @@ class CassieGainsEnv(GainsEnv):
         library: str | Path | None = None,
         hardware: Any = "lab",
         pushes: Any = None,
+        terrain: Any = "flat",
         render_mode: str | None = None,
         return_trajectory: bool = False,
         timings_in_info: bool = False,
@@ -355,17 +386,17 @@ class CassieGainsEnv(GainsEnv):
         self.library = GaitLibrary.load(library or LIBRARY_PATH)
         self.hardware = dataclass_option(hardware, HardwareModel, "hardware", PRESETS)
         self.pushes = as_push_plan(pushes, body="pelvis", directions=(0.0, 90.0, 180.0, 270.0))
+        self.arena = as_arena(terrain)
         self._model = None
         self._dynamics = None
 
     def _simulate(self, gains: np.ndarray) -> Trajectory:
         from robots.cassie.dynamics import CassieDynamics
-        from robots.cassie.model import load_mujoco
-        from robots.cassie.simulate import simulate
+        from robots.cassie.simulate import plant_model, simulate
         from robots.pushes import PushSchedule
 
         if self._model is None:
-            self._model = load_mujoco()
+            self._model = plant_model(self.arena)
             self._dynamics = CassieDynamics()
         seed = episode_seed(self.np_random)
         pushes = None
@@ -381,6 +412,7 @@ class CassieGainsEnv(GainsEnv):
             hardware=self.hardware,
             seed=seed,
             pushes=pushes,
+            arena=self.arena,
         )
 
     def _metrics(self, traj: Trajectory) -> dict[str, float]:
@@ -389,9 +421,9 @@ class CassieGainsEnv(GainsEnv):
     def _render_frames(self, traj: Trajectory) -> list[np.ndarray]:
         import mujoco
 
-        from robots.cassie.model import load_mujoco
+        from robots.cassie.simulate import plant_model
 
-        m = self._model or load_mujoco()
+        m = self._model or plant_model(self.arena)
         d = mujoco.MjData(m)
         frames = []
         every = max(1, int(round(1.0 / (self.metadata["render_fps"] * m.opt.timestep))))

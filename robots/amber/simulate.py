@@ -35,6 +35,7 @@ from robots.amber.model import (
     load_plant,
     set_torque_limit,
 )
+from robots.arenas import FLAT, Arena, ground_geoms
 from robots.control.qp import DEFAULT_SOLVER
 from robots.pushes import PushSchedule
 from robots.trajectory import Trajectory
@@ -83,7 +84,8 @@ class SimulationConfig:
         solver: ``qpsolvers`` solver of the CLF-QP+.
         qp_interior_shortcut: take the unconstrained QP minimizer when it is within the
             torque bounds (the QP's exact solution) and call the solver only otherwise.
-        fall_height: the hip below this height is a fall [m].
+        arena: the ground (:mod:`robots.arenas`; default flat); the controller is not told.
+        fall_height: the hip below this height above the ground is a fall [m].
         max_pitch: torso pitch beyond this is a fall [rad].
         strike_phase: least phase at which a swing-foot contact counts as a strike.
         min_step_time: least time between two strikes [s] (a debounce: a foot dragging
@@ -95,6 +97,7 @@ class SimulationConfig:
     hardware: HardwareModel = field(default_factory=HardwareModel)
     solver: str = DEFAULT_SOLVER
     qp_interior_shortcut: bool = False
+    arena: Arena = FLAT
     fall_height: float = 0.55
     max_pitch: float = 1.0
     strike_phase: float = 0.5
@@ -140,6 +143,13 @@ def initial_state(
             qd = qd + rng.normal(0.0, rate_noise, 5)
     qpos, qvel = pinned_to_mujoco(q, qd, stance)
     return qpos, qvel, stance
+
+
+def _plant(hw: HardwareModel, arena: Arena) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """The simulated robot under ``hw`` on ``arena`` (the package model on flat ground)."""
+    if arena == FLAT:
+        return load_plant(hw.transmission_stiffness, hw.transmission_damping)
+    return load_plant(hw.transmission_stiffness, hw.transmission_damping, arena=arena)
 
 
 def _nominal_torque(gait: Gait):
@@ -221,12 +231,12 @@ class _Recorder:
         )
 
 
-class _FloorContacts:
-    """Which geoms touch the floor after a step: the swing foot, or a body (a fall)."""
+class _GroundContacts:
+    """Which geoms touch the ground after a step: the swing foot, or a body (a fall)."""
 
     def __init__(self, model: mujoco.MjModel):
         self.model = model
-        self.floor = model.geom("floor").id
+        self.ground = ground_geoms(model)
         self.feet = [model.geom(g).id for g in FOOT_GEOMS]
 
     def read(self, data: mujoco.MjData, stance: int) -> tuple[bool, str]:
@@ -235,10 +245,10 @@ class _FloorContacts:
         if data.ncon:
             swing = self.feet[1 - stance]
             for g1, g2 in data.contact.geom.tolist():  # (ncon, 2)
-                other = g2 if g1 == self.floor else g1
+                other = g2 if g1 in self.ground else g1
                 if other == swing:
                     swing_contact = True
-                elif other != self.feet[stance]:
+                elif other != self.feet[stance] and other not in self.ground:
                     other_name = self.model.geom(other).name
         return swing_contact, other_name
 
@@ -267,7 +277,7 @@ def simulate(
     )
     hw = config.hardware
 
-    m, d = load_plant(hw.transmission_stiffness, hw.transmission_damping)
+    m, d = _plant(hw, config.arena)
     layout = PlantLayout(m)
     set_torque_limit(m, config.torque_limit)
     apply_plant(m, hw, layout)
@@ -293,7 +303,11 @@ def simulate(
     d.qvel[layout.motor_v] = qvel0[3:]
     mujoco.mj_forward(m, d)
     site_ids = [m.site(s).id for s in FOOT_SITES]
-    contacts = _FloorContacts(m)
+    contacts = _GroundContacts(m)
+    arena = config.arena
+    lowest = arena.lowest_height()
+    site_xpos = d.site_xpos
+    stance_foot = np.zeros((n_ticks, 2))
     rec = _Recorder(n_ticks)
 
     impacts: list[float] = []
@@ -348,7 +362,10 @@ def simulate(
         swing_contact, touched = contacts.read(d, stance)
         if touched:
             fell, reason = True, f"{touched} touched the floor"
-        if qpos[QPOS_Z] < config.fall_height:
+        stance_foot[k] = site_xpos[site_ids[stance], ::2]  # (x, z) of the stance foot
+        if qpos[QPOS_Z] < config.fall_height + lowest and (
+            qpos[QPOS_Z] - arena.ground_height(qpos[QPOS_X]) < config.fall_height
+        ):
             fell, reason = True, "hip too low"
         if abs(qpos[QPOS_PITCH]) > config.max_pitch:
             fell, reason = True, "torso pitched over"
@@ -391,6 +408,8 @@ def simulate(
         extra={
             "end_reason": reason,
             "scuff_times": np.asarray(scuffs),
+            "stance_foot_xz": stance_foot[: rec.n].copy(),
+            "arena": arena.as_dict(),
             "pushes": pushes.as_dict() if pushes else [],
             "seed": seed,
         },

@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from gains_core.errors import InvalidConfiguration
+from robots.arenas import FLAT, Arena, compile_model, ground_geoms
 from robots.cassie import constants as C
 from robots.cassie.controller import CassieController, ControllerConfig
 from robots.cassie.dynamics import CassieDynamics, mujoco_to_pinocchio
@@ -44,7 +45,14 @@ from robots.cassie.rigid_model import euler_rates_to_body, euler_zyx_to_matrix
 from robots.pushes import PushSchedule
 from robots.trajectory import Trajectory
 
-__all__ = ["VelocitySchedule", "simulate", "rigid_to_mujoco", "FALL_HEIGHT", "FALL_TILT"]
+__all__ = [
+    "VelocitySchedule",
+    "simulate",
+    "plant_model",
+    "rigid_to_mujoco",
+    "FALL_HEIGHT",
+    "FALL_TILT",
+]
 
 FALL_HEIGHT = 0.6  # [m]
 FALL_TILT = 0.7  # [rad]
@@ -154,6 +162,15 @@ class _Sensing:
         return self._xy, self.estimator.yaw()
 
 
+def plant_model(arena: Arena) -> mujoco.MjModel:
+    """The MuJoCo model on ``arena``: the package file on flat ground, else built."""
+    if arena == FLAT:
+        return load_mujoco()
+    from robots.cassie.model import build_model
+
+    return compile_model(build_model(arena=arena), arena)
+
+
 def quaternion_rotation(quat: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of a MuJoCo quaternion ``(w, x, y, z)``."""
     R = np.zeros(9)
@@ -172,13 +189,17 @@ def _foot_force(m: mujoco.MjModel, d: mujoco.MjData, geom: int) -> float:
     return total
 
 
-def _body_on_floor(m: mujoco.MjModel, d: mujoco.MjData, floor: int, feet) -> str:
-    """Name of a geom other than a foot sole that touches the floor, or ``""``."""
+def _ground_contacts(d: mujoco.MjData, ground: frozenset, soles, swing_sole: int):
+    """``(id of a geom other than a sole that touches the ground or -1, whether the swing
+    sole touches it)`` after a step."""
+    other_id, swing = -1, False
     for g1, g2 in d.contact.geom[: d.ncon].tolist():
-        other = g2 if g1 == floor else g1
-        if other not in feet:
-            return m.geom(other).name
-    return ""
+        other = g2 if g1 in ground else g1
+        if other == swing_sole:
+            swing = True
+        elif other not in soles and other not in ground:
+            other_id = other
+    return other_id, swing
 
 
 class _Recorder:
@@ -186,7 +207,7 @@ class _Recorder:
 
     KEYS = (
         "t", "q", "v", "u", "u_ff", "y", "dy", "V", "Vdot", "ok", "stance", "cmd", "offset",
-        "imu", "q_ctrl", "v_ctrl", "tick_time",
+        "imu", "q_ctrl", "v_ctrl", "tick_time", "stance_foot",
     )  # fmt: skip
 
     def __init__(self):
@@ -212,6 +233,7 @@ def simulate(
     hardware: HardwareModel | None = None,
     seed: int = 0,
     pushes: PushSchedule | None = None,
+    arena: Arena | None = None,
     frame_callback=None,
 ) -> Trajectory:
     """Walk Cassie for ``duration`` seconds under ``gains`` (12 tuned Q entries).
@@ -223,6 +245,7 @@ def simulate(
             :data:`robots.cassie.hardware.LAB`; ``IDEAL``: the exact-state controller).
         seed: seeds the IMU's noise and bias.
         pushes: pushes during the episode (on the pelvis by default).
+        arena: the ground (:mod:`robots.arenas`; default flat); the controller is not told.
         frame_callback: ``f(model, data)`` called every 1/30 s (rendering).
     """
     if not np.isfinite(duration) or duration <= 0:
@@ -233,7 +256,7 @@ def simulate(
         command = VelocitySchedule.constant(*command)
     hw = LAB if hardware is None else hardware
     lib = library or GaitLibrary.load()
-    m = copy.deepcopy(model) if model is not None else load_mujoco()
+    m = copy.deepcopy(model) if model is not None else plant_model(arena or FLAT)
     apply_plant(m, hw)
     d = mujoco.MjData(m)
     dyn = controller_dynamics(dynamics or CassieDynamics(), hw)
@@ -250,7 +273,11 @@ def simulate(
     motor_dof = [m.joint(joint_name(leg, j)).dofadr[0] for leg in C.LEGS for j in C.MOTOR_JOINTS]
     sole = [m.geom(f"{leg}_foot_sole").id for leg in C.LEGS]
     sole_site = [(m.site(f"{leg}_toe").id, m.site(f"{leg}_heel").id) for leg in C.LEGS]
-    floor = m.geom("floor").id
+    soles = frozenset(sole)
+    site_xpos = d.site_xpos
+    ground = ground_geoms(m)
+    terrain = arena or FLAT
+    lowest = terrain.lowest_height()
     gyro, accel = (
         slice(m.sensor_adr[m.sensor(s).id], m.sensor_adr[m.sensor(s).id] + 3)
         for s in IMU_SENSORS[:2]
@@ -260,6 +287,8 @@ def simulate(
     push = pushes.applier(m) if pushes is not None and pushes.pushes else None
     rec = _Recorder()
     impacts, impact_v, step_v = [], [], []
+    scuffs: list[float] = []  # a swing sole touching the ground before min_swing_phase
+    swing_touching = True  # the episode starts with both soles down
     timing = {"dynamics": 0.0, "qp": 0.0, "simulation": 0.0}
     fell = diverged = False
     reason = ""
@@ -295,6 +324,7 @@ def simulate(
             y=info["y"].copy(), dy=info["dy"].copy(), V=info["V"], Vdot=info["Vdot"],
             ok=info["ok"], stance=ctrl.stance, cmd=ctrl.command.copy(),
             offset=ctrl.offset.copy(), imu=imu, q_ctrl=q, v_ctrl=v, tick_time=t3 - t0,
+            stance_foot=site_xpos[sole_site[ctrl.stance][0], :2].copy(),
         )  # fmt: skip
         if frame_callback is not None and k % frame_every == 0:
             frame_callback(m, d)
@@ -302,8 +332,17 @@ def simulate(
             diverged, reason = True, "non-finite state"
             break
         tilt = math.acos(clamp(xmat[pelvis, 8], -1.0, 1.0))  # R[2, 2] of the pelvis
-        touched = _body_on_floor(m, d, floor, sole) if d.ncon else ""
-        if qpos[2] < FALL_HEIGHT or tilt > FALL_TILT or touched:
+        touched, swing_touch = (
+            _ground_contacts(d, ground, soles, sole[sw]) if d.ncon else (-1, False)
+        )
+        if swing_touch and not swing_touching and tau <= ctrl.cfg.min_swing_phase:
+            scuffs.append(t_next)
+        swing_touching = swing_touch
+        touched = m.geom(touched).name if touched >= 0 else ""
+        low = qpos[2] < FALL_HEIGHT + lowest and (
+            qpos[2] - terrain.ground_height(qpos[0], qpos[1]) < FALL_HEIGHT
+        )
+        if low or tilt > FALL_TILT or touched:
             fell = True
             reason = f"{touched} touched the floor" if touched else "pelvis too low or tilted"
             break
@@ -312,13 +351,14 @@ def simulate(
             impact_v.append(math.sqrt(vel6[3] ** 2 + vel6[4] ** 2 + vel6[5] ** 2))
             ctrl.switch_stance(t_next, *sensing.pose(qpos))
             step_v.append(ctrl.v_prev_step.copy())
+            swing_touching = True  # the new swing sole leaves the ground from here
         if tau > 2.5:
             fell, reason = True, "no foot strike for 2.5 step times"
             break
     return _trajectory(
         rec.arrays(), m, ctrl, duration, motor_dof,
         impacts=impacts, impact_v=impact_v, step_v=step_v, fell=fell, diverged=diverged,
-        reason=reason, timing=timing, pushes=pushes, hw=hw,
+        reason=reason, timing=timing, pushes=pushes, hw=hw, scuffs=scuffs, arena=terrain,
     )  # fmt: skip
 
 
@@ -348,6 +388,10 @@ def _trajectory(arr, m, ctrl, duration, motor_dof, **ep) -> Trajectory:
         "imu_accel": arr["imu"][:, 3:6] if n else np.zeros((0, 3)),
         # wall time of each tick, from reading the state to the end of the MuJoCo step [s]
         "tick_time": arr["tick_time"],
+        # the stance sole's toe after each step, xy [m] (slips), and the scuffs' times [s]
+        "stance_foot_xy": arr["stance_foot"].reshape(-1, 2),
+        "scuff_times": np.asarray(ep["scuffs"]),
+        "arena": ep["arena"].as_dict(),
     }
     return Trajectory(
         t=arr["t"],

@@ -11,6 +11,7 @@ import pytest
 
 from gains_core.errors import InvalidConfiguration, UnknownName
 from gains_gym.envs.cassie import cassie_metrics
+from robots.arenas import ground_geoms
 from robots.cassie import constants as C
 from robots.cassie.controller import PAPER_GAINS
 from robots.cassie.dynamics import CassieDynamics
@@ -28,7 +29,7 @@ from robots.cassie.hardware import (
     preset,
 )
 from robots.cassie.model import actuator_name, joint_name, load_mujoco, standing_qpos
-from robots.cassie.simulate import _body_on_floor, simulate
+from robots.cassie.simulate import _ground_contacts, simulate
 
 DT = C.TIMESTEP
 ORDER = [j for _ in C.LEGS for j in C.LEG_JOINTS]
@@ -58,8 +59,9 @@ def test_a_fallen_cassie_lies_on_the_floor_and_the_fall_is_detected():
     for _ in range(2000):  # 1 s without torques
         mujoco.mj_step(m, d)
     assert d.qpos[2] > 0.05  # it does not sink through the floor
-    feet = [m.geom("left_foot_sole").id, m.geom("right_foot_sole").id]
-    assert _body_on_floor(m, d, m.geom("floor").id, feet) != ""
+    soles = frozenset((m.geom("left_foot_sole").id, m.geom("right_foot_sole").id))
+    touched, _ = _ground_contacts(d, ground_geoms(m), soles, m.geom("right_foot_sole").id)
+    assert touched >= 0  # a body other than a sole lies on the floor
 
 
 def test_presets_are_named_and_validated():
