@@ -52,6 +52,8 @@ __all__ = [
 GROUND_PREFIX = "floor"
 #: Half-extent of the finite ground pieces along x and y [m].
 _HALF = 50.0
+#: Level ground the robots start on: a slope or a step begins at least this far ahead [m].
+START_CLEAR = 0.3
 #: Thickness of box-shaped ground pieces [m].
 _THICK = 0.5
 
@@ -146,8 +148,9 @@ class Slope(Arena):
     def __post_init__(self) -> None:
         _check(math.isfinite(self.angle) and abs(self.angle) <= 30.0,
                f"slope angle must be within +-30 deg, got {self.angle}.")  # fmt: skip
-        _check(math.isfinite(self.start) and 0.0 <= self.start <= 20.0,
-               f"slope start must be in [0, 20] m, got {self.start}.")  # fmt: skip
+        _check(math.isfinite(self.start) and START_CLEAR <= self.start <= 20.0,
+               f"slope start must be in [{START_CLEAR}, 20] m (the robots start on level "
+               f"ground at x = 0), got {self.start}.")  # fmt: skip
         _check(math.isfinite(self.length) and 0.0 < self.length <= 2 * _HALF,
                f"slope length must be in (0, {2 * _HALF}] m, got {self.length}.")  # fmt: skip
 
@@ -181,8 +184,9 @@ class Step(Arena):
     def __post_init__(self) -> None:
         _check(math.isfinite(self.height) and 0.0 < self.height <= 0.3,
                f"step height must be in (0, 0.3] m, got {self.height}.")  # fmt: skip
-        _check(math.isfinite(self.start) and 0.0 <= self.start <= 20.0,
-               f"step start must be in [0, 20] m, got {self.start}.")  # fmt: skip
+        _check(math.isfinite(self.start) and START_CLEAR <= self.start <= 20.0,
+               f"step start must be in [{START_CLEAR}, 20] m (the robots start on level "
+               f"ground at x = 0), got {self.start}.")  # fmt: skip
         _check(self.length is None or (math.isfinite(self.length) and 0.0 < self.length <= 20.0),
                f"step length must be in (0, 20] m or None, got {self.length}.")  # fmt: skip
 

@@ -1,9 +1,9 @@
 """``gains_gym/AmberGains-v0``: one episode of AMBER-3M walking under six CLF-QP+ gains.
 
 One step = one episode: the gains (the paper's a1..a6, bounds of ``amber_space()``) set
-``Q(a)``, ``epsilon`` and ``w_Vdot`` of the CLF-QP+; AMBER walks on ``terrain`` (flat by default) in MuJoCo
-for ``duration`` seconds from ``initial_state`` (default: just after a foot strike on
-the optimized gait's periodic orbit), through realistic sensing and actuation
+``Q(a)``, ``epsilon`` and ``w_Vdot`` of the CLF-QP+; AMBER walks on ``terrain`` (flat by
+default) in MuJoCo for ``duration`` seconds from ``initial_state`` (default: just after a
+foot strike on the optimized gait's periodic orbit), through realistic sensing and actuation
 (:class:`robots.amber.hardware.HardwareModel`). The observation is the vector of named
 metrics :attr:`AmberGainsEnv.metric_names`; the reward is :data:`DEFAULT_REWARD`, a sum of
 named terms; ``info`` holds every metric, the reward terms, the gains and (on request)
@@ -29,11 +29,11 @@ from typing import Any
 import numpy as np
 
 from gains_core.errors import UnknownName
-from gains_gym.ground_metrics import ground_metrics
-from robots.arenas import as_arena
 from gains_core.spaces import amber_space
 from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed
+from gains_gym.ground_metrics import ground_metrics
 from gains_gym.metrics import ScoreTerms, walking_metrics
+from robots.arenas import as_arena
 from robots.trajectory import Trajectory
 
 __all__ = [
@@ -300,9 +300,9 @@ class AmberGainsEnv(GainsEnv):
     def _render_frames(self, traj: Trajectory) -> list[np.ndarray]:
         import mujoco
 
-        from robots.amber.model import load_mujoco
+        from robots.amber.model import load_plant
 
-        m, d = load_mujoco()
+        m, d = load_plant(arena=self.config.arena)  # the rigid robot on its ground
         frames = []
         every = max(1, int(round(1.0 / (self.metadata["render_fps"] * m.opt.timestep))))
         with mujoco.Renderer(m, 480, 640) as renderer:

@@ -145,13 +145,6 @@ def initial_state(
     return qpos, qvel, stance
 
 
-def _plant(hw: HardwareModel, arena: Arena) -> tuple[mujoco.MjModel, mujoco.MjData]:
-    """The simulated robot under ``hw`` on ``arena`` (the package model on flat ground)."""
-    if arena == FLAT:
-        return load_plant(hw.transmission_stiffness, hw.transmission_damping)
-    return load_plant(hw.transmission_stiffness, hw.transmission_damping, arena=arena)
-
-
 def _nominal_torque(gait: Gait):
     """``tau (n,) -> u_ff (n, 4)`` in output order: linear interpolation of the orbit samples."""
     s = gait.samples["s"]
@@ -277,7 +270,7 @@ def simulate(
     )
     hw = config.hardware
 
-    m, d = _plant(hw, config.arena)
+    m, d = load_plant(hw.transmission_stiffness, hw.transmission_damping, arena=config.arena)
     layout = PlantLayout(m)
     set_torque_limit(m, config.torque_limit)
     apply_plant(m, hw, layout)

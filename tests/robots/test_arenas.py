@@ -74,3 +74,5 @@ def test_bad_terrain_options_are_refused_with_the_valid_names():
         Step(height=-0.1)
     with pytest.raises(InvalidConfiguration):
         Rough(amplitude=float("nan"))
+    with pytest.raises(InvalidConfiguration, match="level"):
+        Slope(start=0.0)  # the robots would start on the ramp
