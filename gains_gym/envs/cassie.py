@@ -40,9 +40,9 @@ import numpy as np
 
 from gains_core.errors import InvalidConfiguration
 from gains_core.spaces import cassie_space
-from robots.arenas import as_arena
 from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed
 from gains_gym.metrics import ScoreTerms, walking_metrics
+from robots.arenas import as_arena
 from robots.trajectory import Trajectory
 
 __all__ = [
