@@ -17,6 +17,7 @@ __all__ = [
     "InvalidFeedback",
     "InvalidConfiguration",
     "UnknownName",
+    "UnknownOption",
     "SimulationDiverged",
     "QPFailure",
     "StoreError",
@@ -60,6 +61,56 @@ class UnknownName(GainsGymError, LookupError):
 
     def __str__(self) -> str:  # LookupError would otherwise quote the message
         return str(self.args[0])
+
+
+class UnknownOption(InvalidConfiguration, UnknownName):
+    """A keyword option that a tuner, operator, problem or environment does not take
+    (a misspelled name, most often), or an option without a name.
+
+    It is both an :class:`InvalidConfiguration` and an :class:`UnknownName`. The message
+    names the offending options, suggests the closest valid name for each and lists every
+    valid option.
+
+    Args:
+        kind: what takes the options (``"tuner"``).
+        name: its registered name (``"preference"``).
+        options: the option names that are not taken (``""`` for an option without a name).
+        choices: every valid option name (``None``: any name is taken, only a missing
+            name is wrong).
+    """
+
+    def __init__(self, kind: str, name: str, options: Iterable[str], choices: Iterable[str] | None):
+        free = choices is None
+        choices = sorted(choices or ())
+        options = list(options)
+        named = [o for o in options if o]
+        sentences = []
+        if len(options) > len(named):
+            sentences.append(
+                f"An option of {kind} {name!r} has no name (options look like name=value)."
+            )
+        if len(named) == 1:
+            close = difflib.get_close_matches(named[0], choices, n=1)
+            sentences.append(f"Unknown option {named[0]!r} for {kind} {name!r}.")
+            if close:
+                sentences.append(f"Did you mean {', '.join(repr(c) for c in close)}?")
+        elif named:
+            parts = []
+            for option in named:
+                close = difflib.get_close_matches(option, choices, n=1)
+                hint = f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else ""
+                parts.append(f"{option!r}{hint}")
+            sentences.append(f"Unknown options {', '.join(parts)} for {kind} {name!r}.")
+        if not free:
+            sentences.append(f"Valid options: {', '.join(choices) or '(none)'}.")
+        Exception.__init__(self, " ".join(sentences))
+        self.kind = kind
+        self.name = name
+        self.options = options
+        self.choices = None if free else choices
+
+    def __reduce__(self):  # picklable (errors cross process pools in sweeps)
+        return type(self), (self.kind, self.name, self.options, self.choices)
 
 
 class SimulationDiverged(GainsGymError, RuntimeError):

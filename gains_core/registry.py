@@ -7,16 +7,21 @@ Python entry-point group, e.g. in their ``pyproject.toml``::
 
     [project.entry-points."gains_gym.tuners"]
     my-tuner = "my_package.tuner:MyTuner"
+
+:meth:`Registry.make` checks the keyword options' names against what the factory takes
+(:func:`gains_core.options.accepted_options`) before calling it, so a misspelled option is
+refused with the valid names rather than dropped by a factory that passes ``**kwargs`` on.
 """
 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from importlib import metadata
 from typing import Any, Generic, TypeVar
 
 from gains_core.errors import InvalidConfiguration, UnknownName
+from gains_core.options import accepted_options, check_options
 
 __all__ = ["Registry", "load_target"]
 
@@ -95,6 +100,32 @@ class Registry(Generic[T]):
         self._loaded[name] = factory
         return factory
 
+    def option_names(self, name: str, *, positional: int = 0) -> frozenset[str] | None:
+        """The keyword options the entry ``name`` takes after ``positional`` positional
+        arguments; ``None`` when it takes any (see :func:`~gains_core.options.accepted_options`)."""
+        return accepted_options(self.get(name), positional=positional)
+
+    def check_options(
+        self,
+        name: str,
+        options: Mapping[str, Any],
+        *,
+        positional: int = 0,
+        reserved: Mapping[str, str] | None = None,
+    ) -> None:
+        """Refuse option names the entry ``name`` does not take (without building it).
+
+        Raises:
+            UnknownName: ``name`` is not registered.
+            UnknownOption: an option without a name or one ``name`` does not take; the
+                message lists the valid options.
+            InvalidConfiguration: a ``reserved`` option (one the caller sets itself).
+        """
+        valid = self.option_names(name, positional=positional)
+        check_options(self.kind, name, options, valid, reserved=reserved)
+
     def make(self, name: str, *args: Any, **kwargs: Any) -> T:
-        """Build the entry ``name`` with the given arguments."""
+        """Build the entry ``name`` with the given arguments, once the keyword options'
+        names are checked (:meth:`check_options`)."""
+        self.check_options(name, kwargs, positional=len(args))
         return self.get(name)(*args, **kwargs)

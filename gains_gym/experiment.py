@@ -59,7 +59,8 @@ class ExperimentConfig:
         seed: seeds the problem, the tuner and the operator.
         batch_size: actions asked at once (``tuner.ask_batch``) and evaluated together,
             in parallel when the problem can; the operator still answers one by one.
-        problem_options, tuner_options, operator_options: keyword options of each.
+        problem_options, tuner_options, operator_options: keyword options of each; their
+            names are checked by :meth:`check_options` before anything is built.
     """
 
     problem: str = "amber"
@@ -83,6 +84,28 @@ class ExperimentConfig:
             raise InvalidConfiguration(
                 f"batch_size must be a positive integer, got {self.batch_size}."
             )
+
+    def check_options(self) -> None:
+        """Refuse an unknown problem, tuner or operator name, or an option name one of them
+        does not take, without building anything (no environment, store or episode).
+
+        Raises:
+            UnknownName: the problem, tuner or operator is not registered.
+            UnknownOption: an option without a name or one that is not taken; the message
+                suggests the closest valid name and lists them all.
+            InvalidConfiguration: an option named ``seed`` (the experiment's ``seed`` is
+                every part's seed).
+        """
+        from gains_gym.operators import OPERATORS
+        from gains_gym.problems import PROBLEMS
+        from tuners import TUNERS
+
+        reserved = {"seed": "the experiment's seed (ExperimentConfig.seed, --seed)"}
+        PROBLEMS.check_options(self.problem, self.problem_options, reserved=reserved)
+        TUNERS.check_options(self.tuner, self.tuner_options, positional=1, reserved=reserved)
+        OPERATORS.check_options(
+            self.operator, self.operator_options, positional=1, reserved=reserved
+        )
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -214,10 +237,12 @@ class Experiment:
     def from_config(
         cls, config: ExperimentConfig, *, store: ExperimentStore | None = None
     ) -> Experiment:
-        """Build problem, tuner and operator by name from ``config``."""
+        """Build problem, tuner and operator by name from ``config`` (every option name is
+        checked first, :meth:`ExperimentConfig.check_options`)."""
         from gains_gym.operators import make_operator
         from tuners import make_tuner
 
+        config.check_options()
         problem = make_problem(config.problem, seed=config.seed, **config.problem_options)
         tuner = make_tuner(config.tuner, problem.space, seed=config.seed, **config.tuner_options)
         operator = make_operator(
@@ -246,7 +271,11 @@ class Experiment:
             raise StoreError(
                 f"{path}: the stored experiment configuration is unusable ({exc})."
             ) from exc
-        return cls.from_config(config, store=store)
+        try:
+            return cls.from_config(config, store=store)
+        except BaseException:
+            store.close()
+            raise
 
     # ------------------------------------------------------------------ evaluation
     def _evaluate(self, gains: np.ndarray, iteration: int | None) -> Evaluation | None:

@@ -5,10 +5,16 @@ hidden utility a synthetic operator has by default.
   coordinates) on the Cassie-shaped (12 gains, d = 8) or AMBER-shaped space; an episode
   "measures" the distance to ``x*`` with noise, so metric-based tuners have a number.
 * ``amber`` / ``cassie``: one episode of the robot's gains environment.
+
+Options are checked by name before anything is built (:meth:`Registry.make
+<gains_core.registry.Registry.make>`): a check problem takes ``metric_noise``; an
+environment problem takes ``utility_weights`` and ``workers`` and the keyword parameters of
+its environment's constructor (:meth:`EnvProblem.options_of`), which ``gym.make`` receives.
 """
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -17,11 +23,21 @@ from typing import Any
 import numpy as np
 
 from gains_core.errors import InvalidConfiguration
-from gains_core.registry import Registry
+from gains_core.options import accepted_options, check_options, signature_options
+from gains_core.registry import Registry, load_target
 from gains_core.spaces import GainSpace, make_space
 from gains_gym.utilities import DistanceUtility, MetricUtility, Utility
 
-__all__ = ["Evaluation", "Problem", "CheckProblem", "EnvProblem", "PROBLEMS", "make_problem"]
+__all__ = [
+    "Evaluation",
+    "Problem",
+    "CheckProblem",
+    "EnvProblem",
+    "EnvProblemFactory",
+    "PROBLEMS",
+    "make_problem",
+    "problem_options",
+]
 
 
 @dataclass(frozen=True)
@@ -118,7 +134,12 @@ class EnvProblem(Problem):
         workers: episodes run in parallel by :meth:`evaluate_batch`, on that many processes
             of a ``gymnasium.vector.AsyncVectorEnv`` (1: in this process). Each episode is
             seeded by its iteration, so the results do not depend on ``workers``.
-        **env_options: passed to ``gymnasium.make``.
+        **env_options: passed to ``gymnasium.make``: keyword parameters of the
+            environment's constructor.
+
+    Raises:
+        UnknownOption: an option neither this class nor the environment takes (checked
+            before the environment is made; the message lists :meth:`options_of`).
     """
 
     def __init__(
@@ -136,6 +157,7 @@ class EnvProblem(Problem):
 
         self.env_id = env_id
         self.name = env_id.split("/")[-1]
+        check_options("environment", env_id, env_options, _env_options(env_id))
         self.seed = int(seed)
         self.env_options = dict(env_options)
         if int(workers) != workers or workers < 1:
@@ -158,6 +180,17 @@ class EnvProblem(Problem):
         self.utility = MetricUtility(
             dict(weights), label_thresholds=None if thresholds is None else tuple(thresholds)
         )
+
+    @staticmethod
+    def options_of(env_id: str) -> frozenset[str] | None:
+        """Every option of an :class:`EnvProblem` of ``env_id`` (``seed`` included): this
+        class's and the environment constructor's keyword parameters; ``None`` when the
+        environment takes any keyword (its options cannot be checked)."""
+        env = _env_options(env_id)
+        if env is None:
+            return None
+        own, _ = signature_options(EnvProblem.__init__, skip=2)  # self, env_id
+        return own | env
 
     def episode_seed(self, iteration: int | None) -> int:
         """Seed of the episode of ``iteration`` (``None``: the reference episode)."""
@@ -217,13 +250,65 @@ class EnvProblem(Problem):
         return {**super().describe(), "env_id": self.env_id, "env_options": self.env_options}
 
 
+def _env_options(env_id: str) -> frozenset[str] | None:
+    """Keyword parameters of the constructor of the registered environment ``env_id`` (and
+    its registered default keywords); ``None`` if it takes any or cannot be read."""
+    import gymnasium as gym
+
+    import gains_gym  # noqa: F401  (registers the environments)
+
+    try:
+        spec = gym.spec(env_id)
+    except gym.error.Error:
+        return None  # gym.make says what is wrong with the id
+    creator = spec.entry_point
+    if isinstance(creator, str):
+        creator = load_target(creator)
+    names = accepted_options(creator)
+    return None if names is None else names | frozenset(spec.kwargs)
+
+
+class EnvProblemFactory:
+    """Builds :class:`EnvProblem` of one environment id; registered as a problem, it says
+    which options it takes (:attr:`option_names`) so that they are checked by name."""
+
+    def __init__(self, env_id: str):
+        self.env_id = env_id
+
+    def __call__(self, **options: Any) -> EnvProblem:
+        return EnvProblem(self.env_id, **options)
+
+    def option_names(self) -> frozenset[str] | None:
+        return EnvProblem.options_of(self.env_id)
+
+    def __repr__(self) -> str:
+        return f"EnvProblemFactory({self.env_id!r})"
+
+
 PROBLEMS: Registry[Problem] = Registry("problem", group="gains_gym.problems")
-PROBLEMS.register("check-12", lambda **kw: CheckProblem("cassie", **kw))
-PROBLEMS.register("check-6", lambda **kw: CheckProblem("amber", **kw))
-PROBLEMS.register("amber", lambda **kw: EnvProblem("gains_gym/AmberGains-v0", **kw))
-PROBLEMS.register("cassie", lambda **kw: EnvProblem("gains_gym/CassieGains-v0", **kw))
+PROBLEMS.register("check-12", functools.partial(CheckProblem, "cassie"))
+PROBLEMS.register("check-6", functools.partial(CheckProblem, "amber"))
+PROBLEMS.register("amber", EnvProblemFactory("gains_gym/AmberGains-v0"))
+PROBLEMS.register("cassie", EnvProblemFactory("gains_gym/CassieGains-v0"))
+
+#: Keyword arguments of a problem that are not options.
+_RESERVED_OPTIONS = {"seed": "the seed argument (the experiment's seed)"}
+
+
+def problem_options(name: str) -> list[str] | None:
+    """The option names the problem ``name`` takes (sorted, ``seed`` left out), or ``None``
+    when it takes any."""
+    names = PROBLEMS.option_names(name)
+    return None if names is None else sorted(names - set(_RESERVED_OPTIONS))
 
 
 def make_problem(name: str, *, seed: int = 0, **options: Any) -> Problem:
-    """Build the problem registered as ``name``."""
+    """Build the problem registered as ``name``.
+
+    Raises:
+        UnknownName: no problem is registered as ``name``.
+        UnknownOption: an option the problem does not take (checked before anything is
+            built; the message lists :func:`problem_options`).
+    """
+    PROBLEMS.check_options(name, options, reserved=_RESERVED_OPTIONS)
     return PROBLEMS.make(name, seed=seed, **options)

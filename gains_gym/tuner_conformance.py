@@ -26,13 +26,13 @@ from typing import Any
 
 import numpy as np
 
-from gains_core.errors import InvalidFeedback, InvalidGains
+from gains_core.errors import InvalidConfiguration, InvalidFeedback, InvalidGains
 from gains_core.feedback import Feedback, MetricReport, OrdinalLabel, Preference
 from gains_core.spaces import GainSpace
 from gains_gym.experiment import run_experiment
 from gains_gym.operators.synthetic import SyntheticOperator
 from gains_gym.problems import CheckProblem
-from tuners.base import Tuner, make_tuner
+from tuners.base import TUNERS, Tuner, make_tuner
 
 __all__ = [
     "ConformanceError",
@@ -44,6 +44,7 @@ __all__ = [
     "check_same_seed_same_asks",
     "check_state_round_trip",
     "check_finds_known_optimum",
+    "check_rejects_unknown_options",
     "CHECKS",
     "run_checks",
 ]
@@ -273,6 +274,80 @@ def check_finds_known_optimum(
     )
 
 
+def _misspelled(option: str, valid: set[str]) -> str:
+    """``option`` with one letter dropped, not itself a valid name."""
+    for k in range(len(option) // 2, len(option)):
+        typo = option[:k] + option[k + 1 :]
+        if typo and typo not in valid:
+            return typo
+    return option + "x"
+
+
+def check_rejects_unknown_options(tuner: str | TunerFactory, seed: int = 0) -> None:
+    """Building the tuner with a misspelled option, an unknown one or one without a name
+    raises :class:`~gains_core.errors.InvalidConfiguration` (``UnknownOption``) whose
+    message names it, suggests the misspelled option's valid name and lists every valid
+    option (:meth:`Tuner.option_names`), instead of running with the defaults.
+
+    Checks a tuner given by name or by class (a factory function takes no options); a tuner
+    with ``free_options = True`` must still refuse an option without a name.
+    """
+    space = small_space()
+    if isinstance(tuner, str):
+        cls = TUNERS.get(tuner)
+
+        def build(**options: Any) -> Tuner:
+            return make_tuner(tuner, space, seed=seed, **options)
+
+    elif isinstance(tuner, type) and issubclass(tuner, Tuner):
+        cls = tuner
+
+        def build(**options: Any) -> Tuner:
+            return cls(space, seed=seed, **options)
+
+    else:
+        return
+    names = cls.option_names()
+    valid = None if names is None else set(names) - {"seed"}
+    cases: list[tuple[str, str, str | None]] = [("", "an option without a name", None)]
+    if valid is not None:
+        cases.append(("no_such_option", "an unknown option", None))
+        if valid:
+            option = max(sorted(valid), key=len)
+            cases.append((_misspelled(option, valid), f"{option!r} misspelled", option))
+    for key, what, meant in cases:
+        try:
+            build(**{key: 1})
+        except InvalidConfiguration as exc:
+            message = str(exc)
+        except Exception as exc:  # noqa: BLE001 - the wrong exception type is the failure
+            raise ConformanceError(
+                f"{_name(tuner)}: {what} ({key!r}) raised {type(exc).__name__} instead of "
+                f"InvalidConfiguration: {exc}"
+            ) from exc
+        else:
+            raise ConformanceError(
+                f"{_name(tuner)}: {what} ({key!r}) was accepted; expected "
+                "InvalidConfiguration naming the valid options."
+            )
+        _require(
+            key == "" or repr(key) in message,
+            f"{_name(tuner)}: the message for {what} does not name {key!r}: {message}",
+        )
+        if valid is not None:
+            missing = [n for n in sorted(valid) if n not in message]
+            _require(
+                "Valid options:" in message and not missing,
+                f"{_name(tuner)}: the message for {what} does not list the valid options "
+                f"{missing or sorted(valid)}: {message}",
+            )
+        if meant is not None:
+            _require(
+                f"Did you mean {meant!r}" in message,
+                f"{_name(tuner)}: the message for {what} does not suggest {meant!r}: {message}",
+            )
+
+
 CHECKS: tuple[Callable[..., None], ...] = (
     check_ask_on_grid,
     check_best_on_grid,
@@ -280,6 +355,7 @@ CHECKS: tuple[Callable[..., None], ...] = (
     check_same_seed_same_asks,
     check_state_round_trip,
     check_finds_known_optimum,
+    check_rejects_unknown_options,
 )
 
 

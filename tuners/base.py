@@ -13,11 +13,19 @@ from the operator's :class:`~gains_core.feedback.Feedback`::
 A tuner's whole state is its configuration, its seed, the feedback it was told and its
 random generator's state; :meth:`Tuner.get_state` returns that as JSON-ready data and
 :meth:`Tuner.from_state` rebuilds an equal tuner.
+
+Options are checked by name: a tuner takes the keyword parameters of its constructor and,
+where a constructor passes ``**options`` on to its base class, those of the base classes
+(:meth:`Tuner.option_names`). Any other name -- a misspelling such as ``acquisiton`` --
+raises :class:`~gains_core.errors.UnknownOption` with the valid names, whether the tuner
+is built by :func:`make_tuner`, by its class or from a saved state. A tuner that takes any
+option on purpose sets ``free_options = True``.
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from typing import Any, ClassVar
@@ -26,10 +34,11 @@ import numpy as np
 
 from gains_core.errors import InvalidFeedback, InvalidGains, TunerStateError
 from gains_core.feedback import Feedback, feedback_from_dict, feedback_to_dict
+from gains_core.options import check_options, signature_options
 from gains_core.registry import Registry
 from gains_core.spaces import GainSpace
 
-__all__ = ["Tuner", "TUNERS", "make_tuner", "register_tuner", "list_tuners"]
+__all__ = ["Tuner", "TUNERS", "make_tuner", "register_tuner", "list_tuners", "tuner_options"]
 
 
 class Tuner(ABC):
@@ -39,7 +48,12 @@ class Tuner(ABC):
     Args:
         space: the gain space searched.
         seed: seed of the tuner's own ``numpy.random.Generator``.
-        **config: tuner-specific options, stored for :meth:`get_state`.
+        **config: tuner-specific options, stored for :meth:`get_state`; each name must be
+            one of :meth:`option_names`.
+
+    Raises:
+        UnknownOption: a ``config`` name the tuner does not take (the message lists the
+            valid ones).
     """
 
     #: The registry name of the tuner class.
@@ -49,15 +63,30 @@ class Tuner(ABC):
     #: Whether :meth:`from_state` must replay each ``ask`` before its ``tell`` (tuners whose
     #: state depends on what they asked, not only on the feedback, e.g. RL agents).
     replay_asks: ClassVar[bool] = False
+    #: Whether the tuner takes any keyword option on purpose (not checked by name). The
+    #: project's tuners never do; a plug-in whose ``**kwargs`` are free-form may.
+    free_options: ClassVar[bool] = False
 
     def __init__(self, space: GainSpace, *, seed: int | None = None, **config: Any):
         if not isinstance(space, GainSpace):
             raise TypeError(f"space must be a GainSpace, got {type(space).__name__}.")
+        check_options("tuner", self.name, config, self.option_names(), reserved=_RESERVED_OPTIONS)
         self.space = space
         self.seed = seed
         self.config: dict[str, Any] = dict(config)
         self.rng = np.random.default_rng(seed)
         self.feedback: list[Feedback] = []
+
+    @classmethod
+    def option_names(cls) -> frozenset[str] | None:
+        """Every keyword option the tuner takes (``seed`` included), or ``None`` when it
+        takes any (:attr:`free_options`).
+
+        The keyword parameters of the class's constructor; when that constructor also takes
+        ``**options`` (passed on to its base class), those of the base class's constructor
+        too, and so on up to :class:`Tuner`. Subclasses may override this with a fixed set.
+        """
+        return None if cls.free_options else _constructor_options(cls)
 
     # ------------------------------------------------------------------ subclass hooks
     @abstractmethod
@@ -167,6 +196,29 @@ class Tuner(ABC):
         return f"{name}(space={self.space.name!r}, seed={self.seed}, told={self.n_told})"
 
 
+#: Keyword arguments of a tuner that are not options (set by the caller, not stored in
+#: the configuration).
+_RESERVED_OPTIONS = {"seed": "the tuner's seed argument"}
+
+
+@functools.cache
+def _constructor_options(cls: type[Tuner]) -> frozenset[str]:
+    """Keyword parameters of the constructors of ``cls`` and of the bases its ``**kwargs``
+    reach (see :meth:`Tuner.option_names`)."""
+    names = {"seed"}
+    for klass in cls.__mro__:
+        if klass is Tuner or klass is object:
+            break
+        init = klass.__dict__.get("__init__")
+        if init is None:
+            continue
+        own, forwards = signature_options(init, skip=2)  # self, space
+        names |= own
+        if not forwards:
+            break
+    return frozenset(names)
+
+
 TUNERS: Registry[Tuner] = Registry("tuner", group="gains_gym.tuners")
 TUNERS.register("random", "tuners.random_search:RandomTuner")
 TUNERS.register("preference", "tuners.preference:PreferenceTuner")
@@ -186,5 +238,19 @@ def list_tuners() -> list[str]:
 
 
 def make_tuner(name: str, space: GainSpace, *, seed: int | None = None, **config: Any) -> Tuner:
-    """Build the tuner registered as ``name`` on ``space``."""
+    """Build the tuner registered as ``name`` on ``space``.
+
+    Raises:
+        UnknownName: no tuner is registered as ``name``.
+        UnknownOption: a ``config`` name the tuner does not take; the message suggests the
+            closest valid name and lists them all (``tuner_options(name)``).
+    """
+    TUNERS.check_options(name, config, positional=1, reserved=_RESERVED_OPTIONS)
     return TUNERS.make(name, space, seed=seed, **config)
+
+
+def tuner_options(name: str) -> list[str] | None:
+    """The option names the tuner ``name`` takes (sorted, ``seed`` left out), or ``None``
+    when it takes any."""
+    names = TUNERS.option_names(name, positional=1)
+    return None if names is None else sorted(names - set(_RESERVED_OPTIONS))

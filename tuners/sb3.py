@@ -29,6 +29,7 @@ import numpy as np
 
 from gains_core.errors import InvalidConfiguration, InvalidFeedback, MissingDependency, UnknownName
 from gains_core.feedback import Feedback
+from gains_core.options import accepted_options, check_options
 from tuners.base import Tuner
 
 __all__ = ["SB3Tuner"]
@@ -60,7 +61,8 @@ class SB3Tuner(Tuner):
         preference_model: tuner name of the preference model (``"ordinal"`` or ``"preference"``).
         n_steps: episodes per on-policy update.
         learning_starts: episodes before off-policy training starts.
-        algorithm_options: more keyword options of the SB3 algorithm.
+        algorithm_options: more keyword options of the SB3 algorithm, checked against its
+            constructor (not ``seed``, ``device`` or ``verbose``, which the tuner sets).
     """
 
     name: ClassVar[str] = "sb3"
@@ -105,6 +107,17 @@ class SB3Tuner(Tuner):
         self._obs = np.zeros((1, 1), dtype=np.float32)
         bandit = _BanditEnv(space.dim)
         options: dict[str, Any] = dict(algorithm_options or {})
+        check_options(
+            "SB3 algorithm",
+            algorithm,
+            options,
+            accepted_options(getattr(sb3, algorithm), positional=2),  # policy, env
+            reserved={
+                "seed": "the tuner's seed",
+                "device": "the tuner (always the CPU)",
+                "verbose": "the tuner (always 0)",
+            },
+        )
         if algorithm in ON_POLICY:
             options.setdefault("n_steps", self.n_steps)
             if algorithm == "PPO":

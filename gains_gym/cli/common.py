@@ -24,12 +24,18 @@ VIDEO_CHOICES = ("auto", "none", "final", "all")
 
 
 def _parse_options(items: Sequence[str] | None) -> dict[str, Any]:
-    """``["key=value", ...]`` -> dict, values parsed as JSON when possible."""
+    """``["key=value", ...]`` -> dict, values parsed as JSON when possible.
+
+    Only the form is checked here; the names are checked against what the tuner, operator
+    or problem takes (an empty name too, ``=3``) where the options are used, so that the
+    message can list the valid ones.
+    """
     out: dict[str, Any] = {}
     for item in items or ():
         if "=" not in item:
             raise InvalidConfiguration(f"Options look like key=value, got {item!r}.")
         key, raw = item.split("=", 1)
+        key = key.strip()
         try:
             out[key] = json.loads(raw)
         except json.JSONDecodeError:

@@ -117,6 +117,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
         tuner_options=_parse_options(args.tuner_option),
         operator_options=_parse_options(args.operator_option),
     )
+    # Names and option names first: a typo is refused before anything is built or written.
+    config.check_options()
     out_dir = Path(args.out or f"runs/{config.problem}-{config.tuner}-seed{config.seed}")
     if (out_dir / STORE_NAME).exists():
         Experiment.create(config, out_dir / STORE_NAME)  # refuses, saying how to resume

@@ -1,4 +1,10 @@
-"""The operator protocol and the operator registry."""
+"""The operator protocol and the operator registry.
+
+An operator is built by name as ``make_operator(name, utility, seed=..., **options)``; the
+options' names are checked against its constructor's keyword parameters before it is
+built (:meth:`Registry.make <gains_core.registry.Registry.make>`), so a misspelled option
+raises :class:`~gains_core.errors.UnknownOption` with the valid names.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +17,7 @@ import numpy as np
 from gains_core.feedback import Feedback
 from gains_core.registry import Registry
 
-__all__ = ["Operator", "Response", "OPERATORS", "make_operator"]
+__all__ = ["Operator", "Response", "OPERATORS", "make_operator", "operator_options"]
 
 
 @dataclass(frozen=True)
@@ -49,5 +55,19 @@ OPERATORS.register("web", "gains_gym.operators.web:WebOperator")
 
 
 def make_operator(name: str, *args: Any, **kwargs: Any) -> Any:
-    """Build the operator registered as ``name``."""
+    """Build the operator registered as ``name`` (usually ``name, utility, seed=...,
+    **options``).
+
+    Raises:
+        UnknownName: no operator is registered as ``name``.
+        UnknownOption: a keyword the operator does not take; the message lists the valid
+            ones.
+    """
     return OPERATORS.make(name, *args, **kwargs)
+
+
+def operator_options(name: str) -> list[str] | None:
+    """The option names of the operator ``name`` built as ``make_operator(name, utility,
+    seed=..., **options)`` (sorted, ``seed`` left out), or ``None`` when it takes any."""
+    names = OPERATORS.option_names(name, positional=1)
+    return None if names is None else sorted(names - {"seed"})

@@ -165,7 +165,7 @@ def test_play_refuses_bad_gains_clearly(capsys):
     assert main(["play", "--robot", "check-6", "--gains", "not-a-file"]) == EXIT_USAGE
     assert main(["play", "--robot", "check-6", "--gains", '{"q_knee_pos": 1']) == EXIT_USAGE
     assert main(["play", "--robot", "check-6", "--duration", "2"]) == EXIT_USAGE
-    assert "does not take" in capsys.readouterr().err
+    assert "Unknown option 'duration' for problem 'check-6'" in capsys.readouterr().err
 
 
 def test_bench_lists_runs_and_reports_failures(tmp_path, capsys):

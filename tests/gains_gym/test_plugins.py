@@ -85,3 +85,23 @@ def test_external_tuner_is_unknown_without_the_package():
         check=True,
     ).stdout
     assert "coordinate" not in out
+
+
+def test_external_tuner_options_are_checked_by_name(plugin_path, tmp_path):
+    """The plug-in's constructor takes no option: a misspelled one is refused by name, by
+    make_tuner (the conformance check) and on the command line (exit 2, nothing written)."""
+    run = tmp_path / "run"
+    code = (
+        "import sys\n"
+        "from gains_gym.tuner_conformance import check_rejects_unknown_options\n"
+        "from gains_gym.cli import main\n"
+        "check_rejects_unknown_options('coordinate')\n"
+        "sys.exit(main(['tune', '--robot', 'check-6', '--tuner', 'coordinate', '--tuner-option',\n"
+        f"          'stepp=2', '--quiet', '--out', {str(run)!r}]))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], env=_env(plugin_path), capture_output=True, text=True
+    )
+    assert done.returncode == 2, done.stderr
+    assert "Unknown option 'stepp' for tuner 'coordinate'. Valid options: (none)." in done.stderr
+    assert not run.exists()

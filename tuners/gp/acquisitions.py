@@ -28,6 +28,7 @@ import numpy as np
 from scipy.special import ndtr
 
 from gains_core.errors import InvalidConfiguration, UnknownName
+from gains_core.options import accepted_options, check_options
 
 __all__ = [
     "Posterior",
@@ -203,6 +204,7 @@ def make_acquisition(name: str, **options: Any) -> Acquisition:
     """An acquisition by name (``thompson``, ``eubo``, ``ei``, ``ucb``) with its options."""
     if name not in ACQUISITIONS:
         raise UnknownName("acquisition", name, ACQUISITIONS)
+    check_options("acquisition", name, options, accepted_options(ACQUISITIONS[name]))
     try:
         return ACQUISITIONS[name](**options)
     except TypeError as exc:
