@@ -337,6 +337,8 @@ def run_sweep(
     if int(workers) != workers or workers < 1:
         raise InvalidConfiguration(f"workers must be a positive integer, got {workers}.")
     cells = spec.cells()
+    for cell in cells:  # a misspelled option fails here, before any cell runs
+        cell.config.check_options()
     by_key = {c.key: c for c in cells}
     db = None if store is None else SweepStore(store, spec)
     try:

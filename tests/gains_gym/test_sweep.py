@@ -88,3 +88,16 @@ def test_ray_gives_the_same_numbers_as_local_processes():
     assert {k: r.best_utilities for k, r in local.items()} == {
         k: r.best_utilities for k, r in on_ray.items()
     }
+
+
+def test_a_misspelled_option_in_any_cell_fails_before_any_cell_runs(tmp_path):
+    spec = SweepSpec(
+        problems=["check-6"],
+        tuners=["random", {"name": "preference", "options": {"acquisiton": "eubo"}}],
+        seeds=[0],
+        iterations=2,
+    )
+    store = tmp_path / "sweep.sqlite"
+    with pytest.raises(UnknownName, match="acquisition"):
+        run_sweep(spec, store=store)
+    assert not store.exists() or not SweepStore(store, spec).finished()
