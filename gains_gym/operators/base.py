@@ -28,11 +28,18 @@ class Response:
         feedback: what the tuner is told.
         utility: the operator's true utility of the current action (NaN for a person).
         previous_utility: the same for the previous action, if any.
+        unsafe: the person answered "unsafe, stop": the experiment records ``feedback`` (the
+            lowest level, and a preference for the previous action when there is one), sends
+            the problem's safe starting gains at once (when it can) and never lets this
+            action be evaluated again.
+        notes: the person's free-text note, stored with the iteration's record.
     """
 
     feedback: Feedback
     utility: float = float("nan")
     previous_utility: float | None = None
+    unsafe: bool = False
+    notes: str = ""
 
 
 class Operator(Protocol):
