@@ -14,6 +14,7 @@ from collections.abc import Iterable
 __all__ = [
     "GainsGymError",
     "InvalidGains",
+    "UnsafeGains",
     "InvalidFeedback",
     "InvalidConfiguration",
     "UnknownName",
@@ -23,6 +24,9 @@ __all__ = [
     "StoreError",
     "TunerStateError",
     "MissingDependency",
+    "RobotError",
+    "OperatorClosed",
+    "ExperimentStopped",
 ]
 
 
@@ -32,6 +36,12 @@ class GainsGymError(Exception):
 
 class InvalidGains(GainsGymError, ValueError):
     """A gain vector has the wrong shape, is not finite, is out of bounds or is off the grid."""
+
+
+class UnsafeGains(InvalidGains):
+    """A gain vector the safety limits refuse to send to a robot: beyond a hard limit of the
+    space file, or a change of a gain larger than its ``max_change`` since the last vector
+    sent. Nothing is sent; the experiment records the refusal."""
 
 
 class InvalidFeedback(GainsGymError, ValueError):
@@ -131,3 +141,19 @@ class TunerStateError(GainsGymError, ValueError):
 
 class MissingDependency(GainsGymError, ImportError):
     """An optional dependency is not installed; the message gives the install command."""
+
+
+class RobotError(GainsGymError, RuntimeError):
+    """Sending gains to a robot failed: its command exited non-zero, its endpoint answered
+    an error, or no result came in time. The message carries the robot's own words (the
+    tail of its standard error or of its response)."""
+
+
+class OperatorClosed(GainsGymError, EOFError):
+    """The operator's input ended (end of file at a terminal prompt) before an answer was
+    complete; every answer given before is kept in the store."""
+
+
+class ExperimentStopped(GainsGymError, RuntimeError):
+    """The experiment stopped itself (e.g. too many refused or failed iterations in a row);
+    the store keeps every record, ``gains-gym resume`` continues it."""
