@@ -76,3 +76,15 @@ def test_bad_terrain_options_are_refused_with_the_valid_names():
         Rough(amplitude=float("nan"))
     with pytest.raises(InvalidConfiguration, match="level"):
         Slope(start=0.0)  # the robots would start on the ramp
+
+
+def test_no_module_builds_mjcf_by_string_or_elementtree():
+    from pathlib import Path
+
+    import robots
+
+    root = Path(robots.__file__).parent
+    for path in root.rglob("*.py"):
+        text = path.read_text()
+        for marker in ("xml.etree", "ElementTree", "<mujoco", "<body", "<geom", "<worldbody"):
+            assert marker not in text, f"{path} builds MJCF by hand ({marker!r})"
