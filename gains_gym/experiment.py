@@ -16,6 +16,25 @@ interrupted run, synthetic or human, continues exactly where it stopped.
 
 An operator that needs the experiment itself (the web operator reads the store to post its
 queries) defines ``bind(experiment)``; it is called once the experiment is built.
+
+**Refused and failed iterations.** When the problem refuses the gains
+(:class:`~gains_core.errors.UnsafeGains`: beyond a hard limit or a largest change of its
+space file) or the robot fails (:class:`~gains_core.errors.RobotError`: its command exits
+non-zero, its endpoint errs, no result in time), the iteration is stored with
+``failure = {"kind": "refused" | "failed", "message": ...}``, the operator is not asked and
+the tuner is not told (it is asked again next iteration); the experiment goes on. After
+:attr:`Experiment.max_failures` (3) such iterations in a row it stops with
+:class:`~gains_core.errors.ExperimentStopped`; ``resume`` continues it (the count starts
+again).
+
+**"Unsafe, stop".** A response with ``unsafe=True`` is recorded as given (the lowest level,
+a preference for the previous action), the problem's safe starting gains are sent at once
+(``problem.send_safe()``, for problems that have one, before anything is stored) and the
+action is banned: whenever a tuner asks for a banned action, the experiment evaluates the
+nearest grid action that is not banned instead (nearest in unit coordinates, ties broken by
+grid index; the record keeps the tuner's action as ``replaced``). The bans are derived from
+the stored records, so they survive ``resume``. The person's ``notes`` are stored with the
+record.
 """
 
 from __future__ import annotations
@@ -29,7 +48,14 @@ from typing import Any
 
 import numpy as np
 
-from gains_core.errors import InvalidConfiguration, StoreError
+from gains_core.errors import (
+    ExperimentStopped,
+    InvalidConfiguration,
+    InvalidGains,
+    RobotError,
+    StoreError,
+    UnsafeGains,
+)
 from gains_core.feedback import Feedback, MetricReport, feedback_from_dict, feedback_to_dict
 from gains_gym.problems import Evaluation, Problem, make_problem
 from gains_gym.store import ExperimentStore
@@ -137,6 +163,11 @@ class IterationRecord:
         best: the tuner's best guess after this iteration ``(v,)``.
         best_utility: the operator's true utility of ``best`` (reference episode).
         timings: seconds spent in ``ask``, ``evaluate``, ``respond``, ``tell``, ``best``.
+        failure: ``{"kind": "refused" | "failed", "message": ...}`` when the gains were not
+            sent (safety) or the robot failed; the tuner was not told.
+        unsafe: the operator answered "unsafe, stop" (the action is banned).
+        notes: the operator's note.
+        replaced: the tuner's action when it was banned and replaced by ``gains``.
     """
 
     iteration: int
@@ -149,9 +180,17 @@ class IterationRecord:
     best: list[float] | None = None
     best_utility: float | None = None
     timings: dict[str, float] = field(default_factory=dict)
+    failure: dict[str, str] | None = None
+    unsafe: bool = False
+    notes: str = ""
+    replaced: list[float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        d = asdict(self)
+        for key, empty in (("failure", None), ("unsafe", False), ("notes", ""), ("replaced", None)):
+            if d[key] == empty:  # only what happened: older records and readers unchanged
+                del d[key]
+        return d
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> IterationRecord:
@@ -212,6 +251,7 @@ class Experiment:
         config: ExperimentConfig | None = None,
         batch_size: int | None = None,
         recorder: Recorder | None = None,
+        max_failures: int | None = None,
     ):
         self.tuner = tuner
         self.operator = operator
@@ -226,11 +266,20 @@ class Experiment:
         self.batch_size = int(batch_size or (config.batch_size if config else 1))
         # Asked actions not yet answered: [gains (v,), evaluation or None], in order.
         self._queue: list[list[Any]] = []
+        # Banned actions (answered "unsafe, stop") and the replacements made for them.
+        self._banned: set[tuple[float, ...]] = set()
+        self._replaced: dict[int, np.ndarray] = {}
+        self._failures_in_a_row = 0
+        if max_failures is not None:
+            self.max_failures = int(max_failures)
         if store is not None:
             self._replay(store.records())
         bind = getattr(operator, "bind", None)
         if callable(bind):
             bind(self)
+
+    #: Refused or failed iterations in a row after which the experiment stops.
+    max_failures: int = 3
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -256,8 +305,18 @@ class Experiment:
     def create(cls, config: ExperimentConfig, path: str | Path) -> Experiment:
         """A new stored experiment at ``path`` (created only once everything is built)."""
         experiment = cls.from_config(config)
+        stored = getattr(experiment.problem, "stored_options", None)
+        extra = dict(stored()) if callable(stored) else {}
+        if extra:  # e.g. a space file's text, so that resume builds the same space
+            from dataclasses import replace
+
+            config = replace(config, problem_options={**config.problem_options, **extra})
+            experiment.config = config
         experiment.store = ExperimentStore.create(path, {"experiment": config.to_dict()})
         experiment.store.set_meta("space", experiment.tuner.space.to_config())
+        describe = getattr(experiment.problem, "describe", None)
+        if extra and callable(describe):
+            experiment.store.set_meta("problem", describe())
         return experiment
 
     @classmethod
@@ -292,6 +351,8 @@ class Experiment:
             return math.nan
         metrics = None
         if getattr(utility, "needs_metrics", False):
+            if not getattr(self.problem, "reference_episodes", True):
+                return math.nan  # e.g. a real robot: no episode is run just to score
             key = tuple(float(g) for g in gains)
             if key not in self._reference:
                 evaluation = self._evaluate(np.asarray(gains), None)
@@ -313,9 +374,14 @@ class Experiment:
         if not self._queue:
             self._ask()
         t1 = time.perf_counter()
-        self._evaluate_queue(i)
+        self._replace_banned()
+        try:
+            self._evaluate_queue(i)
+        except (UnsafeGains, RobotError) as exc:
+            return self._failed(i, exc, timings, t1 - t0, time.perf_counter() - t1)
         t2 = time.perf_counter()
         gains, evaluation = self._queue.pop(0)
+        replaced = self._replaced.pop(i, None)
         if evaluation is not None and self.recorder is not None:
             files = self.recorder(i, gains, evaluation)
             if self.store is not None:
@@ -332,8 +398,17 @@ class Experiment:
             previous_metrics=self._previous_metrics,
         )
         t3 = time.perf_counter()
+        unsafe = bool(getattr(response, "unsafe", False))
+        safe_error: BaseException | None = None
+        if unsafe:  # the safe gains go out first, before anything is stored
+            send_safe = getattr(self.problem, "send_safe", None)
+            if callable(send_safe):
+                try:
+                    send_safe()
+                except Exception as exc:  # recorded first, raised below
+                    safe_error = exc
         feedback = response.feedback
-        if evaluation is not None:
+        if evaluation is not None and math.isfinite(float(evaluation.score)):
             feedback = Feedback(
                 feedback.gains,
                 preference=feedback.preference,
@@ -349,14 +424,113 @@ class Experiment:
             previous_utility=response.previous_utility,
             metrics=metrics,
             score=None if evaluation is None else float(evaluation.score),
+            unsafe=unsafe,
+            notes=str(getattr(response, "notes", "") or ""),
+            replaced=None if replaced is None else replaced.tolist(),
         )
         if self.store is not None:
             # Feedback is durable before the tuner learns from it.
             self.store.put_record(i, record.to_dict())
+        self._failures_in_a_row = 0
         self._learn(record, feedback, timings)
         if self.store is not None:
             self.store.put_record(i, record.to_dict(), replace=True)
+        if safe_error is not None:
+            raise RobotError(
+                f"Iteration {i} was answered \"unsafe, stop\" but sending the safe starting "
+                f"gains failed: {safe_error}. Check the robot now."
+            ) from safe_error
         return record
+
+    # ------------------------------------------------------------------ failures and bans
+    def _failed(
+        self, i: int, exc: Exception, timings: dict[str, float], ask: float, evaluate: float
+    ) -> IterationRecord:
+        """Store iteration ``i`` as refused or failed (the tuner is not told); stop after
+        :attr:`max_failures` in a row."""
+        gains, _ = self._queue.pop(0)
+        replaced = self._replaced.pop(i, None)
+        for item in self._queue:  # the rest of a batch is evaluated again next time
+            item[1] = None
+        kind = "refused" if isinstance(exc, UnsafeGains) else "failed"
+        timings.update(ask=ask, evaluate=evaluate)
+        record = IterationRecord(
+            iteration=i,
+            gains=np.asarray(gains, dtype=float).tolist(),
+            feedback={"gains": np.asarray(gains, dtype=float).tolist()},
+            utility=math.nan,
+            failure={"kind": kind, "message": str(exc)},
+            timings=timings,
+            replaced=None if replaced is None else replaced.tolist(),
+        )
+        self._skip(record)
+        if self.store is not None:
+            self.store.put_record(i, record.to_dict())
+        self._failures_in_a_row += 1
+        if self._failures_in_a_row >= self.max_failures:
+            raise ExperimentStopped(
+                f"Stopped after {self._failures_in_a_row} refused or failed iterations in a "
+                f"row (the last, iteration {i}: {exc}). Every iteration is stored; fix the "
+                f"cause and continue with `gains-gym resume`."
+            )
+        return record
+
+    def _skip(self, record: IterationRecord) -> None:
+        """Add a refused or failed ``record`` to the history without telling the tuner."""
+        if record.best is None:
+            last = next((r.best for r in reversed(self.history.records) if r.best), None)
+            record.best = last
+            if record.best is not None and self.history.records:
+                record.best_utility = self.history.records[-1].best_utility
+        self.history.records.append(record)
+
+    @staticmethod
+    def _key(gains: np.ndarray) -> tuple[float, ...]:
+        return tuple(round(float(g), 9) for g in np.asarray(gains, dtype=float))
+
+    @property
+    def banned(self) -> list[tuple[float, ...]]:
+        """The actions answered "unsafe, stop", never evaluated again."""
+        return sorted(self._banned)
+
+    def _substitute(self, gains: np.ndarray) -> np.ndarray | None:
+        """The nearest grid action that is not banned, when ``gains`` is banned (else
+        ``None``): nearest in unit coordinates, ties broken by grid index."""
+        if self._key(gains) not in self._banned:
+            return None
+        import heapq
+
+        space = self.tuner.space
+        levels = np.asarray(space.levels)
+        unit = (np.asarray(gains, dtype=float) - space.low) / (space.high - space.low)
+        start = tuple(int(k) for k in np.clip(np.rint(unit * (levels - 1)), 0, levels - 1))
+
+        def dist(index: tuple[int, ...]) -> float:
+            return float(np.sum((np.asarray(index) / (levels - 1) - unit) ** 2))
+
+        heap = [(dist(start), start)]
+        seen = {start}
+        while heap:
+            _, index = heapq.heappop(heap)
+            value = space.index_to_value(np.asarray(index, dtype=np.int64))
+            if self._key(value) not in self._banned:
+                return np.asarray(value, dtype=float)
+            for j in range(len(index)):
+                for step in (-1, 1):
+                    k = list(index)
+                    k[j] += step
+                    if 0 <= k[j] < levels[j] and tuple(k) not in seen:
+                        seen.add(tuple(k))
+                        heapq.heappush(heap, (dist(tuple(k)), tuple(k)))
+        raise InvalidGains("Every action of the space is banned (answered \"unsafe, stop\").")
+
+    def _replace_banned(self) -> None:
+        """Replace queued actions that are banned (before they are evaluated)."""
+        for k, item in enumerate(self._queue):
+            substitute = self._substitute(item[0])
+            if substitute is not None:
+                self._replaced.setdefault(self.iteration + k, np.asarray(item[0], dtype=float))
+                item[0], item[1] = substitute, None
 
     def _learn(
         self, record: IterationRecord, feedback: Feedback, timings: dict[str, float]
@@ -371,6 +545,8 @@ class Experiment:
         record.best_utility = self.true_utility(best)
         record.timings = {**record.timings, **timings}
         self.history.records.append(record)
+        if record.unsafe:
+            self._banned.add(self._key(np.asarray(record.gains, dtype=float)))
         self._previous = np.asarray(record.gains, dtype=float)
         self._previous_metrics = dict(record.metrics) if record.metrics else None
 
@@ -403,13 +579,18 @@ class Experiment:
             record = IterationRecord.from_dict(raw)
             if not self._queue:
                 self._ask()
+            self._replace_banned()
             asked = self._queue.pop(0)[0]
+            self._replaced.pop(record.iteration, None)
             if not np.allclose(asked, record.gains, rtol=1e-9, atol=1e-12):
                 raise StoreError(
                     f"Replaying iteration {record.iteration}: the tuner asks {asked.tolist()} but "
                     f"the store recorded {record.gains}; the store was made by another tuner, "
                     f"seed or gains-gym version."
                 )
+            if record.failure is not None:
+                self._skip(record)
+                continue
             feedback = feedback_from_dict(record.feedback)
             completed = record.best is not None
             self._learn(record, feedback, dict(record.timings))
