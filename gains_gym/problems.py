@@ -290,6 +290,7 @@ PROBLEMS.register("check-12", functools.partial(CheckProblem, "cassie"))
 PROBLEMS.register("check-6", functools.partial(CheckProblem, "amber"))
 PROBLEMS.register("amber", EnvProblemFactory("gains_gym/AmberGains-v0"))
 PROBLEMS.register("cassie", EnvProblemFactory("gains_gym/CassieGains-v0"))
+PROBLEMS.register("external", "gains_gym.external:ExternalProblem")
 
 #: Keyword arguments of a problem that are not options.
 _RESERVED_OPTIONS = {"seed": "the seed argument (the experiment's seed)"}

@@ -48,8 +48,9 @@ class SafetyGuard:
         self.last_sent: np.ndarray | None = None
         self.check(self.safe)  # the file's start lies within its own limits
 
-    def check(self, gains: Sequence[float] | np.ndarray) -> np.ndarray:
-        """The vector as floats ``(v,)`` if it may be sent now.
+    def check(self, gains: Sequence[float] | np.ndarray, *, change: bool = True) -> np.ndarray:
+        """The vector as floats ``(v,)`` if it may be sent now (``change=False``: its hard
+        limits only, not its change from the last vector sent).
 
         Raises:
             UnsafeGains: wrong shape, not finite, beyond a hard limit, or a change from the
@@ -71,12 +72,12 @@ class SafetyGuard:
         ]
         if bad:
             raise UnsafeGains(f"Refused to send the gains: {'; '.join(bad)}. Nothing was sent.")
-        if self.last_sent is not None:
-            change = np.abs(x - self.last_sent)
+        if change and self.last_sent is not None:
+            change_ = np.abs(x - self.last_sent)
             over = [
                 f"{n} {p:g} -> {v:g} (change {c:g} > max_change {m:g})"
                 for n, p, v, c, m in zip(
-                    self.names, self.last_sent, x, change, self.max_change, strict=True
+                    self.names, self.last_sent, x, change_, self.max_change, strict=True
                 )
                 if c > m * (1 + 1e-12)
             ]

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from gains_core.errors import OperatorClosed
 from gains_gym.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_OK,
@@ -85,9 +86,10 @@ def _run(experiment: Any, out_dir: Path, args: argparse.Namespace) -> int:
         summary = _summary(experiment, out_dir, files)
         if server is not None and args.linger > 0:
             time.sleep(args.linger)  # let the page show the finished experiment
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, OperatorClosed) as exc:
+        why = f" ({exc})" if isinstance(exc, OperatorClosed) else ""
         _say(
-            f"\nInterrupted after {experiment.iteration} iterations; continue with "
+            f"\nInterrupted after {experiment.iteration} iterations{why}; continue with "
             f"`gains-gym resume {out_dir}`."
         )
         return EXIT_INTERRUPTED
@@ -106,6 +108,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
     problem_options = _parse_options(args.problem_option)
     if args.duration is not None:
         problem_options["duration"] = args.duration
+    if getattr(args, "space", None) is not None:
+        problem_options["space"] = str(Path(args.space).resolve())
+    if getattr(args, "dry_run", False):
+        problem_options["dry_run"] = True
     config = ExperimentConfig(
         problem=args.robot,
         tuner=args.tuner,

@@ -71,15 +71,27 @@ def build_parser() -> argparse.ArgumentParser:
         "--robot",
         "--problem",
         default="amber",
-        help="robot or problem to tune: amber, cassie, check-12, check-6 (default: amber); "
-        "`gains-gym list` shows all",
+        help="robot or problem to tune: amber, cassie, check-12, check-6, external (your own "
+        "robot, with --space), gym:ID (any Gymnasium environment with a Box action space) "
+        "(default: amber); `gains-gym list` shows all",
+    )
+    tune.add_argument(
+        "--space",
+        metavar="FILE",
+        help="the gain space file (TOML) of --robot external: gains, grid, safe start, hard "
+        "limits, largest change (stored with the experiment; resume uses the stored one)",
+    )
+    tune.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="--robot external: print each gain vector that would be sent; send nothing",
     )
     tune.add_argument("--tuner", default="ordinal", help="tuner name (default: ordinal)")
     tune.add_argument(
         "--operator",
         default="synthetic",
-        help="who answers: synthetic (a simulated person with a hidden utility; default) or web "
-        "(you, on the operator's page)",
+        help="who answers: synthetic (a simulated person with a hidden utility; default), web "
+        "(you, on the operator's page) or terminal (you, at prompts on this terminal)",
     )
     tune.add_argument("--iterations", type=int, default=50, help="episodes to run (default: 50)")
     tune.add_argument("--seed", type=int, default=0, help="seed of everything random (default: 0)")
