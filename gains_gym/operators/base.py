@@ -59,6 +59,7 @@ class Operator(Protocol):
 OPERATORS: Registry[Any] = Registry("operator", group="gains_gym.operators")
 OPERATORS.register("synthetic", "gains_gym.operators.synthetic:SyntheticOperator")
 OPERATORS.register("web", "gains_gym.operators.web:WebOperator")
+OPERATORS.register("terminal", "gains_gym.operators.terminal:TerminalOperator")
 
 
 def make_operator(name: str, *args: Any, **kwargs: Any) -> Any:

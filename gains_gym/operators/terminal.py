@@ -1,0 +1,184 @@
+"""The terminal operator: a person beside the robot answers at prompts (``--operator
+terminal``).
+
+For each episode it prints the gains (each in its unit, with its change since the last
+episode), the metrics the robot returned, then asks
+
+1. ``Compared with the last episode: [m]ore, [l]ess or [n]o preference?`` (not on the
+   first episode);
+2. ``How was it? 1 (very bad) .. n (very good)``;
+3. ``Note (optional, Enter for none)``.
+
+At the first two prompts ``u`` (or ``unsafe``, ``stop``) answers "unsafe, stop": the
+lowest level and, when there is a previous episode, a preference for it; the experiment
+then sends the safe gains and never asks for this action again. A bad answer is said so and
+asked again. The end of the input raises :class:`~gains_core.errors.OperatorClosed`; every
+answer given before is in the store already.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping
+from typing import Any, TextIO
+
+import numpy as np
+
+from gains_core.errors import InvalidConfiguration, OperatorClosed
+from gains_core.feedback import (
+    NO_PREFERENCE,
+    PREFER_FIRST,
+    PREFER_SECOND,
+    Feedback,
+    OrdinalLabel,
+    Preference,
+)
+from gains_gym.operators.base import Response
+
+__all__ = ["TerminalOperator"]
+
+_UNSAFE = ("u", "unsafe", "stop", "unsafe, stop")
+_PREFERENCES = {
+    "m": PREFER_FIRST,
+    "more": PREFER_FIRST,
+    "l": PREFER_SECOND,
+    "less": PREFER_SECOND,
+    "n": NO_PREFERENCE,
+    "none": NO_PREFERENCE,
+}
+
+
+class TerminalOperator:
+    """A person answering at a terminal.
+
+    Args:
+        utility: unused (a person's utility is hidden); taken for the registry's sake.
+        seed: unused.
+        n_levels: number of ordinal levels (the paper's 3).
+        stdin, stdout: the streams (default: the process's).
+    """
+
+    def __init__(
+        self,
+        utility: Any = None,
+        *,
+        seed: int | None = None,
+        n_levels: int = 3,
+        stdin: TextIO | None = None,
+        stdout: TextIO | None = None,
+    ):
+        if int(n_levels) != n_levels or n_levels < 2:
+            raise InvalidConfiguration(f"n_levels must be an integer >= 2, got {n_levels}.")
+        self.utility = None  # a person: no true utility
+        self.n_levels = int(n_levels)
+        self.stdin = stdin
+        self.stdout = stdout
+        self.space: Any = None
+
+    def bind(self, experiment: Any) -> None:
+        """Learn the gains' names and units from the experiment's space."""
+        self.space = getattr(experiment.tuner, "space", None)
+
+    # ------------------------------------------------------------------ io
+    def _out(self) -> TextIO:
+        return self.stdout if self.stdout is not None else sys.stdout
+
+    def _say(self, text: str) -> None:
+        out = self._out()
+        out.write(text + "\n")
+        out.flush()
+
+    def _ask(self, prompt: str) -> str:
+        out = self._out()
+        out.write(prompt)
+        out.flush()
+        line = (self.stdin if self.stdin is not None else sys.stdin).readline()
+        if line == "":
+            raise OperatorClosed(
+                "The terminal's input ended before the answer was complete; the answers "
+                "given before are stored."
+            )
+        return line.strip()
+
+    def show(
+        self,
+        gains: np.ndarray,
+        previous: np.ndarray | None,
+        metrics: Mapping[str, float] | None,
+        iteration: int | None,
+    ) -> None:
+        """Print the episode's gains (with changes) and metrics."""
+        names = self.space.names if self.space is not None else [f"a{i}" for i in range(len(gains))]
+        units = [g.unit for g in self.space.gains] if self.space is not None else [""] * len(gains)
+        title = "Episode" if iteration is None else f"Episode {iteration}"
+        self._say(f"\n{title}: gains sent to the robot")
+        width = max(len(n) for n in names)
+        for k, (name, value) in enumerate(zip(names, gains, strict=True)):
+            unit = f" {units[k]}" if units[k] else ""
+            if previous is None:
+                change = ""
+            elif math.isclose(float(value), float(previous[k]), rel_tol=1e-12, abs_tol=1e-12):
+                change = "  (unchanged)"
+            else:
+                change = f"  (changed {float(value) - float(previous[k]):+g}{unit})"
+            self._say(f"  {name:<{width}}  {float(value):g}{unit}{change}")
+        if metrics:
+            self._say("Metrics the robot returned:")
+            for key, value in metrics.items():
+                self._say(f"  {key}: {value:g}")
+
+    def respond(
+        self,
+        gains: np.ndarray,
+        previous: np.ndarray | None = None,
+        metrics: Mapping[str, float] | None = None,
+        *,
+        iteration: int | None = None,
+        previous_metrics: Mapping[str, float] | None = None,
+    ) -> Response:
+        gains = np.asarray(gains, dtype=float)
+        prev = None if previous is None else np.asarray(previous, dtype=float)
+        self.show(gains, prev, metrics, iteration)
+        unsafe = False
+        outcome = None
+        if prev is not None:
+            while True:
+                raw = self._ask(
+                    "Compared with the last episode: [m]ore, [l]ess or [n]o preference? "
+                    "([u] unsafe, stop) "
+                ).lower()
+                if raw in _UNSAFE:
+                    unsafe = True
+                    break
+                if raw in _PREFERENCES:
+                    outcome = _PREFERENCES[raw]
+                    break
+                self._say(f"  Please answer m, l, n or u (got {raw!r}).")
+        level = 1
+        if not unsafe:
+            while True:
+                raw = self._ask(
+                    f"How was it? 1 (very bad) .. {self.n_levels} (very good) ([u] unsafe, stop) "
+                ).lower()
+                if raw in _UNSAFE:
+                    unsafe = True
+                    break
+                if raw.isdigit() and 1 <= int(raw) <= self.n_levels:
+                    level = int(raw)
+                    break
+                self._say(f"  Please answer a whole number 1..{self.n_levels} or u (got {raw!r}).")
+        if unsafe:
+            level = 1
+            outcome = None if prev is None else PREFER_SECOND
+            self._say("  Unsafe, stop: the safe starting gains are sent now.")
+        notes = self._ask("Note (optional, Enter for none): ")
+        preference = None
+        if prev is not None and outcome is not None:
+            preference = Preference(tuple(gains), tuple(prev), outcome)
+        feedback = Feedback(
+            tuple(gains),
+            preference=preference,
+            ordinal=OrdinalLabel(tuple(gains), level, self.n_levels),
+        )
+        return Response(feedback=feedback, unsafe=unsafe, notes=notes)
