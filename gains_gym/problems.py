@@ -34,6 +34,8 @@ __all__ = [
     "CheckProblem",
     "EnvProblem",
     "EnvProblemFactory",
+    "GymProblem",
+    "GymProblemFactory",
     "PROBLEMS",
     "make_problem",
     "problem_options",
@@ -166,10 +168,12 @@ class EnvProblem(Problem):
         self._vector_env: Any = None
         self.env = gym.make(env_id, **env_options)
         base = self.env.unwrapped
-        self.space = base.space
+        self.space = self._space(base)
         weights = utility_weights
         if weights is None:
             weights = getattr(base, "default_utility_weights", None)
+        if weights is None:
+            weights = self._default_weights()
         if weights is None:
             raise InvalidConfiguration(
                 f"{env_id} defines no default_utility_weights; pass utility_weights."
@@ -180,6 +184,15 @@ class EnvProblem(Problem):
         self.utility = MetricUtility(
             dict(weights), label_thresholds=None if thresholds is None else tuple(thresholds)
         )
+
+    def _space(self, base: Any) -> GainSpace:
+        return base.space
+
+    def _default_weights(self) -> Mapping[str, float] | None:
+        return None
+
+    def _metrics(self, info: Mapping[str, Any], reward: float) -> dict[str, float]:
+        return dict(info["metrics"])
 
     @staticmethod
     def options_of(env_id: str) -> frozenset[str] | None:
@@ -199,7 +212,7 @@ class EnvProblem(Problem):
     def evaluate(self, gains: np.ndarray, *, iteration: int | None = None) -> Evaluation:
         self.env.reset(seed=self.episode_seed(iteration))
         _, reward, _, _, info = self.env.step(np.asarray(gains, dtype=float))
-        return Evaluation(metrics=dict(info["metrics"]), score=float(reward), info=info)
+        return Evaluation(metrics=self._metrics(info, reward), score=float(reward), info=info)
 
     def evaluate_batch(self, gains: np.ndarray, iterations: list[int]) -> list[Evaluation]:
         """Episodes of the rows of ``gains`` ``(k, v)``, ``workers`` at a time in parallel."""
@@ -285,7 +298,106 @@ class EnvProblemFactory:
         return f"EnvProblemFactory({self.env_id!r})"
 
 
-PROBLEMS: Registry[Problem] = Registry("problem", group="gains_gym.problems")
+class GymProblem(EnvProblem):
+    """Any Gymnasium environment as a problem (``--robot gym:ID``): one ``step`` per episode.
+
+    The gains are the environment's ``space`` (a :class:`GainSpace`, as the project's own
+    environments have) or else its 1-D ``Box`` action space: gains ``a0 .. a{n-1}`` with the
+    Box's bounds (finite) and ``levels`` grid values each. The metrics are ``info["metrics"]``
+    when the environment gives them, else ``{"reward": reward}``; the score is the reward.
+    The synthetic operator's hidden utility is ``utility_weights``, else the environment's
+    ``default_utility_weights``, else the reward (``{"reward": 1}``; the reward is then
+    added to the metrics). Episodes are seeded as :class:`EnvProblem`'s, so
+    ``gym:gains_gym/AmberGains-v0`` gives the numbers of ``amber``.
+
+    Args:
+        env_id: the Gymnasium id (registered, or ``module:Env-v0`` as ``gym.make`` takes).
+        levels: grid values per gain of a Box action space (default 5).
+        **options: as :class:`EnvProblem`.
+    """
+
+    def __init__(self, env_id: str, *, levels: int = 5, **options: Any):
+        if isinstance(levels, bool) or int(levels) != levels or levels < 2:
+            raise InvalidConfiguration(f"levels must be an integer >= 2, got {levels!r}.")
+        self.levels = int(levels)
+        self._reward_metric = False
+        super().__init__(env_id, **options)
+        self.name = f"gym:{env_id}"
+
+    def _space(self, base: Any) -> GainSpace:
+        own = getattr(base, "space", None)
+        if isinstance(own, GainSpace):
+            return own
+        import gymnasium as gym
+
+        box = self.env.action_space
+        if not isinstance(box, gym.spaces.Box) or len(box.shape) != 1:
+            raise InvalidConfiguration(
+                f"{self.env_id}: its action space {box} is not a 1-D Box; gym: problems tune "
+                f"the numbers of a Box action."
+            )
+        low, high = np.asarray(box.low, dtype=float), np.asarray(box.high, dtype=float)
+        if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
+            raise InvalidConfiguration(
+                f"{self.env_id}: its Box action space has infinite bounds; the gains need "
+                f"finite ones."
+            )
+        names = [f"a{i}" for i in range(len(low))]
+        return GainSpace.box(low.tolist(), high.tolist(), self.levels, names, self.env_id)
+
+    def _default_weights(self) -> Mapping[str, float]:
+        self._reward_metric = True
+        return {"reward": 1.0}
+
+    def _metrics(self, info: Mapping[str, Any], reward: float) -> dict[str, float]:
+        metrics = info.get("metrics")
+        out = {"reward": float(reward)} if metrics is None else dict(metrics)
+        if self._reward_metric:
+            out.setdefault("reward", float(reward))
+        return out
+
+    @staticmethod
+    def options_of(env_id: str) -> frozenset[str] | None:  # type: ignore[override]
+        names = EnvProblem.options_of(env_id)
+        return None if names is None else names | {"levels"}
+
+    def evaluate_batch(self, gains: np.ndarray, iterations: list[int]) -> list[Evaluation]:
+        if self.workers == 1 or len(gains) == 1:
+            return Problem.evaluate_batch(self, gains, iterations)
+        return super().evaluate_batch(gains, iterations)
+
+
+class GymProblemFactory(EnvProblemFactory):
+    """Builds :class:`GymProblem` of one environment id (the ``gym:ID`` problems)."""
+
+    def __call__(self, **options: Any) -> GymProblem:
+        return GymProblem(self.env_id, **options)
+
+    def option_names(self) -> frozenset[str] | None:
+        return GymProblem.options_of(self.env_id)
+
+    def __repr__(self) -> str:
+        return f"GymProblemFactory({self.env_id!r})"
+
+
+class ProblemRegistry(Registry[Problem]):
+    """The problem registry, where every ``gym:ID`` names the :class:`GymProblem` of the
+    Gymnasium environment ``ID`` without being registered."""
+
+    PREFIX = "gym:"
+
+    def target(self, name: str) -> Any:
+        if isinstance(name, str) and name.startswith(self.PREFIX) and len(name) > len(self.PREFIX):
+            return GymProblemFactory(name[len(self.PREFIX) :])
+        return super().target(name)
+
+    def __contains__(self, name: object) -> bool:
+        if isinstance(name, str) and name.startswith(self.PREFIX) and len(name) > len(self.PREFIX):
+            return True
+        return super().__contains__(name)
+
+
+PROBLEMS: Registry[Problem] = ProblemRegistry("problem", group="gains_gym.problems")
 PROBLEMS.register("check-12", functools.partial(CheckProblem, "cassie"))
 PROBLEMS.register("check-6", functools.partial(CheckProblem, "amber"))
 PROBLEMS.register("amber", EnvProblemFactory("gains_gym/AmberGains-v0"))
