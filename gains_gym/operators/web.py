@@ -11,8 +11,13 @@ The server (``gains_gym.web.server``) may run in the same process (``gains-gym t
 --operator web``) or in another one (``gains-gym serve``): they meet only in the store.
 
 An answer, as committed by the server, is ``{"gains": [...], "preference": "more" | "less" |
-"none" | None, "level": 1..n_levels, "n_levels": n}``: "more" means the person prefers
-the current episode to the previous one (the paper's ``a_i`` over ``a_{i-1}``).
+"none" | None, "level": 1..n_levels, "n_levels": n, "notes": "...", "unsafe": false}``:
+"more" means the person prefers the current episode to the previous one (the paper's
+``a_i`` over ``a_{i-1}``). "Unsafe, stop" is ``{"gains": [...], "unsafe": true, "notes":
+"...", "n_levels": n}`` (no preference or level): it is told to the tuner as the lowest
+level (very bad) and, when there is a previous episode, a preference for the previous one;
+:meth:`WebOperator.respond` returns it with ``unsafe=True`` so that the experiment stops
+sending these gains.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import secrets
 import time
 import warnings
 from collections.abc import Mapping
+from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -38,7 +44,7 @@ from gains_core.feedback import (
 )
 from gains_gym.operators.base import Response
 
-__all__ = ["WebOperator", "PREFERENCE_ANSWERS", "feedback_from_answer"]
+__all__ = ["WebOperator", "PREFERENCE_ANSWERS", "feedback_from_answer", "response_from_answer"]
 
 #: The page's answers to "Do you prefer this behavior more or less than the last?".
 PREFERENCE_ANSWERS = {"more": PREFER_FIRST, "less": PREFER_SECOND, "none": NO_PREFERENCE}
@@ -49,17 +55,23 @@ def feedback_from_answer(
 ) -> Feedback:
     """The :class:`Feedback` a committed answer gives about ``gains`` (vs ``previous``).
 
+    An unsafe answer (``"unsafe": true``) is the lowest level, 1 of ``n_levels``, and, when
+    there is a ``previous`` action, a preference for the previous one.
+
     Raises:
         InvalidFeedback: the answer is about other gains, or its labels are unusable.
         StoreError: the answer is not a mapping with the expected fields (a damaged store).
     """
     try:
         asked = np.asarray(answer["gains"], dtype=float)
-        level = answer["level"]
+        unsafe = answer.get("unsafe", False)
         n_levels = int(answer.get("n_levels", len(ORDINAL_NAMES)))
-        preference = answer.get("preference")
-    except (KeyError, TypeError, ValueError) as exc:
+        level = 1 if unsafe is True else answer["level"]
+        preference = "less" if unsafe is True else answer.get("preference")
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise StoreError(f"A stored answer is damaged: {answer!r}") from exc
+    if not isinstance(unsafe, bool):
+        raise StoreError(f"A stored answer is damaged (unsafe {unsafe!r}): {answer!r}")
     if asked.shape != np.shape(gains) or not np.allclose(asked, gains, rtol=1e-9, atol=1e-12):
         raise InvalidFeedback(
             f"The stored answer is about gains {asked.tolist()}, but this episode's gains are "
@@ -77,6 +89,43 @@ def feedback_from_answer(
     return Feedback(tuple(gains), preference=pref, ordinal=label)
 
 
+def _shown_metrics(metrics: Mapping[str, Any] | None) -> dict[str, Any] | None:
+    """Metrics as the page shows them: numbers as floats, anything else as text."""
+    if metrics is None:
+        return None
+    out: dict[str, Any] = {}
+    for k, v in metrics.items():
+        try:
+            out[str(k)] = float(v)
+        except (TypeError, ValueError):
+            out[str(k)] = str(v)
+    return out
+
+
+def _sent_at(experiment: Any, default: float) -> float:
+    """When this episode's gains went to the robot (epoch seconds): the problem's
+    ``sent_at`` where it keeps one (a problem that sends gains to hardware), else now (the
+    query is posted right after the episode)."""
+    value = getattr(getattr(experiment, "problem", None), "sent_at", None)
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return default
+    return value if math.isfinite(value) and 0 < value <= default + 1 else default
+
+
+def response_from_answer(
+    answer: Mapping[str, Any], gains: np.ndarray, previous: np.ndarray | None
+) -> Response:
+    """The operator's :class:`Response` for a committed answer: its feedback
+    (:func:`feedback_from_answer`), ``unsafe`` and the person's ``notes``."""
+    feedback = feedback_from_answer(answer, gains, previous)
+    notes = answer.get("notes") or ""
+    extra = {"unsafe": answer.get("unsafe") is True, "notes": str(notes)}
+    known = {f.name for f in fields(Response)}
+    return Response(feedback=feedback, **{k: v for k, v in extra.items() if k in known})
+
+
 class WebOperator:
     """Answers come from a person, through the operator's web page.
 
@@ -85,7 +134,8 @@ class WebOperator:
             is built the same way).
         seed: ignored (a person is not seeded).
         n_levels: ordinal categories offered (3: very bad, neutral, very good).
-        poll_interval: seconds between looks at the store for the answer.
+        poll_interval: seconds between looks at the store for the answer (at most 1: an
+            "unsafe, stop" answer must reach the experiment within a second).
         timeout: seconds to wait for an answer before giving up with ``TimeoutError``
             (``None``: wait as long as it takes).
 
@@ -104,8 +154,11 @@ class WebOperator:
     ):
         if isinstance(n_levels, bool) or int(n_levels) != n_levels or n_levels < 2:
             raise InvalidConfiguration(f"n_levels must be an integer >= 2, got {n_levels!r}.")
-        if not (math.isfinite(poll_interval) and poll_interval > 0):
-            raise InvalidConfiguration(f"poll_interval must be > 0 seconds, got {poll_interval}.")
+        if not (math.isfinite(poll_interval) and 0 < poll_interval <= 1):
+            raise InvalidConfiguration(
+                f"poll_interval must be > 0 and at most 1 second (an unsafe answer is acted "
+                f"on within a second), got {poll_interval}."
+            )
         if timeout is not None and not timeout > 0:
             raise InvalidConfiguration(f"timeout must be > 0 seconds or None, got {timeout}.")
         self.n_levels = int(n_levels)
@@ -142,18 +195,18 @@ class WebOperator:
     ) -> dict[str, Any]:
         experiment = self._experiment
         config = experiment.config
+        now = time.time()
         return {
             "query_id": f"{iteration}-{secrets.token_hex(6)}",
             "iteration": int(iteration),
             "state": "waiting",
-            "since": time.time(),
+            "since": now,
+            "sent_at": _sent_at(experiment, now),
             "total": None if config is None else int(config.iterations),
             "gains": np.asarray(gains, dtype=float).tolist(),
             "previous": None if previous is None else np.asarray(previous, dtype=float).tolist(),
-            "metrics": None if metrics is None else {k: float(v) for k, v in metrics.items()},
-            "previous_metrics": None
-            if previous_metrics is None
-            else {k: float(v) for k, v in previous_metrics.items()},
+            "metrics": _shown_metrics(metrics),
+            "previous_metrics": _shown_metrics(previous_metrics),
             "asks_preference": previous is not None,
             "n_levels": self.n_levels,
             "level_names": self.level_names,
@@ -191,7 +244,9 @@ class WebOperator:
         """Post the query for ``iteration`` and wait for the person's committed answer.
 
         An answer already committed for ``iteration`` (given before a crash) is used at
-        once. The true utility is unknown (NaN).
+        once. The true utility is unknown (NaN). The response carries the person's
+        ``notes`` and, for "unsafe, stop", ``unsafe=True`` (lowest level, previous
+        preferred).
 
         Raises:
             InvalidConfiguration: not bound to a stored experiment, or no iteration given.
@@ -213,7 +268,7 @@ class WebOperator:
                     )
                 time.sleep(self.poll_interval)
                 answer = store.answer(iteration)
-        feedback = feedback_from_answer(answer, gains, previous)
+        response = response_from_answer(answer, gains, previous)
         total = None if self._experiment.config is None else self._experiment.config.iterations
         next_state = "finishing" if total is not None and iteration + 1 >= total else "simulating"
         store.set_pending(
@@ -224,4 +279,4 @@ class WebOperator:
                 "since": time.time(),
             }
         )
-        return Response(feedback=feedback)
+        return response

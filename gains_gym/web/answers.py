@@ -2,12 +2,22 @@
 
 An answer is a JSON object::
 
-    {"query_id": "3-1a2b3c4d5e6f", "iteration": 3, "preference": "more", "level": 3}
+    {"query_id": "3-1a2b3c4d5e6f", "iteration": 3, "preference": "more", "level": 3,
+     "notes": "left knee chatters"}
 
 ``preference`` answers "Do you prefer this behavior more or less than the last?" with
 ``"more"``, ``"less"`` or ``"none"`` (no preference); it is ``null`` (or absent) on the first
 episode, which has nothing to compare with. ``level`` answers "very bad / neutral / very
-good?" as ``1 .. n_levels``.
+good?" as ``1 .. n_levels``. ``notes`` (optional, at most :data:`MAX_NOTES` characters) is
+the person's free text, stored with the answer.
+
+"Unsafe, stop" is the answer ``{"query_id": ..., "iteration": ..., "unsafe": true, "notes":
+...}``: it needs no preference and no level (and takes none); the operator records it as
+the lowest level, with the previous action preferred
+(:func:`gains_gym.operators.web.feedback_from_answer`).
+
+The store keeps ``{"gains", "preference", "level", "n_levels", "notes", "unsafe",
+"received"}`` (``preference`` and ``level`` are ``null`` in an unsafe answer).
 """
 
 from __future__ import annotations
@@ -20,17 +30,32 @@ from typing import Any
 from gains_core.errors import InvalidFeedback, StoreError
 from gains_gym.operators.web import PREFERENCE_ANSWERS
 
-__all__ = ["parse_answer", "ANSWER_FIELDS", "MAX_ANSWER_BYTES"]
+__all__ = ["parse_answer", "ANSWER_FIELDS", "MAX_ANSWER_BYTES", "MAX_NOTES"]
 
-ANSWER_FIELDS = ("query_id", "iteration", "preference", "level")
-#: Larger bodies are refused before they are read.
-MAX_ANSWER_BYTES = 16_384
+ANSWER_FIELDS = ("query_id", "iteration", "preference", "level", "notes", "unsafe")
+#: The longest ``notes`` (characters).
+MAX_NOTES = 2000
+#: Larger bodies are refused before they are read (room for the longest notes, every
+#: character escaped as JSON ``\\uXXXX`` pairs).
+MAX_ANSWER_BYTES = 32_768
 
 
 def _integer(value: Any, name: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
         raise InvalidFeedback(f"{name} must be an integer, got {value!r}.")
     return int(value)
+
+
+def _notes(value: Any) -> str:
+    if value is None:
+        return ""
+    if not isinstance(value, str):
+        raise InvalidFeedback(f"notes must be a string, got {type(value).__name__}.")
+    if len(value) > MAX_NOTES:
+        raise InvalidFeedback(
+            f"notes must be at most {MAX_NOTES} characters, got {len(value)}; shorten them."
+        )
+    return value
 
 
 def parse_answer(body: bytes, pending: Mapping[str, Any] | None) -> tuple[int, str, dict[str, Any]]:
@@ -45,7 +70,8 @@ def parse_answer(body: bytes, pending: Mapping[str, Any] | None) -> tuple[int, s
 
     Raises:
         InvalidFeedback: malformed JSON, unknown or missing fields, wrong types, labels out
-            of range (HTTP 400).
+            of range, notes too long, ``unsafe`` not a boolean, an unsafe answer with a
+            preference or level (HTTP 400).
         StoreError: a stale or repeated answer: no query waiting, or another query or
             iteration (HTTP 409).
     """
@@ -60,17 +86,30 @@ def parse_answer(body: bytes, pending: Mapping[str, Any] | None) -> tuple[int, s
         raise InvalidFeedback(
             f"Unknown answer fields: {', '.join(unknown)}; expected {', '.join(ANSWER_FIELDS)}."
         )
-    for name in ("query_id", "iteration", "level"):
+    unsafe = data.get("unsafe", False)
+    if not isinstance(unsafe, bool):
+        raise InvalidFeedback(f"unsafe must be true or false, got {unsafe!r}.")
+    for name in ("query_id", "iteration") if unsafe else ("query_id", "iteration", "level"):
         if name not in data:
             raise InvalidFeedback(f"The answer has no {name!r}.")
     query_id = data["query_id"]
     if not isinstance(query_id, str) or not query_id:
         raise InvalidFeedback(f"query_id must be a non-empty string, got {query_id!r}.")
     iteration = _integer(data["iteration"], "iteration")
-    level = _integer(data["level"], "level")
+    notes = _notes(data.get("notes"))
     preference = data.get("preference")
-    if preference is not None and not isinstance(preference, str):
-        raise InvalidFeedback(f"preference must be a string or null, got {preference!r}.")
+    if unsafe:
+        given = [k for k in ("preference", "level") if data.get(k) is not None]
+        if given:
+            raise InvalidFeedback(
+                f"An unsafe answer takes no {' or '.join(given)}: it is recorded as the "
+                f"lowest level with the previous episode preferred."
+            )
+        level = None
+    else:
+        level = _integer(data["level"], "level")
+        if preference is not None and not isinstance(preference, str):
+            raise InvalidFeedback(f"preference must be a string or null, got {preference!r}.")
 
     if pending is None or pending.get("state") != "waiting":
         raise StoreError("No episode is waiting for an answer; this answer is stale or repeated.")
@@ -80,22 +119,26 @@ def parse_answer(body: bytes, pending: Mapping[str, Any] | None) -> tuple[int, s
             f"asked now is {int(pending['iteration']) + 1} (query {pending['query_id']!r})."
         )
     n_levels = int(pending.get("n_levels", 3))
-    if not 1 <= level <= n_levels:
-        raise InvalidFeedback(f"level must lie in 1..{n_levels}, got {level}.")
-    if pending.get("asks_preference"):
-        if preference not in PREFERENCE_ANSWERS:
+    if not unsafe:
+        if not 1 <= level <= n_levels:
+            raise InvalidFeedback(f"level must lie in 1..{n_levels}, got {level}.")
+        if pending.get("asks_preference"):
+            if preference not in PREFERENCE_ANSWERS:
+                raise InvalidFeedback(
+                    f"preference must be one of {', '.join(PREFERENCE_ANSWERS)}, got "
+                    f"{preference!r}."
+                )
+        elif preference is not None:
             raise InvalidFeedback(
-                f"preference must be one of {', '.join(PREFERENCE_ANSWERS)}, got {preference!r}."
+                "The first episode has nothing to compare with: send preference null."
             )
-    elif preference is not None:
-        raise InvalidFeedback(
-            "The first episode has nothing to compare with: send preference null."
-        )
     answer = {
         "gains": list(pending["gains"]),
         "preference": preference,
         "level": level,
         "n_levels": n_levels,
+        "notes": notes,
+        "unsafe": unsafe,
         "received": time.time(),
     }
     return iteration, query_id, answer

@@ -12,6 +12,12 @@ let answeredQuery = null;   // query_id this page has had accepted
 let lastPosterior = null;
 let historyKey = null;
 let failures = 0;
+let robotMode = false;      // the shown query has no video: a person watches the robot itself
+let lastRobotAnswer = null; // "unsafe" or "answer": what this page last sent in that mode
+let clockOffset = 0;        // server time minus this browser's time (seconds)
+let unsafeArmed = 0;        // Date.now() of the first click on "Unsafe, stop" (0: not armed)
+const UNSAFE_CONFIRM_MS = 3000;
+const MAX_NOTES = 2000;
 
 function fmt(x) {
   if (x === null || x === undefined) return "–";
@@ -83,6 +89,89 @@ function showEpisodes(q) {
   gainsTable($("#previous .gains"), q.previous, null);
 }
 
+function units(n) {
+  return state && state.space && state.space.units ? state.space.units : Array(n).fill("");
+}
+
+function signed(d) {
+  return (d > 0 ? "+" : d < 0 ? "\u2212" : "") + fmt(Math.abs(d));
+}
+
+// No video: the gains in physical units (last -> this, the change), the metrics, a timer.
+function showRobot(q) {
+  const i = q.iteration;
+  const total = state.experiment.iterations;
+  $("#robot .num").textContent = total ? `${i + 1} of ${total}` : `${i + 1}`;
+  const body = $("#robot-gains tbody");
+  body.replaceChildren();
+  const gains = q.gains || [], prev = q.previous;
+  const labels = names(gains.length), unit = units(gains.length);
+  let changed = 0;
+  gains.forEach((v, k) => {
+    const old = prev ? prev[k] : null;
+    const diff = old === null || old === undefined ? null : v - old;
+    const moved = diff !== null && Math.abs(diff) > 1e-12 * Math.max(1, Math.abs(v));
+    if (moved) changed += 1;
+    const now = el("td", {class: "v now" + (moved ? " changed" : ""), text: fmt(v)});
+    const change = el("td", {class: "v diff" + (moved ? " changed" : ""),
+                             text: moved ? `${diff > 0 ? "\u25b2" : "\u25bc"} ${signed(diff)}` : (prev ? "=" : "–")});
+    if (moved) change.setAttribute("aria-label", `changed by ${signed(diff)}`);
+    body.append(el("tr", {class: moved ? "changed" : "", "data-gain": labels[k]}, [
+      el("th", {scope: "row", text: labels[k]}),
+      el("td", {class: "v old", text: prev ? fmt(old) : "–"}),
+      now, change,
+      el("td", {class: "unit", text: unit[k] || ""})]));
+  });
+  $("#changed-summary").textContent = prev
+    ? `${changed} of ${gains.length} gains changed since the last episode (highlighted: last \u2192 this).`
+    : "First episode: nothing to compare with yet.";
+  const metrics = q.metrics || {}, pm = q.previous_metrics || {};
+  const keys = Object.keys(metrics);
+  const mbody = $("#robot-metrics tbody");
+  mbody.replaceChildren();
+  for (const k of keys) {
+    mbody.append(el("tr", {}, [el("th", {scope: "row", text: k}),
+      el("td", {class: "v", text: fmt(metrics[k])}),
+      el("td", {class: "v", text: k in pm ? fmt(pm[k]) : "–"})]));
+  }
+  $("#robot-metrics").hidden = keys.length === 0;
+  $("#no-metrics").hidden = keys.length !== 0;
+  tick();
+}
+
+function sentAt(q) {
+  if (!q) return null;
+  return typeof q.sent_at === "number" ? q.sent_at : q.since;
+}
+
+function clock(seconds) {
+  const s = Math.max(0, Math.floor(seconds));
+  const h = Math.floor(s / 3600), m = Math.floor((s % 3600) / 60), r = s % 60;
+  const mm = h ? String(m).padStart(2, "0") : String(m);
+  return (h ? `${h}:` : "") + `${mm}:${String(r).padStart(2, "0")}`;
+}
+
+function tick() {
+  const q = state && state.query;
+  if (!robotMode || !q || q.state !== "waiting") return;
+  const t = sentAt(q);
+  if (typeof t !== "number") return;
+  $("#timer-value").textContent = clock(Date.now() / 1000 + clockOffset - t);
+  if (unsafeArmed && Date.now() - unsafeArmed > UNSAFE_CONFIRM_MS) disarmUnsafe();
+}
+
+function disarmUnsafe() {
+  unsafeArmed = 0;
+  const b = $("#unsafe");
+  b.textContent = "Unsafe, stop";
+  b.classList.remove("armed");
+}
+
+function updateNotesCount() {
+  const n = $("#notes").value.length;
+  $("#notes-count").textContent = `${n} / ${MAX_NOTES}`;
+}
+
 function resetForm(q) {
   const form = $("#questions");
   form.reset();
@@ -101,6 +190,12 @@ function resetForm(q) {
   }
   $("#message").textContent = "";
   $("#message").className = "";
+  $("#notes-field").hidden = !robotMode;
+  $("#unsafe").hidden = !robotMode;
+  $("#unsafe-hint").hidden = !robotMode;
+  $("#unsafe").disabled = false;
+  disarmUnsafe();
+  updateNotesCount();
   updateSubmit();
 }
 
@@ -125,10 +220,17 @@ async function submitAnswer(event) {
     preference: q.asks_preference ? chosen("preference") : null,
     level: Number(chosen("level")),
   };
+  if (robotMode) answer.notes = $("#notes").value;
+  await sendAnswer(q, answer, "Answer saved.");
+}
+
+async function sendAnswer(q, answer, savedText) {
   $("#submit").disabled = true;
+  $("#unsafe").disabled = true;
   const message = $("#message");
   message.className = "";
-  message.textContent = "Sending…";
+  message.textContent = answer.unsafe ? "Stopping…" : "Sending…";
+  const restore = () => { updateSubmit(); $("#unsafe").disabled = false; disarmUnsafe(); };
   try {
     const reply = await fetch("/api/answer", {
       method: "POST", headers: {"Content-Type": "application/json"}, body: JSON.stringify(answer),
@@ -136,19 +238,40 @@ async function submitAnswer(event) {
     const body = await reply.json().catch(() => ({}));
     if (reply.ok && body.accepted) {
       answeredQuery = q.query_id;
+      if (robotMode) lastRobotAnswer = answer.unsafe ? "unsafe" : "answer";
       message.className = "ok";
-      message.textContent = "Answer saved.";
+      message.textContent = savedText;
       render();
     } else {
       message.className = "error";
       message.textContent = body.error || `The server refused the answer (${reply.status}).`;
-      updateSubmit();
+      restore();
     }
   } catch (err) {
     message.className = "error";
     message.textContent = "The server cannot be reached; your answer was not saved. Try again.";
-    updateSubmit();
+    restore();
   }
+}
+
+// "Unsafe, stop": a first click arms it, a second within 3 s sends it (no preference or
+// level needed). The experiment sends the safe gains and never asks these again.
+async function unsafeClicked() {
+  const q = state && state.query;
+  if (!robotMode || !q || q.state !== "waiting" || q.query_id === answeredQuery) return;
+  if (!unsafeArmed || Date.now() - unsafeArmed > UNSAFE_CONFIRM_MS) {
+    unsafeArmed = Date.now();
+    const b = $("#unsafe");
+    b.textContent = "Click again to stop";
+    b.classList.add("armed");
+    $("#message").className = "error";
+    $("#message").textContent = "Click \u201cUnsafe, stop\u201d again within 3 s to stop and send the safe gains.";
+    return;
+  }
+  unsafeArmed = 0;
+  const answer = {query_id: q.query_id, iteration: q.iteration, unsafe: true,
+                  notes: $("#notes").value};
+  await sendAnswer(q, answer, "Stopped as unsafe: recorded as very bad; the safe gains are being sent.");
 }
 
 function showBusy(q) {
@@ -158,6 +281,9 @@ function showBusy(q) {
   const expected = state.expected_seconds;
   let text;
   if (q && q.state === "finishing") text = "Answer saved. Finishing the experiment…";
+  else if (robotMode && lastRobotAnswer === "unsafe")
+    text = `Stopped as unsafe: sending the safe gains, then episode ${next} of ${total}… ${elapsed.toFixed(0)} s`;
+  else if (robotMode) text = `Answer saved. Preparing episode ${next} of ${total}… ${elapsed.toFixed(0)} s`;
   else text = `Answer saved. Simulating episode ${next} of ${total}… ${elapsed.toFixed(0)} s`;
   if (expected && !(q && q.state === "finishing")) text += ` (about ${expected.toFixed(0)} s per episode)`;
   $("#busy-text").textContent = text;
@@ -186,14 +312,18 @@ function render() {
     notice("");
     if (shownQuery !== q.query_id) {
       shownQuery = q.query_id;
-      showEpisodes(q);
+      robotMode = !q.video;
+      $("#answer-area").classList.toggle("robot", robotMode);
+      if (robotMode) showRobot(q); else showEpisodes(q);
       resetForm(q);
     }
-    $("#episodes").hidden = false;
+    $("#episodes").hidden = robotMode;
+    $("#robot").hidden = !robotMode;
     $("#questions").hidden = false;
     $("#busy").hidden = true;
   } else {
     $("#questions").hidden = true;
+    $("#robot").hidden = true;
     if (state.finished) {
       $("#busy").hidden = true;
       notice(`The experiment is finished: ${state.completed} episodes. Its results are in ${state.path}.`);
@@ -298,6 +428,7 @@ async function poll() {
     const reply = await fetch("/api/state", {cache: "no-store"});
     if (!reply.ok) throw new Error(`state ${reply.status}`);
     state = await reply.json();
+    if (typeof state.now === "number") clockOffset = state.now - Date.now() / 1000;
     failures = 0;
     render();
   } catch (err) {
@@ -315,4 +446,7 @@ async function poll() {
 
 document.addEventListener("change", updateSubmit);
 $("#questions").addEventListener("submit", submitAnswer);
+$("#unsafe").addEventListener("click", unsafeClicked);
+$("#notes").addEventListener("input", updateNotesCount);
+setInterval(tick, 250);
 poll();

@@ -4,7 +4,8 @@ Routes::
 
     GET  /                           the page (index.html, app.js, style.css)
     GET  /api/state                  the experiment as JSON (gains_gym.web.state)
-    POST /api/answer                 an answer (gains_gym.web.answers); replies
+    POST /api/answer                 an answer (gains_gym.web.answers), "unsafe, stop"
+                                     included; replies
                                      200 {"accepted": true, ...} once it is committed,
                                      400 malformed or out of range, 409 stale or repeated,
                                      413 too large
@@ -157,7 +158,10 @@ class _Handler(BaseHTTPRequestHandler):
             return
         if length > MAX_ANSWER_BYTES:
             self.close_connection = True
-            self._error(HTTPStatus.REQUEST_ENTITY_TOO_LARGE, "An answer is a few bytes of JSON.")
+            self._error(
+                HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
+                f"An answer is at most {MAX_ANSWER_BYTES} bytes of JSON.",
+            )
             return
         body = self.rfile.read(max(0, length))
         store = self.server.store

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 from urllib.parse import quote
 
@@ -67,7 +68,10 @@ def experiment_state(store: ExperimentStore) -> dict[str, Any]:
         ``running`` (a live process runs it), ``query`` (the pending query with the URLs of
         this and the previous episode's videos, or ``None``), ``history`` (per iteration:
         gains, best guess, label, preference, utilities), ``posterior`` (the tuner's
-        posterior mean along each gain, when the tuner has one), ``expected_seconds``.
+        posterior mean along each gain, when the tuner has one), ``expected_seconds``,
+        ``now`` (the server's clock, epoch seconds: the page's timer since the gains were
+        sent, the query's ``sent_at`` or else ``since``, does not depend on the browser's
+        clock).
     """
     config = dict(store.config.get("experiment", {}))
     records = store.records()
@@ -104,4 +108,5 @@ def experiment_state(store: ExperimentStore) -> dict[str, Any]:
         "history": _history(records),
         "posterior": None if pending is None else pending.get("posterior"),
         "expected_seconds": _expected_seconds(records),
+        "now": time.time(),
     }

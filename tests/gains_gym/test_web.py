@@ -195,14 +195,19 @@ def test_a_person_answers_a_five_episode_experiment_through_the_page(tmp_path, b
             form.wait_for(state="visible", timeout=30_000)
             query = get_json(served.url + "api/state")["query"]
             assert query["iteration"] == i and query["state"] == "waiting"
-            # Both episodes are shown: metrics here (check-6 has no robot), then the previous.
-            assert "distance" in page.locator("#current .media").inner_text()
+            # No video (check-6 renders nothing): the page without video shows the gains,
+            # what changed, and the metrics of this and the previous episode.
+            assert page.locator("#robot").is_visible() and page.locator("#episodes").is_hidden()
+            metrics = page.locator("#robot-metrics")
+            assert "distance" in metrics.inner_text()
+            assert page.locator("#robot-gains tbody tr").count() == 6
             if i == 0:
                 assert page.locator("#q-preference").is_hidden()
-                assert "first episode" in page.locator("#previous .media").inner_text().lower()
+                assert "first episode" in page.locator("#changed-summary").inner_text().lower()
             else:
                 assert page.locator("#q-preference").is_visible()
-                assert "distance" in page.locator("#previous .media").inner_text()
+                last = metrics.locator("tbody tr").first.locator("td").nth(1).inner_text()
+                assert last != "–"  # the previous episode's distance
             assert page.locator("#submit").is_disabled()
             if preference is not None:
                 page.locator(f"#pref-{preference}").check()
