@@ -1,0 +1,62 @@
+"""The terminal operator with scripted input."""
+
+import io
+
+import numpy as np
+import pytest
+
+from gains_core.errors import OperatorClosed
+from gains_core.feedback import PREFER_FIRST, PREFER_SECOND
+from gains_core.spaces import Gain, GainSpace
+from gains_gym.operators import make_operator
+
+
+class _Experiment:
+    class tuner:  # noqa: N801
+        space = GainSpace((Gain("kp", 10.0, 50.0, 5, "1/s^2"), Gain("kd", 1.0, 9.0, 5, "1/s")))
+
+
+def _operator(text):
+    out = io.StringIO()
+    op = make_operator("terminal", None, seed=0, stdin=io.StringIO(text), stdout=out)
+    op.bind(_Experiment())
+    return op, out
+
+
+A, B = np.array([30.0, 5.0]), np.array([20.0, 5.0])
+
+
+def test_valid_answers_and_display():
+    op, out = _operator("m\n3\nsmooth\n")
+    r = op.respond(A, B, {"rms": 0.25}, iteration=2)
+    assert r.feedback.preference.outcome == PREFER_FIRST and r.feedback.ordinal.level == 3
+    assert r.notes == "smooth" and not r.unsafe
+    text = out.getvalue()
+    assert "kp  30 1/s^2  (changed +10 1/s^2)" in text and "kd  5 1/s  (unchanged)" in text
+    assert "rms: 0.25" in text
+
+
+def test_first_episode_asks_only_the_level():
+    op, _ = _operator("2\n\n")
+    r = op.respond(A, None, iteration=0)
+    assert r.feedback.preference is None and r.feedback.ordinal.level == 2 and r.notes == ""
+
+
+def test_invalid_then_valid():
+    op, out = _operator("maybe\nl\n7\nx\n1\n\n")
+    r = op.respond(A, B, iteration=1)
+    assert r.feedback.preference.outcome == PREFER_SECOND and r.feedback.ordinal.level == 1
+    assert out.getvalue().count("Please answer") == 3
+
+
+def test_unsafe():
+    op, _ = _operator("u\nknee shakes\n")
+    r = op.respond(A, B, iteration=1)
+    assert r.unsafe and r.notes == "knee shakes"
+    assert r.feedback.ordinal.level == 1 and r.feedback.preference.outcome == PREFER_SECOND
+
+
+def test_eof_raises():
+    op, _ = _operator("m\n")
+    with pytest.raises(OperatorClosed):
+        op.respond(A, B, iteration=1)
