@@ -188,7 +188,9 @@ def parse_space_text(text: str, source: str = "<space file>") -> SpaceFile:
                 if not isinstance(value, str):
                     raise fail(at(key), f"{label}: field {key!r} must be a string, got {value!r}.")
             elif not _number(value) or not math.isfinite(value):
-                raise fail(at(key), f"{label}: field {key!r} must be a finite number, got {value!r}.")
+                raise fail(
+                    at(key), f"{label}: field {key!r} must be a finite number, got {value!r}."
+                )
         for bound in ("lower", "upper"):
             if bound not in table:
                 raise fail(at(bound), f"{label}: field {bound!r} is missing (a bound is required).")
@@ -205,7 +207,9 @@ def parse_space_text(text: str, source: str = "<space file>") -> SpaceFile:
         if "levels" in table:
             levels = table["levels"]
             if int(levels) != levels or levels < 2:
-                raise fail(at("levels"), f"{label}: field 'levels' must be an integer >= 2, got {levels}.")
+                raise fail(
+                    at("levels"), f"{label}: field 'levels' must be an integer >= 2, got {levels}."
+                )
             levels = int(levels)
         else:
             step = float(table["step"])

@@ -437,7 +437,7 @@ class Experiment:
             self.store.put_record(i, record.to_dict(), replace=True)
         if safe_error is not None:
             raise RobotError(
-                f"Iteration {i} was answered \"unsafe, stop\" but sending the safe starting "
+                f'Iteration {i} was answered "unsafe, stop" but sending the safe starting '
                 f"gains failed: {safe_error}. Check the robot now."
             ) from safe_error
         return record
@@ -522,7 +522,7 @@ class Experiment:
                     if 0 <= k[j] < levels[j] and tuple(k) not in seen:
                         seen.add(tuple(k))
                         heapq.heappush(heap, (dist(tuple(k)), tuple(k)))
-        raise InvalidGains("Every action of the space is banned (answered \"unsafe, stop\").")
+        raise InvalidGains('Every action of the space is banned (answered "unsafe, stop").')
 
     def _replace_banned(self) -> None:
         """Replace queued actions that are banned (before they are evaluated)."""

@@ -88,12 +88,16 @@ def parse_metrics(text: str, where: str) -> tuple[dict[str, float], dict[str, An
             f"{where} did not answer a JSON object of metrics ({exc}): {_tail(text)}"
         ) from exc
     if not isinstance(data, dict):
-        raise RobotError(f"{where} answered {type(data).__name__}, not a JSON object: {_tail(text)}")
+        raise RobotError(
+            f"{where} answered {type(data).__name__}, not a JSON object: {_tail(text)}"
+        )
     source = data.get("metrics", data)
     if not isinstance(source, dict):
         raise RobotError(f"{where}: 'metrics' is not an object: {_tail(text)}")
     metrics: dict[str, float] = {}
-    extra: dict[str, Any] = {k: v for k, v in data.items() if k != "metrics"} if source is not data else {}
+    extra: dict[str, Any] = (
+        {k: v for k, v in data.items() if k != "metrics"} if source is not data else {}
+    )
     for key, value in source.items():
         if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
             metrics[str(key)] = float(value)
@@ -151,9 +155,7 @@ class ExternalProblem(Problem):
                 "--problem-option space=my_robot.toml)."
             )
         if send not in SEND_WAYS:
-            raise InvalidConfiguration(
-                f"send must be one of {', '.join(SEND_WAYS)}, got {send!r}."
-            )
+            raise InvalidConfiguration(f"send must be one of {', '.join(SEND_WAYS)}, got {send!r}.")
         for flag, value in (("dry_run", dry_run), ("ramp", ramp)):
             if not isinstance(value, bool):
                 raise InvalidConfiguration(f"{flag} must be true or false, got {value!r}.")
@@ -233,7 +235,9 @@ class ExternalProblem(Problem):
                 self._send(step, "ramp", iteration)
         metrics, extra = self._send(x, "episode", iteration)
         value = metrics.get(self.score_metric, math.nan)
-        return Evaluation(metrics=metrics, score=float(value), info={"robot": extra} if extra else {})
+        return Evaluation(
+            metrics=metrics, score=float(value), info={"robot": extra} if extra else {}
+        )
 
     def send_safe(self, *, iteration: int | None = None) -> None:
         """Send the safe starting gains of the space file (``purpose: "safe"``)."""
@@ -353,9 +357,7 @@ class ExternalProblem(Problem):
             with urllib.request.urlopen(request, timeout=self.timeout) as answer:
                 body = answer.read().decode("utf-8", "replace")
         except urllib.error.HTTPError as exc:
-            raise RobotError(
-                f"{where} answered HTTP {exc.code}: {_tail(exc.read())}"
-            ) from exc
+            raise RobotError(f"{where} answered HTTP {exc.code}: {_tail(exc.read())}") from exc
         except (urllib.error.URLError, OSError) as exc:
             raise RobotError(f"{where} cannot be reached: {exc}") from exc
         return parse_metrics(body, where)

@@ -135,7 +135,6 @@ class ScriptedOperator:
 def test_unsafe_stop_sends_the_safe_gains_and_bans_the_action(tmp_path, monkeypatch):
     from gains_gym.external import ExternalProblem
     from gains_gym.store import ExperimentStore
-    from tuners import make_tuner
 
     log = tmp_path / "robot.log"
     monkeypatch.setenv("FAKE_ROBOT_LOG", str(log))
@@ -155,15 +154,22 @@ def test_unsafe_stop_sends_the_safe_gains_and_bans_the_action(tmp_path, monkeypa
     assert sent[-1]["purpose"] == "safe" and sent[-1]["gains"] == {"kp": 20.0, "kd": 5.0}
     assert t_sent - operator.answered_unsafe_at < 1.0
     record = experiment.history.records[3]
-    assert record.unsafe and record.notes == "knee shakes" and record.feedback["ordinal"]["level"] == 1
+    assert (
+        record.unsafe and record.notes == "knee shakes" and record.feedback["ordinal"]["level"] == 1
+    )
     for _ in range(3):
         experiment.step()
     later = experiment.history.records[4:]
     assert all(r.gains != [30.0, 5.0] for r in later)
     assert all(r.replaced == [30.0, 5.0] for r in later)
-    assert later[0].gains == [30.0, 3.0] or later[0].gains == [30.0, 7.0] or later[0].gains in (
-        [20.0, 5.0],
-        [40.0, 5.0],
+    assert (
+        later[0].gains == [30.0, 3.0]
+        or later[0].gains == [30.0, 7.0]
+        or later[0].gains
+        in (
+            [20.0, 5.0],
+            [40.0, 5.0],
+        )
     )
     episodes = [m for m in log_lines(log) if m["purpose"] == "episode" and m["iteration"] > 3]
     assert all(m["gains"] != {"kp": 30.0, "kd": 5.0} for m in episodes)

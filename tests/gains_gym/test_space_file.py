@@ -46,8 +46,16 @@ def test_good_file(tmp_path):
         ("[[gain]\nname = 'k'\n", 1, "syntax error"),
         ("[[gain]]\nname = 'k'\nlower = 0.0\nupper = 1.0\nstep = 0.3\n", 5, "'step'"),
         ("[[gain]]\nname = 'k'\nlower = 0.0\nupper = 1.0\nlevels = 3\nstart = 2.0\n", 6, "'start'"),
-        (GOOD + "[[gain]]\nname = 'x'\nlower = 0.0\nupper = 1.0\nlevels = 3\nhard_lower = 0.5\n", 23, "hard_lower"),
-        ("nam = 'x'\n[[gain]]\nname = 'k'\nlower = 0.0\nupper = 1.0\nlevels = 3\n", 1, "unknown key 'nam'"),
+        (
+            GOOD + "[[gain]]\nname = 'x'\nlower = 0.0\nupper = 1.0\nlevels = 3\nhard_lower = 0.5\n",
+            23,
+            "hard_lower",
+        ),
+        (
+            "nam = 'x'\n[[gain]]\nname = 'k'\nlower = 0.0\nupper = 1.0\nlevels = 3\n",
+            1,
+            "unknown key 'nam'",
+        ),
     ],
 )
 def test_bad_files_name_the_line(text, line, words):
