@@ -337,3 +337,139 @@ def test_an_unsafe_answer_is_the_lowest_level_with_the_previous_preferred():
         assert calm.unsafe is False and calm.notes == ""
     with pytest.raises(InvalidConfiguration, match="at most 1 second"):
         WebOperator(poll_interval=2.0)
+
+
+# ---------------------------------------------------------------------- the fake robot
+def _external(tmp_path, iterations, seed=3, max_change=True):
+    """`gains-gym tune --robot external` against tests/gains_gym/fake_robot.py, answered on
+    the page; the robot logs every JSON object it receives."""
+    from robot_helpers import SPACE, command, space_file
+    from test_web_support import ServingProcess
+
+    text = SPACE if max_change else SPACE.replace("max_change = 15.0\n", "")
+    assert max_change or "max_change" not in text
+    args = [
+        *("tune", "--robot", "external", "--space", str(space_file(tmp_path, text))),
+        *("--problem-option", "send=command", "--problem-option", f"command={command()}"),
+        *("--operator", "web", "--tuner", "ordinal", "--iterations", str(iterations)),
+        *("--seed", str(seed), "--port", "0", "--linger", "0", "--out", str(tmp_path / "run")),
+    ]
+    return ServingProcess(args)
+
+
+def _click_answer(page, i, preference, level, notes=""):
+    _wait_form(page, i)
+    assert page.locator("#robot").is_visible()
+    if preference is not None:
+        page.locator(f"#pref-{preference}").click()
+    page.locator(f"#level-{level}").click()
+    if notes:
+        page.locator("#notes").fill(notes)
+    with page.expect_response(lambda r: r.url.endswith("/api/answer")) as sent:
+        page.locator("#submit").click()
+    assert sent.value.status == 200, sent.value.text()
+
+
+TWENTY = [
+    (None if i == 0 else ("more", "less", "none")[i % 3], 1 + (i * 2) % 3, f"run {i}" * (i % 2))
+    for i in range(20)
+]
+
+
+def test_twenty_episodes_of_the_fake_robot_answered_by_clicking(tmp_path, page, monkeypatch):
+    from robot_helpers import log_lines
+
+    log = tmp_path / "robot.log"
+    monkeypatch.setenv("FAKE_ROBOT_LOG", str(log))
+    served = _external(tmp_path, 20)
+    try:
+        page.goto(served.url)
+        for i, (preference, level, notes) in enumerate(TWENTY):
+            if i == 0:
+                _wait_form(page, 0)
+                units = page.locator("#robot-gains td.unit").all_inner_texts()
+                assert units == ["1/s^2", "1/s"]
+                assert "rms" in page.locator("#robot-metrics").inner_text()
+                assert _in_view(page, "#submit") and _in_view(page, "#unsafe")
+            _click_answer(page, i, preference, level, notes)
+        page.locator("#notice", has_text="finished").wait_for(timeout=20_000)
+    except BaseException:
+        served.kill()
+        raise
+    assert served.wait(timeout=60) == 0, "".join(served.lines)
+    with ExperimentStore.open(tmp_path / "run" / "experiment.sqlite") as store:
+        answers, records = store.answers(), store.records()
+    assert [(a["preference"], a["level"], a["notes"]) for a in answers] == TWENTY
+    assert not any(a["unsafe"] for a in answers)
+    assert [r["feedback"]["ordinal"]["level"] for r in records] == [t[1] for t in TWENTY]
+    assert [r.get("notes", "") for r in records] == [t[2] for t in TWENTY]
+    episodes = [m for m in log_lines(log) if m["purpose"] == "episode"]
+    assert [[m["gains"]["kp"], m["gains"]["kd"]] for m in episodes] == [r["gains"] for r in records]
+    assert [m["iteration"] for m in episodes] == list(range(20))
+
+
+@pytest.mark.parametrize(
+    "max_change",
+    [
+        False,
+        pytest.param(
+            True,
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="KNOWN BUG (backend, gains_gym/external.py send_safe): with a max_change "
+                "in the space file the safe gains are refused after an episode far from them "
+                "(kp 50 -> 20, change 30 > 15): nothing is sent and the experiment stops with "
+                "RobotError. Remove this mark once the safe gains are ramped or exempt.",
+            ),
+        ),
+    ],
+    ids=["no-max-change", "max-change"],
+)
+def test_unsafe_stop_on_the_page_sends_the_safe_gains_within_a_second(
+    tmp_path, page, monkeypatch, max_change
+):
+    from robot_helpers import log_lines
+
+    log = tmp_path / "robot.log"
+    monkeypatch.setenv("FAKE_ROBOT_LOG", str(log))
+    served = _external(tmp_path, 6, max_change=max_change)
+    try:
+        page.goto(served.url)
+        _click_answer(page, 0, None, 2)
+        _wait_form(page, 1)
+        banned = get_json(served.url + "api/state")["query"]["gains"]
+        sent_before = len(log_lines(log))
+        page.locator("#notes").fill("hit the stop")
+        page.locator("#unsafe").click()
+        start = time.monotonic()
+        page.locator("#unsafe").click()  # the confirming click
+        while time.monotonic() - start < 5:
+            received = log_lines(log)[sent_before:]
+            if any(m["purpose"] == "safe" for m in received):
+                break
+            time.sleep(0.01)
+        took = time.monotonic() - start
+        print(f"safe gains received {took:.3f} s after the confirming click")
+        assert [m["purpose"] for m in received][:1] == ["safe"], "".join(served.lines)
+        assert received[0]["gains"] == {"kp": 20.0, "kd": 5.0}  # the space file's start
+        assert took < 1.0, f"the safe gains reached the robot after {took:.2f} s"
+        for i in range(2, 6):
+            _click_answer(page, i, "more", 3)
+            q = get_json(served.url + "api/state")["query"]
+            if q.get("gains") is not None:
+                assert q["gains"] != banned
+        page.locator("#notice", has_text="finished").wait_for(timeout=20_000)
+    except BaseException:
+        served.kill()
+        raise
+    assert served.wait(timeout=60) == 0, "".join(served.lines)
+    with ExperimentStore.open(tmp_path / "run" / "experiment.sqlite") as store:
+        answers, records = store.answers(), store.records()
+    assert [a["unsafe"] for a in answers] == [False, True, False, False, False, False]
+    assert records[1]["unsafe"] is True and records[1]["notes"] == "hit the stop"
+    assert records[1]["feedback"]["ordinal"]["level"] == 1
+    assert records[1]["feedback"]["preference"]["outcome"] == PREFER_SECOND
+    # Never asked again: no later episode runs the banned gains.
+    assert all(r["gains"] != banned for r in records[2:])
+    episodes = [m for m in log_lines(log) if m["purpose"] == "episode"]
+    assert [[m["gains"]["kp"], m["gains"]["kd"]] for m in episodes[2:]].count(banned) == 0
