@@ -134,6 +134,12 @@ function showRobot(q) {
       el("td", {class: "v", text: fmt(metrics[k])}),
       el("td", {class: "v", text: k in pm ? fmt(pm[k]) : "–"})]));
   }
+  // Episodes since the last answered one that were refused (safety) or failed (the robot).
+  const failed = [];
+  for (let k = state.history.length - 1; k >= 0 && state.history[k].failure; k--) failed.unshift(state.history[k]);
+  $("#robot-alert").textContent = failed.map((r) =>
+    `Episode ${r.iteration + 1} was ${r.failure.kind === "refused" ? "refused (nothing was sent)" : "not run: the robot failed"}: ${r.failure.message}`).join("\n");
+  $("#robot-alert").hidden = failed.length === 0;
   $("#robot-metrics").hidden = keys.length === 0;
   $("#no-metrics").hidden = keys.length !== 0;
   tick();

@@ -43,6 +43,8 @@ def _history(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "utility": _finite(r.get("utility")),
                 "best_utility": _finite(r.get("best_utility")),
                 "score": _finite(r.get("score")),
+                "failure": r.get("failure"),
+                "unsafe": bool(r.get("unsafe", False)),
             }
         )
     return out
@@ -67,7 +69,8 @@ def experiment_state(store: ExperimentStore) -> dict[str, Any]:
         bounds, units) or ``None``, ``completed`` (recorded iterations), ``finished``,
         ``running`` (a live process runs it), ``query`` (the pending query with the URLs of
         this and the previous episode's videos, or ``None``), ``history`` (per iteration:
-        gains, best guess, label, preference, utilities), ``posterior`` (the tuner's
+        gains, best guess, label, preference, utilities, ``failure`` when the gains were
+        refused or the robot failed, ``unsafe``), ``posterior`` (the tuner's
         posterior mean along each gain, when the tuner has one), ``expected_seconds``,
         ``now`` (the server's clock, epoch seconds: the page's timer since the gains were
         sent, the query's ``sent_at`` or else ``since``, does not depend on the browser's

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from test_web_support import CHROMIUM_ARGS, chromium_path, get_json, post, wait_for_query
 
-from gains_core.errors import InvalidConfiguration
+from gains_core.errors import InvalidConfiguration, RobotError
 from gains_core.feedback import PREFER_SECOND
 from gains_core.spaces import Gain, GainSpace
 from gains_gym.experiment import Experiment
@@ -43,11 +43,14 @@ class ToyRobot(Problem):
     space = SPACE
     utility = None
 
-    def __init__(self):
+    def __init__(self, fail_on=()):
         self.sent_at: float | None = None
         self.received: list[list[float]] = []
+        self.fail_on = set(fail_on)
 
     def evaluate(self, gains, *, iteration=None):
+        if iteration in self.fail_on:
+            raise RobotError("motor driver fault on the left knee")
         gains = np.asarray(gains, dtype=float)
         self.received.append(gains.tolist())
         self.sent_at = time.time() - SENT_AGO
@@ -55,7 +58,7 @@ class ToyRobot(Problem):
         return Evaluation(metrics={"speed": speed, "falls": float(iteration or 0) % 2}, score=speed)
 
 
-def _started(tmp_path, iterations=3, seed=0):
+def _started(tmp_path, iterations=3, seed=0, fail_on=()):
     """A toy-robot web experiment running in a thread, its page on a free port."""
     path = tmp_path / "exp.sqlite"
     operator = WebOperator(poll_interval=0.05, timeout=60)
@@ -67,7 +70,7 @@ def _started(tmp_path, iterations=3, seed=0):
         return responses[-1]
 
     operator.respond = recording
-    problem = ToyRobot()
+    problem = ToyRobot(fail_on)
     experiment = Experiment(make_tuner("random", SPACE, seed=seed), operator, problem)
     config = {"problem": "toy-robot", "tuner": "random", "operator": "web"}
     config.update(iterations=iterations, seed=seed)
@@ -270,6 +273,33 @@ def test_unsafe_stop_needs_a_second_click_and_commits_the_lowest_level(toy, page
     if "unsafe" in Response.__dataclass_fields__:
         assert responses[1].unsafe is True and responses[1].notes == "it kicked the stand"
         assert responses[0].unsafe is False and responses[2].unsafe is False
+
+
+def test_the_page_says_when_the_robot_failed_an_episode(tmp_path, page):
+    experiment, server, thread, errors, responses = _started(tmp_path, fail_on={1})
+    try:
+        page.goto(server.url)
+        _wait_form(page, 0)
+        assert page.locator("#robot-alert").is_hidden()
+        page.locator("#level-2").check()
+        page.locator("#submit").click()
+        _wait_form(page, 2)  # episode 2 failed: it was never asked
+        alert = page.locator("#robot-alert")
+        assert alert.is_visible()
+        assert "Episode 2 was not run" in alert.inner_text()
+        assert "motor driver fault" in alert.inner_text()
+        page.locator("#pref-none").check()
+        page.locator("#level-3").check()
+        page.locator("#submit").click()
+        thread.join(timeout=30)
+        assert not errors
+    finally:
+        thread.join(timeout=30)
+        server.close()
+        experiment.close()
+    answers, records = _answers(experiment)
+    assert [a["iteration"] for a in answers] == [0, 2]
+    assert records[1]["failure"]["kind"] == "failed"
 
 
 # ---------------------------------------------------------------------- the server
