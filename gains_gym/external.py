@@ -7,7 +7,8 @@ Each gain vector goes to the robot as one JSON object::
 
 ``purpose`` is ``"episode"`` (run the robot with these gains; the person then answers),
 ``"safe"`` (the safe starting gains of the space file: sent before anything else by each
-process, and at once after an "unsafe, stop" answer; ``iteration`` is that of the episode
+process, and at once after an "unsafe, stop" answer, held to the hard limits but not to
+``max_change``, since they are the way back to safety; ``iteration`` is that of the episode
 it follows or precedes, ``null`` at the start) or ``"ramp"`` (an intermediate vector on the
 way to the next episode's gains, so that no gain changes more than its ``max_change``
 between two vectors sent; apply it, run nothing). Every vector passes the
@@ -266,7 +267,8 @@ class ExternalProblem(Problem):
         self, gains: np.ndarray, purpose: str, iteration: int | None
     ) -> tuple[dict[str, float], dict[str, Any]]:
         """Every vector leaves through here: checked by the guard, then sent."""
-        x = self.guard.check(gains)
+        # The safe starting gains are the stop: held to the hard limits, not to max_change.
+        x = self.guard.check(gains, change=purpose != "safe")
         payload = json.dumps(self.message(x, purpose, iteration))
         self._last_iteration = iteration
         if self.dry_run:

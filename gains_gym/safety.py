@@ -8,7 +8,8 @@ tuner or plug-in asked:
   (default: the space's bounds); the vector must also have one finite number per gain;
 * **largest change** -- each gain within ``max_change`` of its value in the last vector
   sent (the first vector sent by a process is the safe starting one, which the external
-  problem sends before anything else).
+  problem sends before anything else). The safe starting gains themselves are checked
+  against the hard limits only (``check(..., change=False)``): sending them is the stop.
 
 A violation raises :class:`~gains_core.errors.UnsafeGains` and nothing is sent. The
 experiment records the iteration as refused (see :mod:`gains_gym.experiment`).

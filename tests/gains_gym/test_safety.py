@@ -144,7 +144,7 @@ def test_unsafe_stop_sends_the_safe_gains_and_bans_the_action(tmp_path, monkeypa
 
     class Repeating(RandomTuner):  # asks the same action again and again
         def ask(self):
-            return np.array([30.0, 5.0])
+            return np.array([50.0, 5.0])
 
     experiment = Experiment(Repeating(problem.space, seed=0), operator, problem, store=store)
     for _ in range(4):
@@ -160,25 +160,17 @@ def test_unsafe_stop_sends_the_safe_gains_and_bans_the_action(tmp_path, monkeypa
     for _ in range(3):
         experiment.step()
     later = experiment.history.records[4:]
-    assert all(r.gains != [30.0, 5.0] for r in later)
-    assert all(r.replaced == [30.0, 5.0] for r in later)
-    assert (
-        later[0].gains == [30.0, 3.0]
-        or later[0].gains == [30.0, 7.0]
-        or later[0].gains
-        in (
-            [20.0, 5.0],
-            [40.0, 5.0],
-        )
-    )
+    assert all(r.gains != [50.0, 5.0] for r in later)
+    assert all(r.replaced == [50.0, 5.0] for r in later)
+    assert later[0].gains == [40.0, 5.0]  # nearest; the tie with kd = 3, 7 by grid index
     episodes = [m for m in log_lines(log) if m["purpose"] == "episode" and m["iteration"] > 3]
-    assert all(m["gains"] != {"kp": 30.0, "kd": 5.0} for m in episodes)
+    assert all(m["gains"] != {"kp": 50.0, "kd": 5.0} for m in episodes)
     store.close()
     # the ban survives a resume (derived from the records)
     store = ExperimentStore.open(tmp_path / "u.sqlite")
     again = Experiment(Repeating(problem.space, seed=0), operator, problem, store=store)
-    assert again.banned == [(30.0, 5.0)]
-    assert again.step().gains != [30.0, 5.0]
+    assert again.banned == [(50.0, 5.0)]
+    assert again.step().gains != [50.0, 5.0]
     store.close()
 
 
