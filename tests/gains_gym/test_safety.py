@@ -36,8 +36,12 @@ class AlwaysReaching(ReachingTuner):
     bad = "all"
 
 
-TUNERS.register("reaching-test", ReachingTuner, overwrite=True)
-TUNERS.register("always-reaching-test", AlwaysReaching, overwrite=True)
+@pytest.fixture(autouse=True)
+def _plugins(monkeypatch):
+    """The plug-in tuners, registered for these tests only (not for the conformance suite)."""
+    TUNERS.names()  # entry points first, so the fixture's entries are the only change
+    monkeypatch.setitem(TUNERS._targets, "reaching-test", ReachingTuner)
+    monkeypatch.setitem(TUNERS._targets, "always-reaching-test", AlwaysReaching)
 
 
 def _experiment(tmp_path, tuner, iterations=8, **options):
