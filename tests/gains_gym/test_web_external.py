@@ -438,23 +438,7 @@ def test_twenty_episodes_of_the_fake_robot_answered_by_clicking(tmp_path, page, 
     assert [m["iteration"] for m in episodes] == list(range(20))
 
 
-@pytest.mark.parametrize(
-    "max_change",
-    [
-        False,
-        pytest.param(
-            True,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="KNOWN BUG (backend, gains_gym/external.py send_safe): with a max_change "
-                "in the space file the safe gains are refused after an episode far from them "
-                "(kp 50 -> 20, change 30 > 15): nothing is sent and the experiment stops with "
-                "RobotError. Remove this mark once the safe gains are ramped or exempt.",
-            ),
-        ),
-    ],
-    ids=["no-max-change", "max-change"],
-)
+@pytest.mark.parametrize("max_change", [False, True], ids=["no-max-change", "max-change"])
 def test_unsafe_stop_on_the_page_sends_the_safe_gains_within_a_second(
     tmp_path, page, monkeypatch, max_change
 ):
