@@ -11,7 +11,14 @@ import time
 
 import numpy as np
 import pytest
-from test_web_support import CHROMIUM_ARGS, chromium_path, get_json, post, wait_for_query
+from test_web_support import (
+    CHROMIUM_ARGS,
+    ServingProcess,
+    chromium_path,
+    get_json,
+    post,
+    wait_for_query,
+)
 
 from gains_core.errors import InvalidConfiguration, RobotError
 from gains_core.feedback import PREFER_SECOND
@@ -374,7 +381,6 @@ def _external(tmp_path, iterations, seed=3, max_change=True):
     """`gains-gym tune --robot external` against tests/gains_gym/fake_robot.py, answered on
     the page; the robot logs every JSON object it receives."""
     from robot_helpers import SPACE, command, space_file
-    from test_web_support import ServingProcess
 
     text = SPACE if max_change else SPACE.replace("max_change = 15.0\n", "")
     assert max_change or "max_change" not in text
@@ -406,22 +412,40 @@ TWENTY = [
 ]
 
 
-def test_twenty_episodes_of_the_fake_robot_answered_by_clicking(tmp_path, page, monkeypatch):
+def _episodes(log) -> dict[int, list[float]]:
+    """The episode gains the fake robot received, by iteration (the last one sent)."""
     from robot_helpers import log_lines
 
+    return {
+        m["iteration"]: [m["gains"]["kp"], m["gains"]["kd"]]
+        for m in log_lines(log)
+        if m["purpose"] == "episode"
+    }
+
+
+def _answer_on_the_page(page, served, answers, first: int = 0) -> None:
+    page.goto(served.url)
+    for i, (preference, level, notes) in enumerate(answers[first:], start=first):
+        if i == 0:
+            _wait_form(page, 0)
+            units = page.locator("#robot-gains td.unit").all_inner_texts()
+            assert units == ["1/s^2", "1/s"]
+            assert "rms" in page.locator("#robot-metrics").inner_text()
+            assert _in_view(page, "#submit") and _in_view(page, "#unsafe")
+        _click_answer(page, i, preference, level, notes)
+
+
+def test_twenty_episodes_of_the_fake_robot_answered_by_clicking_then_killed_and_resumed(
+    tmp_path, page, monkeypatch
+):
+    """20 episodes answered by clicking; the store holds exactly those answers. Then the
+    same experiment again, SIGKILLed after 8 answers and resumed: the robot receives the
+    same gains, and the store holds the same 20 answers."""
     log = tmp_path / "robot.log"
     monkeypatch.setenv("FAKE_ROBOT_LOG", str(log))
     served = _external(tmp_path, 20)
     try:
-        page.goto(served.url)
-        for i, (preference, level, notes) in enumerate(TWENTY):
-            if i == 0:
-                _wait_form(page, 0)
-                units = page.locator("#robot-gains td.unit").all_inner_texts()
-                assert units == ["1/s^2", "1/s"]
-                assert "rms" in page.locator("#robot-metrics").inner_text()
-                assert _in_view(page, "#submit") and _in_view(page, "#unsafe")
-            _click_answer(page, i, preference, level, notes)
+        _answer_on_the_page(page, served, TWENTY)
         page.locator("#notice", has_text="finished").wait_for(timeout=20_000)
     except BaseException:
         served.kill()
@@ -433,9 +457,31 @@ def test_twenty_episodes_of_the_fake_robot_answered_by_clicking(tmp_path, page, 
     assert not any(a["unsafe"] for a in answers)
     assert [r["feedback"]["ordinal"]["level"] for r in records] == [t[1] for t in TWENTY]
     assert [r.get("notes", "") for r in records] == [t[2] for t in TWENTY]
-    episodes = [m for m in log_lines(log) if m["purpose"] == "episode"]
-    assert [[m["gains"]["kp"], m["gains"]["kd"]] for m in episodes] == [r["gains"] for r in records]
-    assert [m["iteration"] for m in episodes] == list(range(20))
+    sent = _episodes(log)
+    assert [sent[i] for i in range(20)] == [r["gains"] for r in records]
+    # the same experiment, killed after 8 answers and resumed
+    killed = tmp_path / "killed"
+    killed.mkdir()
+    log2 = killed / "robot.log"
+    monkeypatch.setenv("FAKE_ROBOT_LOG", str(log2))
+    served = _external(killed, 20)
+    try:
+        _answer_on_the_page(page, served, TWENTY[:8])
+        wait_for_query(served.url, 8)  # the 9th episode ran and waits for its answer
+    finally:
+        served.kill()  # SIGKILL
+    served = ServingProcess(["resume", str(killed / "run"), "--port", "0", "--linger", "0"])
+    try:
+        _answer_on_the_page(page, served, TWENTY, first=8)
+        page.locator("#notice", has_text="finished").wait_for(timeout=20_000)
+    except BaseException:
+        served.kill()
+        raise
+    assert served.wait(timeout=60) == 0, "".join(served.lines)
+    with ExperimentStore.open(killed / "run" / "experiment.sqlite") as store:
+        resumed = store.answers()
+    assert [(a["preference"], a["level"], a["notes"]) for a in resumed] == TWENTY
+    assert _episodes(log2) == sent  # the robot received the same next gains
 
 
 @pytest.mark.parametrize("max_change", [False, True], ids=["no-max-change", "max-change"])
