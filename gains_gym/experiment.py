@@ -51,12 +51,12 @@ import numpy as np
 from gains_core.errors import (
     ExperimentStopped,
     InvalidConfiguration,
-    InvalidGains,
     RobotError,
     StoreError,
     UnsafeGains,
 )
 from gains_core.feedback import Feedback, MetricReport, feedback_from_dict, feedback_to_dict
+from gains_gym.banned_actions import BannedActions
 from gains_gym.problems import Evaluation, Problem, make_problem
 from gains_gym.store import ExperimentStore
 
@@ -267,7 +267,7 @@ class Experiment:
         # Asked actions not yet answered: [gains (v,), evaluation or None], in order.
         self._queue: list[list[Any]] = []
         # Banned actions (answered "unsafe, stop") and the replacements made for them.
-        self._banned: set[tuple[float, ...]] = set()
+        self._banned = BannedActions(tuner.space)
         self._replaced: dict[int, np.ndarray] = {}
         self._failures_in_a_row = 0
         if max_failures is not None:
@@ -484,50 +484,15 @@ class Experiment:
                 record.best_utility = self.history.records[-1].best_utility
         self.history.records.append(record)
 
-    @staticmethod
-    def _key(gains: np.ndarray) -> tuple[float, ...]:
-        return tuple(round(float(g), 9) for g in np.asarray(gains, dtype=float))
-
     @property
     def banned(self) -> list[tuple[float, ...]]:
         """The actions answered "unsafe, stop", never evaluated again."""
-        return sorted(self._banned)
-
-    def _substitute(self, gains: np.ndarray) -> np.ndarray | None:
-        """The nearest grid action that is not banned, when ``gains`` is banned (else
-        ``None``): nearest in unit coordinates, ties broken by grid index."""
-        if self._key(gains) not in self._banned:
-            return None
-        import heapq
-
-        space = self.tuner.space
-        levels = np.asarray(space.levels)
-        unit = (np.asarray(gains, dtype=float) - space.low) / (space.high - space.low)
-        start = tuple(int(k) for k in np.clip(np.rint(unit * (levels - 1)), 0, levels - 1))
-
-        def dist(index: tuple[int, ...]) -> float:
-            return float(np.sum((np.asarray(index) / (levels - 1) - unit) ** 2))
-
-        heap = [(dist(start), start)]
-        seen = {start}
-        while heap:
-            _, index = heapq.heappop(heap)
-            value = space.index_to_value(np.asarray(index, dtype=np.int64))
-            if self._key(value) not in self._banned:
-                return np.asarray(value, dtype=float)
-            for j in range(len(index)):
-                for step in (-1, 1):
-                    k = list(index)
-                    k[j] += step
-                    if 0 <= k[j] < levels[j] and tuple(k) not in seen:
-                        seen.add(tuple(k))
-                        heapq.heappush(heap, (dist(tuple(k)), tuple(k)))
-        raise InvalidGains('Every action of the space is banned (answered "unsafe, stop").')
+        return self._banned.sorted()
 
     def _replace_banned(self) -> None:
         """Replace queued actions that are banned (before they are evaluated)."""
         for k, item in enumerate(self._queue):
-            substitute = self._substitute(item[0])
+            substitute = self._banned.substitute(item[0])
             if substitute is not None:
                 self._replaced.setdefault(self.iteration + k, np.asarray(item[0], dtype=float))
                 item[0], item[1] = substitute, None
@@ -546,7 +511,7 @@ class Experiment:
         record.timings = {**record.timings, **timings}
         self.history.records.append(record)
         if record.unsafe:
-            self._banned.add(self._key(np.asarray(record.gains, dtype=float)))
+            self._banned.add(np.asarray(record.gains, dtype=float))
         self._previous = np.asarray(record.gains, dtype=float)
         self._previous_metrics = dict(record.metrics) if record.metrics else None
 
