@@ -540,8 +540,14 @@ class Experiment:
             self._queue[k][1] = ev
 
     def _replay(self, records: list[dict[str, Any]]) -> None:
+        # Completed records are written only once every record replayed: a store damaged
+        # anywhere is refused before anything in it changes.
+        rewrite: list[IterationRecord] = []
         for raw in records:
-            record = IterationRecord.from_dict(raw)
+            try:
+                record = IterationRecord.from_dict(raw)
+            except (TypeError, KeyError, ValueError, AttributeError) as exc:
+                raise StoreError(f"Record {len(self.history)} is damaged ({exc}).") from exc
             if not self._queue:
                 self._ask()
             self._replace_banned()
@@ -560,7 +566,9 @@ class Experiment:
             completed = record.best is not None
             self._learn(record, feedback, dict(record.timings))
             if self.store is not None and not completed:
-                self.store.put_record(record.iteration, record.to_dict(), replace=True)
+                rewrite.append(record)
+        for record in rewrite:
+            self.store.put_record(record.iteration, record.to_dict(), replace=True)
 
     def run(
         self,

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import socket
 import sqlite3
 import threading
@@ -40,13 +41,13 @@ from typing import Any
 
 from gains_core.errors import StoreError
 
-__all__ = ["ExperimentStore", "STORE_FORMAT", "STORE_VERSION"]
+__all__ = ["ExperimentStore", "STORE_FORMAT", "STORE_VERSION", "runner_alive"]
 
 STORE_FORMAT = "gains-gym-experiment"
 STORE_VERSION = 1
 
 
-RESERVED_META = ("format", "version", "config", "pending_query", "runner")
+RESERVED_META = ("format", "version", "config", "pending_query", "runner", "web_token")
 
 _ANSWERS_TABLE = (
     "CREATE TABLE IF NOT EXISTS answers (iteration INTEGER PRIMARY KEY, query_id TEXT NOT NULL, "
@@ -58,24 +59,66 @@ def _dumps(value: Any) -> str:
     return json.dumps(value, allow_nan=True, sort_keys=True)
 
 
-def _process_start(pid: int) -> str | None:
-    """Start time of process ``pid`` (clock ticks since boot, from ``/proc``), if known."""
+#: Seconds between refreshes of a running process's heartbeat in the store.
+HEARTBEAT_SECONDS = 10.0
+#: A claim whose heartbeat is older than this (seconds) is stale: its process is gone (or
+#: hung). Only a claim from another host needs it; this host's processes are looked up.
+STALE_AFTER = 60.0
+
+
+def _proc_stat(pid: int) -> list[str] | None:
+    """The fields of ``/proc/PID/stat`` after the command name (state first), if readable."""
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
     except OSError:
         return None
-    return stat.rsplit(")", 1)[-1].split()[19]
+    return stat.rsplit(")", 1)[-1].split()
+
+
+def _process_start(pid: int) -> str | None:
+    """Start time of process ``pid`` (clock ticks since boot, from ``/proc``), if known."""
+    fields = _proc_stat(pid)
+    return None if fields is None or len(fields) < 20 else fields[19]
 
 
 def _process_alive(pid: int, started: str | None) -> bool:
+    """Whether process ``pid`` (of this host) lives: it exists, is not a zombie (killed but
+    not yet reaped by its parent: it runs nothing any more) and, when ``started`` is known,
+    is the same process (not a new one with a reused pid)."""
+    if pid <= 0:
+        return False
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:
         pass
-    now = _process_start(pid)
+    except OverflowError:
+        return False
+    fields = _proc_stat(pid)
+    if fields is not None and fields[0] in ("Z", "X", "x"):
+        return False
+    now = None if fields is None or len(fields) < 20 else fields[19]
     return started is None or now is None or now == started
+
+
+def runner_alive(info: Mapping[str, Any], *, now: float | None = None) -> bool:
+    """Whether the process of a stored claim (``{"pid", "host", "started", "heartbeat"}``)
+    still runs the experiment.
+
+    A claim of this host is alive while its process lives (a zombie does not). A claim of
+    another host (a container, another node) cannot be looked up: it is alive only while its
+    heartbeat (refreshed every :data:`HEARTBEAT_SECONDS` by the running process; ``since``
+    for claims without one) is younger than :data:`STALE_AFTER` seconds.
+    """
+    now = time.time() if now is None else now
+    try:
+        if info.get("host") == socket.gethostname():
+            return _process_alive(int(info["pid"]), info.get("started"))
+        beat = float(info.get("heartbeat", info.get("since", 0.0)))
+    except (KeyError, TypeError, ValueError):
+        return False  # a damaged claim holds nothing
+    return now - beat < STALE_AFTER
 
 
 class ExperimentStore:
@@ -88,6 +131,8 @@ class ExperimentStore:
         self.path = Path(path)
         self._db = connection
         self._lock = threading.RLock()
+        self._heartbeat: threading.Thread | None = None
+        self._heartbeat_stop = threading.Event()
 
     # ------------------------------------------------------------------ opening
     @staticmethod
@@ -111,6 +156,10 @@ class ExperimentStore:
             )
         path.parent.mkdir(parents=True, exist_ok=True)
         db = cls._connect(path)
+        try:  # it will hold the operator page's token: this user's only
+            os.chmod(path, 0o600)
+        except OSError:
+            pass
         try:
             db.execute("BEGIN")
             db.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
@@ -181,6 +230,7 @@ class ExperimentStore:
         return store
 
     def close(self) -> None:
+        self._stop_heartbeat()
         with self._lock:
             self._db.close()
 
@@ -394,53 +444,182 @@ class ExperimentStore:
         rows = self._execute("SELECT iteration, query_id, answer FROM answers ORDER BY iteration")
         return [{**json.loads(a), "iteration": int(i), "query_id": q} for i, q, a in rows]
 
+    # ------------------------------------------------------------------ the page's token
+    def web_token(self) -> str:
+        """The experiment's secret for its operator page (made once, at the first call):
+        every server of this experiment, in any process, requires it in the page's URL."""
+        raw = self._meta("web_token")
+        if raw is not None:
+            return str(json.loads(raw))
+
+        def body(db: sqlite3.Connection) -> str:
+            row = db.execute("SELECT value FROM meta WHERE key = 'web_token'").fetchone()
+            if row is not None:  # another process made it meanwhile
+                return str(json.loads(row[0]))
+            token = secrets.token_urlsafe(24)
+            db.execute("INSERT INTO meta VALUES ('web_token', ?)", (_dumps(token),))
+            return token
+
+        return self._transaction(body)
+
+    # ------------------------------------------------------------------ integrity
+    def verify(self) -> int:
+        """Check every record, answer and the pending query before anything is replayed or
+        written (a store damaged anywhere is refused as a whole); the records' count.
+
+        Raises:
+            StoreError: a missing iteration, a record or answer that is not a JSON object of
+                the expected form, an answer without a ``gains`` list.
+        """
+        records = self.records()
+        for k, record in enumerate(records):
+            gains = record.get("gains") if isinstance(record, dict) else None
+            if (
+                not isinstance(record, dict)
+                or record.get("iteration") != k
+                or not isinstance(gains, list)
+                or not all(isinstance(g, (int, float)) for g in gains)
+                or not isinstance(record.get("feedback", {}), (dict, type(None)))
+            ):
+                raise StoreError(
+                    f"{self.path}: record {k} is damaged (not an iteration record); the store "
+                    f"is corrupt and is not resumed."
+                )
+        rows = self._execute("SELECT iteration, answer FROM answers ORDER BY iteration")
+        for iteration, raw in rows:
+            try:
+                answer = json.loads(raw)
+            except json.JSONDecodeError as exc:
+                raise StoreError(f"{self.path}: answer {iteration} is corrupt ({exc}).") from exc
+            if not isinstance(answer, dict) or not isinstance(answer.get("gains"), list):
+                raise StoreError(f"{self.path}: answer {iteration} is damaged.")
+        try:
+            self.pending()
+        except json.JSONDecodeError as exc:
+            raise StoreError(f"{self.path}: the pending query is corrupt ({exc}).") from exc
+        return len(records)
+
     # ------------------------------------------------------------------ who runs it
-    def runner(self) -> dict[str, Any] | None:
-        """The process that claimed the experiment, if it is still alive."""
+    def _claim(self) -> dict[str, Any] | None:
         raw = self._meta("runner")
         if raw is None:
             return None
-        info = json.loads(raw)
-        if info.get("host") != socket.gethostname():
-            return info  # cannot check another machine's processes; assume alive
-        return info if _process_alive(int(info["pid"]), info.get("started")) else None
+        try:
+            info = json.loads(raw)
+        except json.JSONDecodeError:
+            return None  # a damaged claim holds nothing
+        return info if isinstance(info, dict) else None
 
-    def claim_runner(self) -> None:
-        """Mark this process as the one running the experiment.
+    def runner(self) -> dict[str, Any] | None:
+        """The process that claimed the experiment, if it still runs it
+        (:func:`runner_alive`: a dead or zombie process of this host, or a claim of another
+        host whose heartbeat is stale, runs nothing)."""
+        info = self._claim()
+        return info if info is not None and runner_alive(info) else None
+
+    def claim_runner(self, *, force: bool = False) -> dict[str, Any] | None:
+        """Mark this process as the one running the experiment and keep its heartbeat fresh
+        (a background thread, every :data:`HEARTBEAT_SECONDS`, until
+        :meth:`release_runner` or :meth:`close`).
+
+        Args:
+            force: take the experiment over even from a process that looks alive (the
+                person knows it is gone: another machine, a hung process).
+
+        Returns:
+            The claim taken over from another process (live, for ``force``; or a stale
+            one), else ``None``.
 
         Raises:
-            StoreError: another live process runs it.
+            StoreError: another live process runs it (and not ``force``).
         """
+        now = time.time()
         me = {
             "pid": os.getpid(),
             "host": socket.gethostname(),
             "started": _process_start(os.getpid()),
-            "since": time.time(),
+            "since": now,
+            "heartbeat": now,
         }
 
-        def body(db: sqlite3.Connection) -> None:
+        def body(db: sqlite3.Connection) -> dict[str, Any] | None:
             row = db.execute("SELECT value FROM meta WHERE key = 'runner'").fetchone()
+            other = None
             if row is not None:
-                other = json.loads(row[0])
+                try:
+                    other = json.loads(row[0])
+                except json.JSONDecodeError:
+                    other = None
+                if not isinstance(other, dict):
+                    other = None
+            if other is not None:
                 mine = other.get("pid") == me["pid"] and other.get("host") == me["host"]
-                alive = other.get("host") != me["host"] or _process_alive(
-                    int(other["pid"]), other.get("started")
-                )
-                if not mine and alive:
+                if mine:
+                    me["since"] = other.get("since", now)
+                    other = None
+                elif runner_alive(other, now=now) and not force:
                     raise StoreError(
-                        f"{self.path} is being run by process {other['pid']} on "
-                        f"{other['host']}; wait for it to finish or stop it first."
+                        f"{self.path} is being run by process {other.get('pid')} on "
+                        f"{other.get('host')}; wait for it to finish or stop it first (if it "
+                        f"is gone, `gains-gym resume --force` takes the experiment over)."
                     )
             db.execute("INSERT OR REPLACE INTO meta VALUES ('runner', ?)", (_dumps(me),))
+            return other
+
+        taken = self._transaction(body)
+        self._start_heartbeat()
+        return taken
+
+    def _beat(self) -> None:
+        def body(db: sqlite3.Connection) -> None:
+            row = db.execute("SELECT value FROM meta WHERE key = 'runner'").fetchone()
+            if row is None:
+                return
+            info = json.loads(row[0])
+            if info.get("pid") == os.getpid() and info.get("host") == socket.gethostname():
+                info["heartbeat"] = time.time()
+                db.execute("INSERT OR REPLACE INTO meta VALUES ('runner', ?)", (_dumps(info),))
 
         self._transaction(body)
 
+    def _start_heartbeat(self) -> None:
+        if self._heartbeat is not None and self._heartbeat.is_alive():
+            return
+        self._heartbeat_stop = stop = threading.Event()
+
+        def loop() -> None:
+            while not stop.wait(HEARTBEAT_SECONDS):
+                try:
+                    self._beat()
+                except Exception:  # a busy or closed store: the next beat tries again
+                    pass
+
+        self._heartbeat = threading.Thread(target=loop, name="gains-gym-heartbeat", daemon=True)
+        self._heartbeat.start()
+
+    def _stop_heartbeat(self) -> None:
+        self._heartbeat_stop.set()
+        thread, self._heartbeat = self._heartbeat, None
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout=5)
+
     def release_runner(self) -> None:
         """Drop this process's claim (no-op if another process holds it)."""
+        self._stop_heartbeat()
 
         def body(db: sqlite3.Connection) -> None:
             row = db.execute("SELECT value FROM meta WHERE key = 'runner'").fetchone()
-            if row is not None and json.loads(row[0]).get("pid") == os.getpid():
+            if row is None:
+                return
+            try:
+                info = json.loads(row[0])
+            except json.JSONDecodeError:
+                info = {}
+            if (
+                isinstance(info, dict)
+                and info.get("pid") == os.getpid()
+                and info.get("host") == socket.gethostname()
+            ):
                 db.execute("DELETE FROM meta WHERE key = 'runner'")
 
         self._transaction(body)
