@@ -1,5 +1,12 @@
 // The operator's page: polls /api/state, shows the episodes, sends answers to /api/answer.
 "use strict";
+// The page lives at /TOKEN/ (the address gains-gym printed): every request to this server
+// goes under it, so each API call and video carries the experiment's token (web/server.py).
+const PAGE_BASE = location.pathname.replace(/[^/]*$/, "");
+const serverFetch = window.fetch.bind(window);
+window.fetch = (url, options) => serverFetch(
+  typeof url === "string" && url.startsWith("/") && !url.startsWith(PAGE_BASE)
+    ? PAGE_BASE + url.slice(1) : url, options);
 
 const POLL_MS = 600;
 const COLORS = ["#2f6fd6", "#d6542f", "#2fa86b", "#9b4fd6", "#d6a62f", "#2fb8d6",
