@@ -13,6 +13,9 @@ functions say so by returning ``None``.
 from __future__ import annotations
 
 import os
+import threading
+import time
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -274,8 +277,159 @@ def episode_video(
     return write_video(frames, path, fps=rate, lines=lines)
 
 
+#: The background worker (one low-priority process) that renders and encodes the videos
+#: the recorder does not wait for; started on first use.
+_WORKER: Any = None
+_WORKER_LOCK = threading.Lock()
+#: In the worker: environments already unpickled, by the recorder's key.
+_WORKER_ENVS: dict[str, Any] = {}
+
+
+def _low_priority() -> None:
+    """The lowest CPU priority, so that a video never slows the next simulation (on one
+    core the experiment gets ~98 % of it while both run)."""
+    try:
+        os.nice(19)
+    except OSError:  # pragma: no cover (not allowed here: run at the normal priority)
+        pass
+
+
+class _Worker:
+    """A ``python -m gains_gym.video --worker`` process that runs jobs one after another:
+    pickled ``(id, args)`` on its stdin, ``(id, ok, result or message)`` on its stdout.
+
+    A process of its own (not ``multiprocessing``, whose "spawn" imports the caller's
+    main module again): it needs nothing from the caller but ``sys.path``. Jobs already
+    sent are finished even when the caller exits (the worker reads its stdin to the end).
+    """
+
+    def __init__(self) -> None:
+        import subprocess
+        import sys
+
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "gains_gym.video", "--worker"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            env=env,
+        )
+        self._futures: dict[int, Any] = {}
+        self._next = 0
+        self._lock = threading.Lock()
+        self._reader = threading.Thread(target=self._read, name="gains-gym-video", daemon=True)
+        self._reader.start()
+
+    @property
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def submit(self, *args: Any) -> Any:
+        import pickle
+        from concurrent.futures import Future
+
+        future: Future = Future()
+        with self._lock:
+            job = self._next
+            self._next += 1
+            self._futures[job] = future
+            try:
+                pickle.dump((job, args), self.proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+                self.proc.stdin.flush()
+            except (BrokenPipeError, OSError) as exc:
+                self._futures.pop(job, None)
+                future.set_exception(RuntimeError(f"the video worker is gone ({exc})"))
+        return future
+
+    def _read(self) -> None:
+        import pickle
+
+        while True:
+            try:
+                job, ok, value = pickle.load(self.proc.stdout)
+            except Exception:  # EOF: the worker ended
+                break
+            with self._lock:
+                future = self._futures.pop(job, None)
+            if future is None:
+                continue
+            if ok:
+                future.set_result(value)
+            else:
+                future.set_exception(RuntimeError(value))
+        with self._lock:
+            left, self._futures = list(self._futures.values()), {}
+        for future in left:
+            future.set_exception(RuntimeError("the video worker ended before the video"))
+
+
+def _background_worker() -> _Worker:
+    global _WORKER
+    with _WORKER_LOCK:
+        if _WORKER is None or not _WORKER.alive:
+            _WORKER = _Worker()
+        return _WORKER
+
+
+def _worker_main() -> None:
+    """The worker's loop (``python -m gains_gym.video --worker``)."""
+    import pickle
+    import sys
+
+    _low_priority()
+    out = os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)  # whatever a library prints goes to stderr, not into the replies
+    source = sys.stdin.buffer
+    while True:
+        try:
+            job, args = pickle.load(source)
+        except (EOFError, pickle.UnpicklingError):
+            break
+        try:
+            reply = (job, True, _render_in_worker(*args))
+        except BaseException as exc:  # noqa: BLE001 (told to the caller)
+            reply = (job, False, f"{type(exc).__name__}: {exc}")
+        try:
+            pickle.dump(reply, out)
+            out.flush()
+        except (BrokenPipeError, OSError):
+            pass  # the caller exited; the video is written all the same
+
+
+def _render_in_worker(
+    key: str, blob: bytes, t: np.ndarray, q: np.ndarray, path: str, lines: list[str], fps: float
+) -> str:
+    """In the worker: the frames of the trajectory ``(t, q)`` by the environment's own
+    renderer, encoded at ``path``."""
+    import pickle
+    from types import SimpleNamespace
+
+    env = _WORKER_ENVS.get(key)
+    if env is None:
+        env = _WORKER_ENVS[key] = pickle.loads(blob)
+    frames = env._render_frames(SimpleNamespace(t=t, q=q))
+    if not frames:
+        raise InvalidConfiguration("The environment rendered no frames.")
+    return str(write_video(frames, path, fps=fps, lines=lines))
+
+
 class EpisodeRecorder:
-    """An experiment recorder (``Experiment(recorder=...)``) that writes each episode's video.
+    """An experiment recorder (``Experiment(recorder=...)``) that writes each episode's
+    poses (for the page's viewer) and video.
+
+    For AMBER and Cassie (the environments :mod:`gains_gym.web.poses` knows) it writes the
+    episode's poses first (``iteration_0007.poses.json``, some milliseconds), returns them
+    as the ``"poses"`` artifact so that the page can show the episode at once, and makes
+    the MP4 in a background process at the lowest CPU priority: the next question never
+    waits for a video encoder. The video's final name appears only once the file is
+    complete (it is written under another name, then renamed), so the page and the server
+    see either the whole video or none. With ``store`` the video is registered when it is
+    ready; without, its path is registered at once and the file appears later (the page
+    and the server treat a registered video whose file is missing as not there yet).
+
+    Other environments (and ``background=False``) get the video rendered in the call, as
+    before.
 
     Args:
         problem: the experiment's problem; only problems with an environment (``.env``)
@@ -284,16 +438,44 @@ class EpisodeRecorder:
         rerun: run the episode again before rendering (needed when episodes were
             evaluated in a batch, so the environment's last episode is another one; the
             episode is seeded by its iteration, so it is the same episode).
+        poses: write the poses artifact where the environment has one.
+        background: make the video in the background (default: when poses are written).
+        store: the experiment's store, to register background videos when they are ready.
     """
 
-    def __init__(self, problem: Any, folder: str | Path, *, rerun: bool = False):
+    def __init__(
+        self,
+        problem: Any,
+        folder: str | Path,
+        *,
+        rerun: bool = False,
+        poses: bool = True,
+        background: bool | None = None,
+        store: Any = None,
+    ):
         self.problem = problem
         self.folder = Path(folder)
         self.rerun = bool(rerun)
+        self.poses = bool(poses)
+        self.background = background
+        self.store = store
+        self._pending: list[Any] = []
+        self._blob: bytes | None = None
+        self._key = f"{os.getpid()}-{id(self)}-{time.time_ns()}"
+        #: Seconds per part of the last call (``poses``, ``video`` when made in the call).
+        self.timings: dict[str, float] = {}
+        #: Background videos that failed: ``(iteration, message)``.
+        self.failures: list[tuple[int, str]] = []
 
     @property
     def has_video(self) -> bool:
         return getattr(self.problem, "env", None) is not None
+
+    @property
+    def has_poses(self) -> bool:
+        from gains_gym.web.poses import has_poses
+
+        return self.poses and self.has_video and has_poses(self.problem.env)
 
     def __call__(self, iteration: int, gains: np.ndarray, evaluation: Any) -> dict[str, Path]:
         if not self.has_video:
@@ -301,11 +483,100 @@ class EpisodeRecorder:
         if self.rerun:
             self.problem.evaluate(gains, iteration=iteration)
         space = self.problem.space
-        path = episode_video(
-            self.problem.env,
-            self.folder / f"iteration_{iteration:04d}.mp4",
-            gains=space.as_dict(gains),
-            metrics=evaluation.metrics,
-            title=f"episode {iteration + 1}",
+        env = self.problem.env
+        files: dict[str, Path] = {}
+        self.timings = {}
+        traj = getattr(env.unwrapped, "last_trajectory", None)
+        if self.has_poses and traj is not None:
+            from gains_gym.web.poses import write_poses
+
+            t0 = time.perf_counter()
+            path = write_poses(env, traj, self.folder / f"iteration_{iteration:04d}.poses.json")
+            self.timings["poses"] = time.perf_counter() - t0
+            if path is not None:
+                files["poses"] = path
+        video = self.folder / f"iteration_{iteration:04d}.mp4"
+        lines = overlay_lines(
+            space.as_dict(gains), evaluation.metrics, title=f"episode {iteration + 1}"
         )
-        return {} if path is None else {"video": path}
+        background = ("poses" in files) if self.background is None else bool(self.background)
+        if background and traj is not None:
+            self._submit(iteration, env, traj, video, lines)
+            if self.store is None:
+                files["video"] = video  # registered now; the file appears when complete
+            return files
+        t0 = time.perf_counter()
+        frames = episode_frames(env)
+        if frames:
+            rate = float(env.unwrapped.metadata.get("render_fps", 30))
+            files["video"] = write_video(frames, video, fps=rate, lines=lines)
+        self.timings["video"] = time.perf_counter() - t0
+        return files
+
+    def _env_blob(self, env: Any) -> bytes:
+        if self._blob is None:
+            import copy
+            import pickle
+
+            light = copy.copy(env.unwrapped)  # its settings, without the last episode
+            light.last_trajectory = None
+            light._frames = []
+            light.__dict__.pop("_gains_poses_plant", None)
+            self._blob = pickle.dumps(light)
+        return self._blob
+
+    def _submit(self, iteration: int, env: Any, traj: Any, path: Path, lines: list[str]) -> None:
+        rate = float(env.unwrapped.metadata.get("render_fps", 30))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        future = _background_worker().submit(
+            self._key,
+            self._env_blob(env),
+            np.array(traj.t, dtype=float),
+            np.array(traj.q, dtype=float),
+            str(path),
+            list(lines),
+            rate,
+        )
+
+        def done(f: Any) -> None:
+            if f.cancelled():
+                return
+            error = f.exception()
+            if error is not None:
+                self.failures.append((iteration, f"{type(error).__name__}: {error}"))
+                warnings.warn(
+                    f"The video of episode {iteration + 1} failed ({error}); the page shows "
+                    f"its poses only.",
+                    RuntimeWarning,
+                    stacklevel=1,
+                )
+                return
+            if self.store is not None:
+                try:
+                    self.store.add_artifact(iteration, "video", f.result())
+                except Exception as exc:  # the store closed: the file stays in the folder
+                    self.failures.append((iteration, f"not registered: {exc}"))
+
+        future.add_done_callback(done)
+        self._pending = [p for p in self._pending if not p.done()] + [future]
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Wait for the background videos; whether all are done."""
+        from concurrent.futures import wait
+
+        pending = [p for p in self._pending if not p.done()]
+        if not pending:
+            return True
+        done, not_done = wait(pending, timeout=timeout)
+        return not not_done
+
+    def close(self) -> None:
+        """Wait for the background videos (they are finished, not abandoned)."""
+        self.wait()
+
+
+if __name__ == "__main__":  # pragma: no cover (the background worker)
+    import sys
+
+    if sys.argv[1:] == ["--worker"]:
+        _worker_main()
