@@ -93,6 +93,10 @@ function showEpisodes(q) {
   $("#previous .num").textContent = q.previous ? `(${i})` : "";
   media($("#previous .media"), q.previous_video, q.previous_metrics,
         "This is the first episode.");
+  if (window.GainsViewer) {  // the recorded poses first, the MP4 when it is ready
+    if (q.poses) GainsViewer.show(q, $("#current .media"), $("#previous .media"));
+    else GainsViewer.hide();
+  }
   gainsTable($("#previous .gains"), q.previous, null);
 }
 
@@ -321,11 +325,12 @@ function render() {
 
   const q = state.query;
   const waiting = q && q.state === "waiting" && q.query_id !== answeredQuery;
+  if (window.GainsViewer) GainsViewer.update(waiting ? q : null);  // MP4s now ready
   if (waiting) {
     notice("");
     if (shownQuery !== q.query_id) {
       shownQuery = q.query_id;
-      robotMode = !q.video;
+      robotMode = !q.video && !q.poses;  // poses: viewer.js draws the episode
       $("#answer-area").classList.toggle("robot", robotMode);
       if (robotMode) showRobot(q); else showEpisodes(q);
       resetForm(q);
