@@ -88,6 +88,10 @@ def experiment_state(store: ExperimentStore) -> dict[str, Any]:
         for key, it in (("video", i), ("previous_video", i - 1)):
             path = store.artifact_path(it, "video") if it >= 0 else None
             query[key] = artifact_url(it, "video") if path is not None and path.is_file() else None
+        for key, it in (("poses", i), ("previous_poses", i - 1)):  # viewer.js
+            path = store.artifact_path(it, "poses") if it >= 0 else None
+            ok = path is not None and path.is_file()
+            query[key] = artifact_url(it, "poses") if ok else None
         if query.get("previous") is None and 0 < i <= len(records):
             query["previous"] = records[i - 1]["gains"]
     completed = len(records)
