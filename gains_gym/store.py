@@ -154,8 +154,11 @@ class ExperimentStore:
                 f"{path} exists already; resume it with `gains-gym resume {path}` or choose "
                 f"another output."
             )
-        path.parent.mkdir(parents=True, exist_ok=True)
-        db = cls._connect(path)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            db = cls._connect(path)
+        except (OSError, sqlite3.Error) as exc:
+            raise StoreError(f"Cannot create the experiment store {path}: {exc}") from exc
         try:  # it will hold the operator page's token: this user's only
             os.chmod(path, 0o600)
         except OSError:

@@ -4,11 +4,13 @@ its end (serving the operator's page for the web operator), or only serve its pa
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
 import time
 from pathlib import Path
 from typing import Any
 
-from gains_core.errors import OperatorClosed
+from gains_core.errors import GainsGymError, InvalidConfiguration, OperatorClosed, StoreError
 from gains_gym.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_OK,
@@ -47,9 +49,35 @@ def _warn_if_public(host: str) -> None:
         )
 
 
+def _say_taken_over(path: Path, taken: dict[str, Any] | None, forced: bool) -> None:
+    if taken is None:
+        return
+    beat = taken.get("heartbeat", taken.get("since"))
+    try:
+        age = f", last heartbeat {time.time() - float(beat):.0f} s ago"
+    except (TypeError, ValueError):
+        age = ""
+    who = f"process {taken.get('pid')} on {taken.get('host')}{age}"
+    if forced:
+        _say(
+            f"Warning: --force takes {path} over from {who}. If that process still runs, stop "
+            f"it now: two processes running one experiment ask and record at the same time."
+        )
+
+
+def _started_store(path: Path) -> None:
+    """Remove what a start that failed before its first iteration created (the store)."""
+    for suffix in ("", "-journal", "-wal", "-shm"):
+        Path(f"{path}{suffix}").unlink(missing_ok=True)
+
+
 def _run(experiment: Any, out_dir: Path, args: argparse.Namespace) -> int:
     """Run ``experiment`` to its end (serving the page for a web operator) and write its
-    outputs; the exit code."""
+    outputs; the exit code.
+
+    The experiment is claimed (the lock, ``--force`` to take it over) before the page is
+    served, so a refused run prints no page address. A page that cannot be served (port in
+    use) raises :class:`InvalidConfiguration` marked ``not_started``."""
     from gains_gym.operators.web import WebOperator
 
     store = experiment.store
@@ -72,11 +100,18 @@ def _run(experiment: Any, out_dir: Path, args: argparse.Namespace) -> int:
         callback = lambda record: progress.update(record.iteration + 1, _best_info(record))  # noqa: E731
     server = None
     try:
+        if store is not None:
+            force = bool(getattr(args, "force", False))
+            _say_taken_over(store.path, store.claim_runner(force=force), force)
         if isinstance(experiment.operator, WebOperator):
             from gains_gym.web.server import OperatorServer
 
             _warn_if_public(args.host)
-            server = OperatorServer(store.path, host=args.host, port=args.port).start()
+            try:
+                server = OperatorServer(store.path, host=args.host, port=args.port).start()
+            except InvalidConfiguration as exc:
+                exc.not_started = True  # type: ignore[attr-defined]
+                raise
             _say(
                 f"Operator page: {server.url}  (Ctrl-C stops; "
                 f"`gains-gym resume {out_dir}` continues)"
@@ -88,14 +123,25 @@ def _run(experiment: Any, out_dir: Path, args: argparse.Namespace) -> int:
             time.sleep(args.linger)  # let the page show the finished experiment
     except (KeyboardInterrupt, OperatorClosed) as exc:
         why = f" ({exc})" if isinstance(exc, OperatorClosed) else ""
+        done = experiment.iteration
+        if store is not None:
+            try:
+                done = len(store)  # what the store holds: what resume continues from
+            except Exception:
+                pass
         _say(
-            f"\nInterrupted after {experiment.iteration} iterations{why}; continue with "
+            f"\nInterrupted after {done} iterations{why}; continue with "
             f"`gains-gym resume {out_dir}`."
         )
         return EXIT_INTERRUPTED
     finally:
         if server is not None:
             server.close()
+        if store is not None:
+            try:
+                store.release_runner()
+            except Exception:
+                pass
         experiment.close()
     if not args.quiet:
         _print_summary(summary, out_dir)
@@ -128,21 +174,84 @@ def cmd_tune(args: argparse.Namespace) -> int:
     out_dir = Path(args.out or f"runs/{config.problem}-{config.tuner}-seed{config.seed}")
     if (out_dir / STORE_NAME).exists():
         Experiment.create(config, out_dir / STORE_NAME)  # refuses, saying how to resume
+    _check_out(out_dir)
     _make_problem(config.problem, config.seed, dict(config.problem_options)).close()
-    experiment = Experiment.create(config, out_dir / STORE_NAME)
-    experiment.store.set_meta(
-        "cli", {"video": _video_mode(args.video, config.operator), "plots": not args.no_plots}
-    )
-    return _run(experiment, out_dir, args)
+    existed = out_dir.exists()
+    try:
+        experiment = Experiment.create(config, out_dir / STORE_NAME)
+    except GainsGymError:
+        raise
+    except (TypeError, ValueError, OverflowError) as exc:  # an option's value (not its name)
+        raise InvalidConfiguration(
+            f"An option value does not fit (tuner {config.tuner} {config.tuner_options}, "
+            f"operator {config.operator} {config.operator_options}, problem "
+            f"{config.problem} {config.problem_options}): {exc}"
+        ) from exc
+    try:
+        experiment.store.set_meta(
+            "cli", {"video": _video_mode(args.video, config.operator), "plots": not args.no_plots}
+        )
+        return _run(experiment, out_dir, args)
+    except InvalidConfiguration as exc:
+        if getattr(exc, "not_started", False):  # nothing ran: leave nothing behind
+            experiment.close()
+            _started_store(out_dir / STORE_NAME)
+            if not existed:
+                shutil.rmtree(out_dir, ignore_errors=True)
+            else:
+                for sub in ("videos", "plots"):
+                    try:
+                        (out_dir / sub).rmdir()  # only when empty
+                    except OSError:
+                        pass
+        raise
+
+
+def _check_out(out_dir: Path) -> None:
+    """Refuse an output that cannot be an experiment folder, before anything is built."""
+    resolved = out_dir.resolve()
+    if resolved.parts[1:2] in (("proc",), ("sys",), ("dev",)):
+        raise InvalidConfiguration(
+            f"--out {out_dir}: {resolved.parts[1]} is no place for an experiment; choose a "
+            f"folder of your own."
+        )
+    nearest = next(p for p in (resolved, *resolved.parents) if p.exists())
+    if not nearest.is_dir():
+        raise InvalidConfiguration(
+            f"--out {out_dir}: {nearest} is a file, not a folder; choose another output."
+        )
+    if not os.access(nearest, os.W_OK | os.X_OK):
+        raise InvalidConfiguration(
+            f"--out {out_dir}: {nearest} is not writable; choose another output."
+        )
 
 
 def cmd_resume(args: argparse.Namespace) -> int:
     from gains_gym.experiment import Experiment
+    from gains_gym.store import ExperimentStore
 
     path = _store_path(Path(args.path))
+    force = bool(getattr(args, "force", False))
+    # Before anything is replayed or written: the whole store is checked, then the lock.
+    with ExperimentStore.open(path) as store:
+        done = store.verify()
+        runner = store.runner()
+        total = int(store.config.get("experiment", {}).get("iterations", 0) or 0)
+    if runner is not None and not force:
+        raise StoreError(
+            f"{path} is being run by process {runner.get('pid')} on {runner.get('host')}; "
+            f"wait for it to finish or stop it first (if it is gone, `gains-gym resume "
+            f"--force` takes the experiment over)."
+        )
+    if total and done >= total and (path.parent / "summary.json").is_file():
+        _say(
+            f"{path} is already finished ({done} of {total} iterations); nothing to resume. "
+            f"Its results are in {path.parent}."
+        )
+        return EXIT_OK
     experiment = Experiment.resume(path)
     if not args.quiet:
-        _say(f"Resuming {path} at iteration {experiment.iteration}.")
+        _say(f"Resuming {path} at iteration {experiment.iteration} of {total}.")
     return _run(experiment, path.parent, args)
 
 

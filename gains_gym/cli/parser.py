@@ -137,6 +137,12 @@ def build_parser() -> argparse.ArgumentParser:
         "same operator (the page is served again for the web operator).",
     )
     resume.add_argument("path", help="experiment folder or its experiment.sqlite")
+    resume.add_argument(
+        "--force",
+        action="store_true",
+        help="take the experiment over from the process that claimed it (one that is gone "
+        "but still looks alive, e.g. on another machine); warns which process it was",
+    )
     _add_run_options(resume)
     resume.set_defaults(func=cmd_resume)
 

@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from gains_core.errors import InvalidConfiguration
+from gains_core.errors import GainsGymError, InvalidConfiguration
 from gains_gym.cli.common import (
     EXIT_OK,
     STORE_NAME,
@@ -36,9 +36,25 @@ def _load_gains(spec: str, space: Any) -> Any:
         )
     try:
         data = json.loads(text)
-    except json.JSONDecodeError as exc:
+    except (json.JSONDecodeError, RecursionError) as exc:
         raise InvalidConfiguration(f"--gains is not valid JSON ({exc}).") from exc
-    return space.validate(data)
+    values = (
+        data.items()
+        if isinstance(data, dict)
+        else enumerate(data)
+        if isinstance(data, list)
+        else ()
+    )
+    for name, value in values:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:40] + "…"
+            raise InvalidConfiguration(f"--gains: {name} must be a number, got {shown}.")
+    try:
+        return space.validate(data)
+    except GainsGymError:
+        raise
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise InvalidConfiguration(f"--gains cannot be used ({exc}).") from exc
 
 
 def _experiment_of(spec: str | None) -> tuple[Path | None, dict[str, Any]]:

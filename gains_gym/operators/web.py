@@ -263,7 +263,7 @@ class WebOperator:
             while answer is None:
                 if self.timeout is not None and time.monotonic() - start > self.timeout:
                     raise TimeoutError(
-                        f"No answer to episode {iteration} within {self.timeout:g} s; the "
+                        f"No answer to episode {iteration + 1} within {self.timeout:g} s; the "
                         f"experiment can be resumed later, nothing is lost."
                     )
                 time.sleep(self.poll_interval)

@@ -30,7 +30,7 @@ from typing import Any
 from gains_core.errors import InvalidFeedback, StoreError
 from gains_gym.operators.web import PREFERENCE_ANSWERS
 
-__all__ = ["parse_answer", "ANSWER_FIELDS", "MAX_ANSWER_BYTES", "MAX_NOTES"]
+__all__ = ["parse_answer", "ANSWER_FIELDS", "MAX_ANSWER_BYTES", "MAX_NOTES", "MAX_ITERATION"]
 
 ANSWER_FIELDS = ("query_id", "iteration", "preference", "level", "notes", "unsafe")
 #: The longest ``notes`` (characters).
@@ -38,11 +38,24 @@ MAX_NOTES = 2000
 #: Larger bodies are refused before they are read (room for the longest notes, every
 #: character escaped as JSON ``\\uXXXX`` pairs).
 MAX_ANSWER_BYTES = 32_768
+#: The largest iteration (and integer of any kind) an answer or a URL may name.
+MAX_ITERATION = 10**9
+
+
+def _json_int(text: str) -> int:
+    """JSON integers of at most 15 digits (a 5000-digit one is refused, not converted)."""
+    if len(text.lstrip("-")) > 15:
+        raise InvalidFeedback(f"Integers in an answer have at most 15 digits, got {len(text)}.")
+    return int(text)
 
 
 def _integer(value: Any, name: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise InvalidFeedback(f"{name} must be an integer, got {value!r}.")
+        text = repr(value)
+        text = text if len(text) <= 40 else text[:40] + "…"
+        raise InvalidFeedback(f"{name} must be an integer, got {text}.")
+    if not 0 <= value <= MAX_ITERATION:
+        raise InvalidFeedback(f"{name} must lie in 0..{MAX_ITERATION}, got {value}.")
     return int(value)
 
 
@@ -76,8 +89,8 @@ def parse_answer(body: bytes, pending: Mapping[str, Any] | None) -> tuple[int, s
             iteration (HTTP 409).
     """
     try:
-        data = json.loads(body.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        data = json.loads(body.decode("utf-8"), parse_int=_json_int)
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
         raise InvalidFeedback(f"The answer is not valid JSON ({exc}).") from exc
     if not isinstance(data, dict):
         raise InvalidFeedback("The answer must be a JSON object.")

@@ -14,9 +14,10 @@ from gains_gym.store import ExperimentStore
 __all__ = ["experiment_state", "artifact_url"]
 
 
-def artifact_url(iteration: int, name: str) -> str:
-    """The page's URL of an artifact the store registered."""
-    return f"/artifacts/{int(iteration)}/{quote(name)}"
+def artifact_url(iteration: int, name: str, base: str = "/") -> str:
+    """The page's URL of an artifact the store registered (``base``: the page's path, with
+    its token)."""
+    return f"{base}artifacts/{int(iteration)}/{quote(name)}"
 
 
 def _finite(value: Any) -> float | None:
@@ -61,8 +62,9 @@ def _expected_seconds(records: list[dict[str, Any]]) -> float | None:
     return float(np.median(spans)) if spans else None
 
 
-def experiment_state(store: ExperimentStore) -> dict[str, Any]:
-    """The experiment as the page sees it.
+def experiment_state(store: ExperimentStore, *, base: str = "/") -> dict[str, Any]:
+    """The experiment as the page sees it (``base``: the page's path, with its token, under
+    which artifact URLs lie).
 
     Returns:
         ``experiment`` (problem, tuner, operator, iterations, seed), ``space`` (gain names,
@@ -87,11 +89,13 @@ def experiment_state(store: ExperimentStore) -> dict[str, Any]:
         i = int(pending["iteration"])
         for key, it in (("video", i), ("previous_video", i - 1)):
             path = store.artifact_path(it, "video") if it >= 0 else None
-            query[key] = artifact_url(it, "video") if path is not None and path.is_file() else None
+            query[key] = (
+                artifact_url(it, "video", base) if path is not None and path.is_file() else None
+            )
         for key, it in (("poses", i), ("previous_poses", i - 1)):  # viewer.js
             path = store.artifact_path(it, "poses") if it >= 0 else None
             ok = path is not None and path.is_file()
-            query[key] = artifact_url(it, "poses") if ok else None
+            query[key] = artifact_url(it, "poses", base) if ok else None
         if query.get("previous") is None and 0 < i <= len(records):
             query["previous"] = records[i - 1]["gains"]
     completed = len(records)
