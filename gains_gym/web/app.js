@@ -9,14 +9,40 @@ window.fetch = (url, options) => serverFetch(
     ? PAGE_BASE + url.slice(1) : url, options);
 
 const POLL_MS = 600;
-const COLORS = ["#2f6fd6", "#d6542f", "#2fa86b", "#9b4fd6", "#d6a62f", "#2fb8d6",
-                "#d62f8a", "#6b7d2f", "#7d4a2f", "#4a4a4a", "#8fa0ff", "#ff8f8f"];
+// One distinct colour per gain (matplotlib's tab20, dark then light of each hue: 20 gains).
+const COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
+                "#e377c2", "#7f7f7f", "#bcbd22", "#17becf", "#aec7e8", "#ffbb78",
+                "#98df8a", "#ff9896", "#c5b0d5", "#c49c94", "#f7b6d2", "#c7c7c7",
+                "#dbdb8d", "#9edae5"];
+// The labels' own colours (worst to best), never a gain's: red, grey, green.
+const LEVEL_COLORS = {2: ["#b3261e", "#1e7d32"], 3: ["#b3261e", "#8a8f98", "#1e7d32"]};
+function levelColor(level, n) {
+  const fixed = LEVEL_COLORS[n];
+  if (fixed) return fixed[level - 1];
+  const t = n > 1 ? (level - 1) / (n - 1) : 1;  // red -> green
+  return `hsl(${(120 * t).toFixed(0)}, 60%, 38%)`;
+}
+// What a roboticist judges first: falls, tracking, chatter, speed, saturation.
+// [metric, label, unit, how to show it]
+const KEY_METRICS = [
+  ["fell", "fell", "", "yesno"],
+  ["walked_time", "walked for", "s", ""],
+  ["tracking_rms", "tracking error (RMS)", "rad", ""],
+  ["torque_chatter", "torque chatter", "N m", ""],
+  ["speed", "speed", "m/s", ""],
+  ["speed_error", "speed error", "m/s", ""],
+  ["saturation_fraction", "torque at its limit", "%", "percent"],
+  ["peak_torque", "peak torque", "N m", ""],
+  ["steps", "steps", "", ""],
+  ["cost_of_transport", "cost of transport", "", ""],
+];
 const $ = (selector) => document.querySelector(selector);
 
 let state = null;
 let shownQuery = null;      // query_id whose episodes and form are on screen
 let answeredQuery = null;   // query_id this page has had accepted
 let lastPosterior = null;
+let lastPosteriorAnswers = null; // how many answers the shown posterior has learned from
 let historyKey = null;
 let failures = 0;
 let robotMode = false;      // the shown query has no video: a person watches the robot itself
@@ -51,17 +77,6 @@ function names(n) {
   return state && state.space ? state.space.names : Array.from({length: n}, (_, k) => `a${k + 1}`);
 }
 
-function gainsTable(table, gains, other) {
-  table.replaceChildren();
-  if (!gains) return;
-  const labels = names(gains.length);
-  gains.forEach((v, k) => {
-    const changed = other && Math.abs(other[k] - v) > 1e-12;
-    table.append(el("tr", {}, [el("td", {text: labels[k]}),
-      el("td", {class: "v" + (changed ? " changed" : ""), text: fmt(v)})]));
-  });
-}
-
 function metricsTable(metrics) {
   const table = el("table", {class: "metrics"});
   for (const [k, v] of Object.entries(metrics || {})) {
@@ -85,19 +100,76 @@ function media(container, video, metrics, emptyText) {
   if (v) { v.muted = true; v.play().catch(() => {}); }
 }
 
+function metricCell(value, how) {
+  if (value === null || value === undefined) return "–";
+  if (typeof value !== "number") return String(value);
+  if (how === "yesno") return value > 0.5 ? "yes" : "no";
+  if (how === "percent") return fmt(100 * value);
+  return fmt(value);
+}
+
+function metricRow(key, label, unit, how, metrics, pm, hasPrevious) {
+  const v = metrics[key], w = key in pm ? pm[key] : null;
+  let change = "–";
+  if (hasPrevious && typeof v === "number" && typeof w === "number") {
+    const d = how === "percent" ? 100 * (v - w) : v - w;
+    change = how === "yesno" ? (v === w ? "=" : (v > w ? "now fell" : "no fall now"))
+      : Math.abs(d) <= 1e-12 * Math.max(1, Math.abs(v)) ? "=" : signed(d);
+  }
+  const name = unit ? `${label} [${unit}]` : label;
+  return el("tr", {"data-metric": key}, [el("th", {scope: "row", text: name}),
+    el("td", {class: "v cur", text: metricCell(v, how)}),
+    el("td", {class: "v prev", text: hasPrevious ? metricCell(w, how) : "–"}),
+    el("td", {class: "v diff", text: change})]);
+}
+
+// This and the previous episode's metrics side by side: the key ones first, all in a fold.
+function showComparison(q) {
+  const i = q.iteration, has = !!q.previous;
+  const metrics = q.metrics || {}, pm = q.previous_metrics || {};
+  for (const th of document.querySelectorAll("#compare th.cur")) th.textContent = `this episode (${i + 1})`;
+  for (const th of document.querySelectorAll("#compare th.prev")) th.textContent = has ? `previous (${i})` : "previous";
+  const body = $("#episode-metrics tbody");
+  body.replaceChildren();
+  const known = KEY_METRICS.filter(([k]) => k in metrics);
+  const shown = new Set(known.map(([k]) => k));
+  for (const [k, label, unit, how] of known) body.append(metricRow(k, label, unit, how, metrics, pm, has));
+  const rest = Object.keys(metrics).filter((k) => !shown.has(k));
+  const more = $("#more-metrics tbody");
+  more.replaceChildren();
+  if (!known.length) {  // a problem with metrics of its own: all of them in the table
+    for (const k of rest) body.append(metricRow(k, k, "", "", metrics, pm, has));
+  } else {
+    for (const k of rest) more.append(metricRow(k, k, "", "", metrics, pm, has));
+  }
+  $("#more-metrics").hidden = !known.length || !rest.length;
+  if (!Object.keys(metrics).length) {
+    body.append(el("tr", {}, [el("td", {colspan: "4", class: "muted", text: "No metrics for this episode."})]));
+  }
+  const gains = q.gains || [], prev = q.previous;
+  const labels = names(gains.length), unit = units(gains.length);
+  const gbody = $("#episode-gains tbody");
+  gbody.replaceChildren();
+  gains.forEach((v, k) => {
+    const changed = prev && Math.abs(prev[k] - v) > 1e-12;
+    gbody.append(el("tr", {class: changed ? "changed" : ""}, [el("th", {scope: "row", text: labels[k]}),
+      el("td", {class: "v" + (changed ? " changed" : ""), text: fmt(v)}),
+      el("td", {class: "v", text: prev ? fmt(prev[k]) : "–"}),
+      el("td", {class: "unit", text: unit[k] || ""})]));
+  });
+}
+
 function showEpisodes(q) {
   const i = q.iteration;
   $("#current .num").textContent = `(${i + 1})`;
-  media($("#current .media"), q.video, q.metrics, "no episode");
-  gainsTable($("#current .gains"), q.gains, q.previous);
+  media($("#current .media"), q.video, null, "no video");
   $("#previous .num").textContent = q.previous ? `(${i})` : "";
-  media($("#previous .media"), q.previous_video, q.previous_metrics,
-        "This is the first episode.");
+  media($("#previous .media"), q.previous_video, null, "This is the first episode.");
   if (window.GainsViewer) {  // the recorded poses first, the MP4 when it is ready
     if (q.poses) GainsViewer.show(q, $("#current .media"), $("#previous .media"));
     else GainsViewer.hide();
   }
-  gainsTable($("#previous .gains"), q.previous, null);
+  showComparison(q);
 }
 
 function units(n) {
@@ -249,7 +321,7 @@ async function sendAnswer(q, answer, savedText) {
   message.textContent = answer.unsafe ? "Stopping…" : "Sending…";
   const restore = () => { updateSubmit(); $("#unsafe").disabled = false; disarmUnsafe(); };
   try {
-    const reply = await fetch("/api/answer", {
+    const reply = await fetch("api/answer", {
       method: "POST", headers: {"Content-Type": "application/json"}, body: JSON.stringify(answer),
     });
     const body = await reply.json().catch(() => ({}));
@@ -291,21 +363,38 @@ async function unsafeClicked() {
   await sendAnswer(q, answer, "Stopped as unsafe: recorded as very bad; the safe gains are being sent.");
 }
 
+// "Simulating" for the simulated problems, "Preparing" for a robot (the external problem, or
+// one whose episodes have no video), "Running" when the page cannot tell yet.
+function busyVerb() {
+  const e = state.experiment || {};
+  const simulated = typeof e.simulated === "boolean" ? e.simulated
+    : /^(amber|cassie|check)/.test(String(e.problem || "")) ? true
+    : e.problem === "external" || robotMode ? false : null;
+  return simulated === null ? "Running" : simulated ? "Simulating" : "Preparing";
+}
+
+// What happens now, truthfully: "Answer saved" only after an answer was saved, a time only
+// when one is known, a progress bar only when the time an episode takes is known.
 function showBusy(q) {
   const total = state.experiment.iterations;
   const next = q ? q.iteration + 1 : state.completed + 1;
-  const elapsed = q && q.since ? Math.max(0, Date.now() / 1000 - q.since) : 0;
+  const saved = answeredQuery !== null || (!!q && q.state !== "waiting" && q.iteration > 0);
+  const since = q && typeof q.since === "number" ? q.since : null;
+  const elapsed = since === null ? null : Math.max(0, Date.now() / 1000 + clockOffset - since);
   const expected = state.expected_seconds;
+  const verb = busyVerb();
+  const prefix = saved ? "Answer saved. " : "";
   let text;
-  if (q && q.state === "finishing") text = "Answer saved. Finishing the experiment…";
+  if (q && q.state === "finishing") text = `${prefix}Finishing the experiment…`;
   else if (robotMode && lastRobotAnswer === "unsafe")
-    text = `Stopped as unsafe: sending the safe gains, then episode ${next} of ${total}… ${elapsed.toFixed(0)} s`;
-  else if (robotMode) text = `Answer saved. Preparing episode ${next} of ${total}… ${elapsed.toFixed(0)} s`;
-  else text = `Answer saved. Simulating episode ${next} of ${total}… ${elapsed.toFixed(0)} s`;
+    text = `Stopped as unsafe: sending the safe gains, then episode ${next} of ${total}…`;
+  else text = `${prefix}${verb} episode ${next} of ${total}…`;
+  if (elapsed !== null) text += ` ${elapsed.toFixed(0)} s`;
   if (expected && !(q && q.state === "finishing")) text += ` (about ${expected.toFixed(0)} s per episode)`;
   $("#busy-text").textContent = text;
-  const fraction = expected ? Math.min(0.95, elapsed / expected) : 0.5;
-  $("#busy-bar").style.width = `${(100 * fraction).toFixed(0)}%`;
+  const bar = expected && elapsed !== null;
+  $("#busy-progress").hidden = !bar;
+  if (bar) $("#busy-bar").style.width = `${(100 * Math.min(0.95, elapsed / expected)).toFixed(0)}%`;
 }
 
 function notice(text) {
@@ -332,16 +421,18 @@ function render() {
       shownQuery = q.query_id;
       robotMode = !q.video && !q.poses;  // poses: viewer.js draws the episode
       $("#answer-area").classList.toggle("robot", robotMode);
+      $("#answer-area").classList.toggle("video", !robotMode);
       if (robotMode) showRobot(q); else showEpisodes(q);
       resetForm(q);
     }
-    $("#episodes").hidden = robotMode;
+    $("#media-column").hidden = robotMode;
     $("#robot").hidden = !robotMode;
     $("#questions").hidden = false;
     $("#busy").hidden = true;
   } else {
     $("#questions").hidden = true;
     $("#robot").hidden = true;
+    $("#media-column").hidden = true;
     if (state.finished) {
       $("#busy").hidden = true;
       notice(`The experiment is finished: ${state.completed} episodes. Its results are in ${state.path}.`);
@@ -357,7 +448,14 @@ function render() {
       showBusy(q);
     }
   }
-  if (q && q.posterior) lastPosterior = q.posterior;
+  // The newest posterior the server has: the state's own (after the latest answer, where the
+  // server sends one), else the waiting query's (after every answer before that query).
+  const fresh = state.posterior || (q && q.posterior);
+  if (fresh) {
+    lastPosterior = fresh;
+    lastPosteriorAnswers = typeof fresh.answers === "number" ? fresh.answers
+      : answeredCount(q && q.state === "waiting" ? q.iteration : state.history.length);
+  }
   const key = `${state.history.length}`;
   if (key !== historyKey) {
     historyKey = key;
@@ -367,23 +465,59 @@ function render() {
   drawPosterior();
 }
 
+// Answers the tuner learned from among the first `iterations` episodes (refused or failed
+// episodes are not answers).
+function answeredCount(iterations) {
+  return state.history.filter((r) => r.iteration < iterations && !r.failure).length;
+}
+
+function text(svg, x, y, content, attrs = {}) {
+  const t = svgEl("text", {x, y, ...attrs});
+  t.textContent = content;
+  svg.append(t);
+  return t;
+}
+
+function levelNames(n) {
+  if (state.query && state.query.level_names) return state.query.level_names;
+  return n === 3 ? ["very bad", "neutral", "very good"] : Array.from({length: n}, (_, k) => `level ${k + 1}`);
+}
+
 function drawHistory() {
   const box = $("#history-chart");
   box.replaceChildren();
   const h = state.history;
   if (!h.length || !state.space) { box.append(el("p", {class: "muted", text: "No episode answered yet."})); return; }
-  const W = 760, H = 260, L = 40, R = 150, T = 10, B = 70;
-  const svg = svgEl("svg", {viewBox: `0 0 ${W} ${H}`, role: "img", "aria-label": "best guess per iteration"});
+  const nLevels = Math.max(3, ...h.map((r) => r.level || 0),
+                           (state.query && state.query.n_levels) || 0);
+  const levels = levelNames(nLevels);
+  const W = 800, L = 58, R = 190, T = 10, bandGap = 16, row = 14;
+  const top = 200, bandTop = top + 34, bandBottom = bandTop + (nLevels - 1) * row, H = bandBottom + 44;
+  const svg = svgEl("svg", {viewBox: `0 0 ${W} ${H}`, role: "img", "aria-label": "best guess and labels per episode"});
   const n = h.length, xs = (i) => L + (n === 1 ? 0.5 : i / (n - 1)) * (W - L - R);
-  const top = H - B, ys = (u) => T + (1 - u) * (top - T);
+  const ys = (u) => T + (1 - u) * (top - T);
   const low = state.space.low, high = state.space.high;
-  svg.append(svgEl("line", {x1: L, y1: top, x2: W - R, y2: top, stroke: "#ccc"}));
-  for (const u of [0, 0.5, 1]) {
-    const t = svgEl("text", {x: L - 6, y: ys(u) + 4, "text-anchor": "end"}); t.textContent = u; svg.append(t);
+  // Axes: y from the lower (0) to the upper (1) bound, x the episodes (integer ticks).
+  svg.append(svgEl("line", {x1: L, y1: T, x2: L, y2: top, stroke: "#999"}));
+  svg.append(svgEl("line", {x1: L, y1: top, x2: W - R, y2: top, stroke: "#999"}));
+  for (const u of [0, 0.25, 0.5, 0.75, 1]) {
+    svg.append(svgEl("line", {x1: L, y1: ys(u), x2: W - R, y2: ys(u), stroke: "#eee"}));
+    text(svg, L - 6, ys(u) + 4, String(u), {"text-anchor": "end"});
   }
+  const yl = text(svg, 14, (T + top) / 2, "best guess (0 low, 1 high bound)", {"text-anchor": "middle",
+    transform: `rotate(-90 14 ${(T + top) / 2})`, class: "axis-label"});
+  yl.setAttribute("font-size", "10");
+  const step = Math.max(1, Math.ceil(n / 12));
+  for (let i = 0; i < n; i += step) {
+    svg.append(svgEl("line", {x1: xs(i), y1: top, x2: xs(i), y2: top + 4, stroke: "#999"}));
+    text(svg, xs(i), top + 15, String(h[i].iteration + 1), {"text-anchor": "middle", class: "tick"});
+  }
+  const legend = svgEl("g", {class: "legend gains-legend"});
   state.space.names.forEach((name, k) => {
-    const pts = h.filter((r) => r.best).map((r, i) =>
-      `${xs(i).toFixed(1)},${ys((r.best[k] - low[k]) / (high[k] - low[k])).toFixed(1)}`);
+    const pts = [];
+    h.forEach((r, i) => {
+      if (r.best) pts.push(`${xs(i).toFixed(1)},${ys((r.best[k] - low[k]) / (high[k] - low[k])).toFixed(1)}`);
+    });
     const color = COLORS[k % COLORS.length];
     svg.append(svgEl("polyline", {points: pts.join(" "), fill: "none", stroke: color, "stroke-width": 1.8}));
     if (n <= 40) {
@@ -392,30 +526,58 @@ function drawHistory() {
         svg.append(svgEl("circle", {cx, cy, r: 2.5, fill: color}));
       }
     }
-    const t = svgEl("text", {x: W - R + 8, y: T + 12 + 14 * k, fill: COLORS[k % COLORS.length]});
-    t.textContent = name; t.style.fill = COLORS[k % COLORS.length]; svg.append(t);
+    const y = T + 8 + 14 * k;
+    legend.append(svgEl("line", {x1: W - R + 24, y1: y - 4, x2: W - R + 40, y2: y - 4, stroke: color, "stroke-width": 2.5}));
+    const t = svgEl("text", {x: W - R + 44, y}); t.textContent = name; t.style.fill = color; legend.append(t);
   });
-  // Labels: one dot per episode in a band below (higher is better).
-  const band = (level) => top + 12 + (3 - level) * 14;
+  svg.append(legend);
+  // Labels: one dot per episode in its level's row below (higher is better), in the
+  // levels' own colours, with a legend.
+  const band = (level) => bandBottom - (level - 1) * row;
+  svg.append(svgEl("line", {x1: L, y1: bandTop - 8, x2: L, y2: bandBottom + 8, stroke: "#999"}));
+  for (let k = 1; k <= nLevels; k++) {
+    svg.append(svgEl("line", {x1: L, y1: band(k), x2: W - R, y2: band(k), stroke: "#f0f0f0"}));
+    text(svg, L - 6, band(k) + 4, levels[k - 1], {"text-anchor": "end", class: "tick"});
+  }
   h.forEach((r, i) => {
-    if (r.level) svg.append(svgEl("circle", {cx: xs(i), cy: band(r.level), r: 3.5, fill: "#9b4fd6"}));
+    if (r.level) {
+      const c = svgEl("circle", {cx: xs(i), cy: band(r.level), r: 4, fill: levelColor(r.level, nLevels), class: "label-dot"});
+      c.append(svgEl("title")); c.firstChild.textContent = `episode ${r.iteration + 1}: ${levels[r.level - 1]}`;
+      svg.append(c);
+    } else if (r.failure) {
+      text(svg, xs(i), band(Math.ceil(nLevels / 2)) + 4, "×", {"text-anchor": "middle", fill: "#b3261e"});
+    }
   });
-  const lab = svgEl("text", {x: L - 6, y: band(2) + 4, "text-anchor": "end"}); lab.textContent = "label"; svg.append(lab);
-  const ax = svgEl("text", {x: (W - R + L) / 2, y: H - 4, "text-anchor": "middle"});
-  ax.textContent = `episode (1 … ${n})`; svg.append(ax);
+  const levelLegend = svgEl("g", {class: "legend level-legend"});
+  text(levelLegend, W - R + 24, bandTop - 10, "your label", {"font-weight": "600"});
+  for (let k = nLevels; k >= 1; k--) {
+    const y = bandTop + 4 + (nLevels - k) * row;
+    levelLegend.append(svgEl("circle", {cx: W - R + 30, cy: y - 4, r: 4, fill: levelColor(k, nLevels)}));
+    text(levelLegend, W - R + 40, y, levels[k - 1]);
+  }
+  svg.append(levelLegend);
+  text(svg, (W - R + L) / 2, H - 6, "episode", {"text-anchor": "middle", class: "axis-label"});
   box.append(svg);
 }
 
 function drawBestTable() {
   const h = state.history;
   const last = h.length ? h[h.length - 1] : null;
-  gainsTable($("#best-table"), last && last.best, null);
+  const body = $("#best-table tbody");
+  body.replaceChildren();
+  if (!last || !last.best || !state.space) return;
+  const labels = names(last.best.length), unit = units(last.best.length);
+  last.best.forEach((v, k) => {
+    body.append(el("tr", {}, [el("th", {scope: "row", text: labels[k]}), el("td", {class: "v", text: fmt(v)}),
+      el("td", {class: "unit", text: unit[k] || ""}),
+      el("td", {class: "v muted", text: `${fmt(state.space.low[k])} … ${fmt(state.space.high[k])}`})]));
+  });
 }
 
 function drawPosterior() {
   const box = $("#posterior");
   const p = lastPosterior;
-  const key = p ? JSON.stringify(p.best) + p.gains.map((g) => g.mean.join()).join() : "none";
+  const key = p ? JSON.stringify(p.best) + p.gains.map((g) => g.mean.join()).join() + lastPosteriorAnswers : "none";
   if (box.dataset.key === key) return;
   box.dataset.key = key;
   box.replaceChildren();
@@ -423,27 +585,41 @@ function drawPosterior() {
     $("#posterior-note").textContent = "This tuner has no utility posterior to show (or no episode is answered yet).";
     return;
   }
-  $("#posterior-note").textContent = "The tuner's posterior mean, moving one gain with the others at the best guess (dot).";
-  const all = p.gains.flatMap((g) => g.mean).filter((v) => v !== null);
+  const after = lastPosteriorAnswers === null ? "" : ` It has learned from ${lastPosteriorAnswers} answer${lastPosteriorAnswers === 1 ? "" : "s"}.`;
+  $("#posterior-note").textContent = "The tuner's posterior mean of the utility (one y scale for all gains), " +
+    "moving one gain with the others at the best guess (dot)." + after;
+  const all = p.gains.flatMap((g) => g.mean).filter((v) => v !== null && Number.isFinite(v));
   const lo = Math.min(...all), hi = Math.max(...all), span = hi - lo || 1;
+  const unit = units(p.gains.length);
   p.gains.forEach((g, k) => {
-    const W = 180, H = 110, M = 12;
-    const svg = svgEl("svg", {viewBox: `0 0 ${W} ${H}`, width: W, height: H});
-    const n = g.values.length, xs = (i) => M + (n === 1 ? 0.5 : i / (n - 1)) * (W - 2 * M);
-    const ys = (v) => M + (1 - (v - lo) / span) * (H - 2 * M - 10);
+    const W = 200, H = 124, L = 40, R = 8, T = 8, B = 26;
+    const svg = svgEl("svg", {viewBox: `0 0 ${W} ${H}`, width: W, height: H, class: "strip"});
+    const n = g.values.length, xs = (i) => L + (n === 1 ? 0.5 : i / (n - 1)) * (W - L - R);
+    const ys = (v) => T + (1 - (v - lo) / span) * (H - T - B);
+    // y axis: the utility's posterior mean, the same scale in every strip.
+    const yaxis = svgEl("g", {class: "y-axis"});
+    yaxis.append(svgEl("line", {x1: L, y1: T, x2: L, y2: H - B, stroke: "#999"}));
+    for (const v of [lo, (lo + hi) / 2, hi]) {
+      yaxis.append(svgEl("line", {x1: L - 3, y1: ys(v), x2: L, y2: ys(v), stroke: "#999"}));
+      text(yaxis, L - 5, ys(v) + 3, fmt(+v.toPrecision(2)), {"text-anchor": "end", class: "tick"});
+    }
+    svg.append(yaxis);
+    svg.append(svgEl("line", {x1: L, y1: H - B, x2: W - R, y2: H - B, stroke: "#999"}));
     svg.append(svgEl("polyline", {points: g.mean.map((v, i) => `${xs(i)},${ys(v)}`).join(" "),
                                   fill: "none", stroke: COLORS[k % COLORS.length], "stroke-width": 2}));
     const b = g.values.reduce((best, v, i) => Math.abs(v - p.best[k]) < Math.abs(g.values[best] - p.best[k]) ? i : best, 0);
-    svg.append(svgEl("circle", {cx: xs(b), cy: ys(g.mean[b]), r: 4, fill: "#d62f2f"}));
-    const t0 = svgEl("text", {x: M, y: H - 2}); t0.textContent = fmt(g.values[0]); svg.append(t0);
-    const t1 = svgEl("text", {x: W - M, y: H - 2, "text-anchor": "end"}); t1.textContent = fmt(g.values[n - 1]); svg.append(t1);
-    box.append(el("figure", {}, [svg, el("figcaption", {text: g.name})]));
+    svg.append(svgEl("circle", {cx: xs(b), cy: ys(g.mean[b]), r: 4, fill: "#222"}));
+    text(svg, L, H - B + 12, fmt(g.values[0]), {class: "tick"});
+    text(svg, W - R, H - B + 12, fmt(g.values[n - 1]), {"text-anchor": "end", class: "tick"});
+    const caption = unit[k] ? `${g.name} [${unit[k]}]` : g.name;
+    box.append(el("figure", {}, [svg, el("figcaption", {text: caption})]));
   });
+  box.prepend(el("div", {class: "y-label muted", text: "posterior mean utility"}));
 }
 
 async function poll() {
   try {
-    const reply = await fetch("/api/state", {cache: "no-store"});
+    const reply = await fetch("api/state", {cache: "no-store"});
     if (!reply.ok) throw new Error(`state ${reply.status}`);
     state = await reply.json();
     if (typeof state.now === "number") clockOffset = state.now - Date.now() / 1000;
