@@ -176,8 +176,10 @@ class _Handler(BaseHTTPRequestHandler):
             text = message or status.phrase
         except ValueError:
             text = message or "error"
-        if not hasattr(self, "command") or self.command is None:
+        if not getattr(self, "command", None):
             self.command = "GET"  # the request line was unreadable; a body is sent
+        if not str(getattr(self, "request_version", "")).startswith("HTTP/1."):
+            self.request_version = "HTTP/1.1"  # a status line and headers, never bare HTTP/0.9
         self._error(code, text, {"Allow": _ALLOWED} if code == 405 else None)
 
     # ------------------------------------------------------------------ every request
