@@ -538,37 +538,44 @@ class EpisodeRecorder:
             rate,
         )
 
-        def done(f: Any) -> None:
-            if f.cancelled():
-                return
-            error = f.exception()
-            if error is not None:
-                self.failures.append((iteration, f"{type(error).__name__}: {error}"))
-                warnings.warn(
-                    f"The video of episode {iteration + 1} failed ({error}); the page shows "
-                    f"its poses only.",
-                    RuntimeWarning,
-                    stacklevel=1,
-                )
-                return
-            if self.store is not None:
-                try:
-                    self.store.add_artifact(iteration, "video", f.result())
-                except Exception as exc:  # the store closed: the file stays in the folder
-                    self.failures.append((iteration, f"not registered: {exc}"))
+        finished = threading.Event()  # set once the video is registered (or failed)
 
+        def done(f: Any) -> None:
+            try:
+                self._done(iteration, f)
+            finally:
+                finished.set()
+
+        self._pending = [e for e in self._pending if not e.is_set()] + [finished]
         future.add_done_callback(done)
-        self._pending = [p for p in self._pending if not p.done()] + [future]
+
+    def _done(self, iteration: int, f: Any) -> None:
+        if f.cancelled():
+            return
+        error = f.exception()
+        if error is not None:
+            self.failures.append((iteration, f"{type(error).__name__}: {error}"))
+            warnings.warn(
+                f"The video of episode {iteration + 1} failed ({error}); the page shows "
+                f"its poses only.",
+                RuntimeWarning,
+                stacklevel=1,
+            )
+            return
+        if self.store is not None:
+            try:
+                self.store.add_artifact(iteration, "video", f.result())
+            except Exception as exc:  # the store closed: the file stays in the folder
+                self.failures.append((iteration, f"not registered: {exc}"))
 
     def wait(self, timeout: float | None = None) -> bool:
-        """Wait for the background videos; whether all are done."""
-        from concurrent.futures import wait
-
-        pending = [p for p in self._pending if not p.done()]
-        if not pending:
-            return True
-        done, not_done = wait(pending, timeout=timeout)
-        return not not_done
+        """Wait for the background videos (made and registered); whether all are done."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        for finished in list(self._pending):
+            left = None if deadline is None else max(0.0, deadline - time.monotonic())
+            if not finished.wait(left):
+                return False
+        return True
 
     def close(self) -> None:
         """Wait for the background videos (they are finished, not abandoned)."""

@@ -13,7 +13,8 @@ The JSON (``format`` ``"gains-gym-poses"``, ``version`` 1)::
     fps, duration, t[k]
     segments    [{name, leg: "left" | "right" | null, kind: "link" | "limb", width [m]}]
                 "link": from a body's joint point (its frame origin) to a child's joint
-                point; "limb": a capsule or cylinder of the body (its two end points)
+                point; "limb": a capsule, cylinder or box of the body (its two end points; a
+                box along its longest side)
     feet        [{name, leg, radius [m]}]: the foot points (the sites named foot, toe or
                 heel; ``radius``: the sphere around the point, so its lowest point is
                 ``z - radius``)
@@ -41,7 +42,19 @@ POSES_FORMAT = "gains-gym-poses"
 POSES_VERSION = 1
 FPS = 30.0
 
-_CAPSULE, _CYLINDER, _SPHERE = 3, 5, 2
+_CAPSULE, _CYLINDER, _SPHERE, _BOX = 3, 5, 2, 6
+
+
+def _limb(m: Any, g: int) -> tuple[int, float, float]:
+    """``(axis, half length, width)`` of a capsule, cylinder or box geom drawn as a segment
+    (a box along its longest side)."""
+    size = np.asarray(m.geom_size[g], dtype=float)
+    if int(m.geom_type[g]) == _BOX:
+        axis = int(np.argmax(size))
+        return axis, float(size[axis]), 2.0 * float(np.sort(size)[1])
+    return 2, float(size[1]), 2.0 * float(size[0])
+
+
 _GROUND_PREFIX = "floor"
 
 
@@ -142,20 +155,20 @@ def episode_poses(env: Any, traj: Any, *, fps: float = FPS) -> dict[str, Any] | 
         geoms = [
             g
             for g in range(m.body_geomadr[b], m.body_geomadr[b] + m.body_geomnum[b])
-            if int(m.geom_type[g]) in (_CAPSULE, _CYLINDER)
+            if int(m.geom_type[g]) in (_CAPSULE, _CYLINDER, _BOX)
         ]
         gnames = {g: (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "") for g in geoms}
         visual = [g for g in geoms if "collision" not in gnames[g]]
         limbs += visual or geoms
     segments = [
-        {"name": f"{names[p]}-{names[c]}", "leg": _leg(names[c]), "kind": "link", "width": 0.01}
+        {"name": f"{names[p]}-{names[c]}", "leg": _leg(names[p]), "kind": "link", "width": 0.01}
         for p, c in links
     ] + [
         {
             "name": mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or names[m.geom_bodyid[g]],
             "leg": _leg(names[int(m.geom_bodyid[g])]),
             "kind": "limb",
-            "width": round(2 * float(m.geom_size[g][0]), 4),
+            "width": round(_limb(m, g)[2], 4),
         }
         for g in limbs
     ]
@@ -197,7 +210,8 @@ def episode_poses(env: Any, traj: Any, *, fps: float = FPS) -> dict[str, Any] | 
         for p, c in links:
             pts += [d.xpos[p], d.xpos[c]]
         for g in limbs:
-            axis = d.geom_xmat[g].reshape(3, 3)[:, 2] * float(m.geom_size[g][1])
+            k, half, _ = _limb(m, g)
+            axis = d.geom_xmat[g].reshape(3, 3)[:, k] * half
             pts += [d.geom_xpos[g] - axis, d.geom_xpos[g] + axis]
         seg = np.array(pts).reshape(-1, 3) if pts else np.zeros((0, 3))
         foot = np.array([d.site_xpos[s] for s in feet_sites]).reshape(-1, 3)

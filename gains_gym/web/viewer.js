@@ -16,6 +16,17 @@
   const SPEEDS = [0.25, 0.5, 1];
   const CONTACT = 0.01;  // a foot within 1 cm of the ground is drawn as standing
 
+  // The viewer's own compact controls (the page's buttons are made for answers).
+  const style = document.createElement("style");
+  style.textContent = `.gains-viewer .viewer-controls button { padding: 0.15rem 0.5rem; font-size: 0.8rem; margin: 0 0.1rem; }
+.gains-viewer .viewer-speeds button[aria-pressed="false"] { opacity: 0.55; }
+.gains-viewer .viewer-controls { display: flex; flex-wrap: wrap; align-items: center; gap: 0.2rem; margin-top: 0.2rem; }
+.gains-viewer #viewer-scrub { flex: 1 1 8rem; }
+.gains-viewer .viewer-clock { font-variant-numeric: tabular-nums; font-size: 0.8rem; }
+.gains-viewer .viewer-legend, .viewer-mp4 { font-size: 0.8rem; }
+.viewer-mp4 button { padding: 0.1rem 0.4rem; font-size: 0.8rem; }`;
+  document.head.append(style);
+
   let viewer = null;  // the shown viewer: {q, episodes: [...], t, playing, speed, ...}
 
   function el(tag, attrs = {}, children = []) {
@@ -282,7 +293,7 @@
       s.box.append(e.canvas, e.mp4);
       mp4(e);
     });
-    currentBox.prepend(root);
+    currentBox.append(root);  // under the drawing: both drawings start at the same height
     root.append(controls());
     root.append(el("div", {class: "viewer-legend muted", text:
       "Left leg blue, right leg orange; a filled foot is on the ground. Both episodes play on one clock."}));
