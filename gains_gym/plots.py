@@ -30,7 +30,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib import colormaps
+from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from gains_core.errors import InvalidConfiguration
 from gains_core.spaces import GainSpace
@@ -40,6 +43,14 @@ __all__ = [
     "plot_learning_curves",
     "draw_learning_curves",
     "plot_best_guess_history",
+    "best_guess_history_figure",
+    "gain_colors",
+    "LEVEL_COLORS",
+    "actuator_names",
+    "output_unit",
+    "phase_portraits_figure",
+    "torques_figure",
+    "posterior_pairs_figure",
     "plot_phase_portraits",
     "plot_torques",
     "plot_tuned_vs_untuned",
@@ -51,6 +62,34 @@ __all__ = [
 ]
 
 DPI = 110
+#: The ordinal labels' own colours, worst to best (never a gain's colour).
+LEVEL_COLORS = ("#b3261e", "#8a8f98", "#1e7d32")
+
+
+def gain_colors(n: int) -> list[tuple[float, float, float, float]]:
+    """``n`` distinct colours, one per gain: tab10 up to 10 gains, else tab20's dark shades
+    then its light ones (20 distinct colours; beyond, the viridis map)."""
+    if n <= 10:
+        return [colormaps["tab10"](k) for k in range(n)]
+    if n <= 20:
+        order = [*range(0, 20, 2), *range(1, 20, 2)]
+        return [colormaps["tab20"](order[k]) for k in range(n)]
+    return [colormaps["viridis"](k / (n - 1)) for k in range(n)]
+
+
+def _level_colors(n_levels: int) -> list[Any]:
+    if n_levels == 3:
+        return list(LEVEL_COLORS)
+    return [colormaps["RdYlGn"](0.1 + 0.8 * k / max(1, n_levels - 1)) for k in range(n_levels)]
+
+
+def _with_unit(name: str, unit: str) -> str:
+    return f"{name} [{unit}]" if unit else name
+
+
+def _range_label(gain: Any) -> str:
+    unit = f" {gain.unit}" if gain.unit else ""
+    return f"{gain.name} ({gain.low:.3g}\u2013{gain.high:.3g}{unit})"
 
 
 def _save(fig: Figure, path: str | Path) -> Path:
@@ -161,39 +200,70 @@ def plot_best_guess_history(
     title: str | None = None,
 ) -> Path:
     """The best guess after each iteration, per gain in unit coordinates (0 = low bound,
-    1 = high bound), and the ordinal label of each episode below.
+    1 = high bound; the legend gives each gain's physical bounds and unit), and the ordinal
+    label of each episode below (see :func:`best_guess_history_figure`).
 
     Args:
         best: best guesses ``(iterations, v)`` in physical units.
         levels: the ordinal label of each iteration's episode (``None`` where absent).
     """
+    fig = best_guess_history_figure(best, space, levels=levels, n_levels=n_levels, title=title)
+    return _save(fig, path)
+
+
+def best_guess_history_figure(
+    best: Any,
+    space: GainSpace,
+    *,
+    levels: Sequence[float | None] | None = None,
+    n_levels: int = 3,
+    title: str | None = None,
+) -> Figure:
+    """The figure of :func:`plot_best_guess_history`: one distinct colour per gain
+    (:func:`gain_colors`), integer iteration ticks, the labels in their own colours
+    (:data:`LEVEL_COLORS`) with a legend."""
     b = np.asarray(best, dtype=float)
     if b.ndim != 2 or b.shape[1] != space.dim:
         raise InvalidConfiguration(f"best must be (iterations, {space.dim}), got {b.shape}.")
     xs = np.arange(1, b.shape[0] + 1)
     rows = 2 if levels is not None else 1
-    fig = Figure(figsize=(6.8, 4.2 if rows == 1 else 5.6))
+    fig = Figure(figsize=(7.6, 4.2 if rows == 1 else 5.6))
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False, height_ratios=[3, 1][:rows])[:, 0]
     unit = space.to_unit(b)
-    for k, name in enumerate(space.names):
-        axes[0].step(xs, unit[:, k], where="post", label=name, linewidth=1.5)
+    colors = gain_colors(space.dim)
+    for k, gain in enumerate(space.gains):
+        axes[0].step(
+            xs, unit[:, k], where="post", label=_range_label(gain), color=colors[k], linewidth=1.5
+        )
     axes[0].set_ylim(-0.05, 1.05)
-    axes[0].set_ylabel("best guess (unit coordinates)")
-    axes[0].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize="small")
+    axes[0].set_ylabel("best guess\n(0 = lower, 1 = upper bound)")
+    axes[0].legend(
+        loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize="x-small", title="gain (bounds)"
+    )
     axes[0].grid(alpha=0.3)
     if title:
         axes[0].set_title(title)
     if levels is not None:
         lv = np.array([np.nan if v is None else float(v) for v in levels])
-        axes[1].scatter(xs[: lv.size], lv, s=14, color="tab:purple")
-        axes[1].set_yticks(range(1, n_levels + 1))
-        if n_levels == 3:
-            axes[1].set_yticklabels(["very bad", "neutral", "very good"])
+        names = ["very bad", "neutral", "very good"] if n_levels == 3 else None
+        names = names or [f"level {k}" for k in range(1, n_levels + 1)]
+        level_colors = _level_colors(n_levels)
+        for k in range(1, n_levels + 1):
+            at = lv == k
+            axes[1].scatter(
+                xs[: lv.size][at], lv[at], s=22, color=level_colors[k - 1], label=names[k - 1]
+            )
+        axes[1].set_yticks(range(1, n_levels + 1), names)
         axes[1].set_ylim(0.5, n_levels + 0.5)
-        axes[1].set_ylabel("label")
+        axes[1].set_ylabel("your label")
+        axes[1].legend(
+            loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize="x-small", title="label"
+        )
         axes[1].grid(alpha=0.3)
     axes[-1].set_xlabel("iteration")
-    return _save(fig, path)
+    axes[-1].xaxis.set_major_locator(MaxNLocator(integer=True))
+    fig.tight_layout()
+    return fig
 
 
 # ---------------------------------------------------------------------- one episode
@@ -202,8 +272,42 @@ def _grid(n: int) -> tuple[int, int]:
     return int(np.ceil(n / cols)), cols
 
 
+def output_unit(name: str) -> str:
+    """The unit of an output by its name: lengths and positions in metres, angles (the
+    rest: joint angles, pelvis roll and pitch, leg angles) in radians."""
+    return "m" if any(w in name for w in ("length", "height", "position")) else "rad"
+
+
+_AMBER_OUTPUTS = ("stance_knee", "stance_hip", "swing_hip", "swing_knee")
+
+
+def actuator_names(traj: Any, m: int) -> list[str]:
+    """The joint driven by each of the ``m`` actuators: ``extra["actuator_names"]`` where the
+    trajectory carries them, else AMBER's (4 actuators; ``robots.amber.model``) or Cassie's
+    (10; ``robots.cassie.constants``) joints in actuator order, else ``actuator k``."""
+    extra = getattr(traj, "extra", {}) or {}
+    if "actuator_names" in extra:
+        return [str(n) for n in extra["actuator_names"]]
+    outputs = tuple(getattr(traj, "output_names", ()))
+    if m == 4 and outputs == _AMBER_OUTPUTS:
+        legs = ("left", "right")
+        return [f"{leg} {j}" for leg in legs for j in ("hip", "knee")]
+    if m == 10 and "pelvis_roll" in outputs:
+        from robots.cassie.constants import LEGS, MOTOR_JOINTS
+
+        return [f"{leg} {j.replace('_', ' ')}" for leg in LEGS for j in MOTOR_JOINTS]
+    return [f"actuator {k + 1}" for k in range(m)]
+
+
 def plot_phase_portraits(traj: Any, path: str | Path, *, title: str | None = None) -> Path:
-    """Phase portraits of an episode's outputs, one panel per output.
+    """Phase portraits of an episode's outputs, one panel per output (see
+    :func:`phase_portraits_figure`)."""
+    return _save(phase_portraits_figure(traj, title=title), path)
+
+
+def phase_portraits_figure(traj: Any, *, title: str | None = None) -> Figure:
+    """Phase portraits of an episode's outputs, one panel per output, with units
+    (:func:`output_unit`: rad and rad/s, or m and m/s).
 
     With ``extra["y_actual"]`` or ``extra["y_desired"]`` (and their rates ``dy_actual`` or
     ``dy_desired``; the other one follows from the error), actual and desired outputs are
@@ -229,42 +333,48 @@ def plot_phase_portraits(traj: Any, path: str | Path, *, title: str | None = Non
         dya = np.asarray(dyd) + np.asarray(traj.dy)
     for k, name in enumerate(names):
         ax = axes[k]
+        unit = output_unit(name)
         if ya is not None and yd is not None:
             ya_k, yd_k = np.asarray(ya)[:, k], np.asarray(yd)[:, k]
             if dya is not None and dyd is not None:
                 ax.plot(ya_k, np.asarray(dya)[:, k], label="actual", linewidth=1.2)
                 ax.plot(yd_k, np.asarray(dyd)[:, k], "--", label="desired", linewidth=1.2)
-                ax.set_xlabel(f"{name}")
-                ax.set_ylabel(f"d/dt {name}")
+                ax.set_xlabel(f"{name} [{unit}]")
+                ax.set_ylabel(f"d/dt {name} [{unit}/s]")
             else:
                 ax.plot(traj.t, ya_k, label="actual", linewidth=1.2)
                 ax.plot(traj.t, yd_k, "--", label="desired", linewidth=1.2)
                 ax.set_xlabel("time [s]")
-                ax.set_ylabel(name)
+                ax.set_ylabel(f"{name} [{unit}]")
             if k == 0:
                 ax.legend(fontsize="x-small")
         else:
             ax.plot(np.asarray(traj.y)[:, k], np.asarray(traj.dy)[:, k], linewidth=1.0)
             ax.plot([0], [0], "k+", markersize=8)
-            ax.set_xlabel(f"error {name}")
-            ax.set_ylabel("error rate")
-        ax.set_title(name, fontsize="small")
+            ax.set_xlabel(f"error [{unit}]")
+            ax.set_ylabel(f"error rate [{unit}/s]")
+        ax.set_title(name.replace("_", " "), fontsize="small")
         ax.grid(alpha=0.3)
     for ax in axes[len(names) :]:
         ax.set_visible(False)
     fig.suptitle(title or "Phase portraits of the outputs")
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
 def plot_torques(traj: Any, path: str | Path, *, title: str | None = None) -> Path:
+    """Commanded torques per joint over time (see :func:`torques_figure`)."""
+    return _save(torques_figure(traj, title=title), path)
+
+
+def torques_figure(traj: Any, *, title: str | None = None) -> Figure:
     """Commanded torques ``u`` and the gait's feed-forward ``u_ff`` per actuator over time,
-    with the torque limits and the foot strikes."""
+    each panel named by its joint (:func:`actuator_names`), with the labelled torque limits
+    (``±limit N m``) and the foot strikes."""
     u = np.atleast_2d(np.asarray(traj.u, dtype=float))
     uff = np.atleast_2d(np.asarray(traj.u_ff, dtype=float))
     m = u.shape[1]
-    extra = getattr(traj, "extra", {}) or {}
-    names = list(extra.get("actuator_names", [f"actuator {k + 1}" for k in range(m)]))
+    names = actuator_names(traj, m)
     limit = np.broadcast_to(np.asarray(traj.torque_limit, dtype=float), (m,))
     rows, cols = _grid(m)
     fig = Figure(figsize=(3.6 * cols, 2.6 * rows))
@@ -275,23 +385,34 @@ def plot_torques(traj: Any, path: str | Path, *, title: str | None = None) -> Pa
         if uff.shape == u.shape and np.isfinite(uff[:, k]).any():
             ax.plot(traj.t, uff[:, k], "--", label="u_ff (feed-forward)", linewidth=1.0)
         if np.isfinite(limit[k]):
-            for s in (-1, 1):
-                ax.axhline(s * limit[k], color="0.5", linestyle=":", linewidth=0.8)
-        for t_impact in np.asarray(traj.impacts, dtype=float):
-            ax.axvline(t_impact, color="0.85", linewidth=0.6, zorder=0)
+            ax.axhline(
+                limit[k],
+                color="#b3261e",
+                linestyle=":",
+                linewidth=1.0,
+                label=f"limit \u00b1{limit[k]:.3g} N m",
+            )
+            ax.axhline(-limit[k], color="#b3261e", linestyle=":", linewidth=1.0)
+        for n_impact, t_impact in enumerate(np.asarray(traj.impacts, dtype=float)):
+            ax.axvline(
+                t_impact,
+                color="0.8",
+                linewidth=0.6,
+                zorder=0,
+                label="foot strike" if n_impact == 0 else None,
+            )
         ax.set_title(names[k], fontsize="small")
         ax.set_ylabel("torque [N m]")
         ax.grid(alpha=0.3)
-        if k == 0:
-            ax.legend(fontsize="x-small")
+        ax.legend(fontsize="xx-small", loc="upper right")
     for ax in axes[m:]:
         ax.set_visible(False)
     for k in range(max(0, m - cols), m):  # the lowest panel of each column
         axes[k].set_xlabel("time [s]")
         axes[k].xaxis.set_tick_params(labelbottom=True)
-    fig.suptitle(title or "Commanded and feed-forward torques")
+    fig.suptitle(title or "Commanded and feed-forward joint torques")
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
 def _tuned_split(traj: Any) -> tuple[np.ndarray, np.ndarray] | None:
@@ -434,14 +555,33 @@ def plot_posterior_pairs(
     pairs: Sequence[tuple[int, int]] | None = None,
     max_pairs: int = 6,
 ) -> Path | None:
-    """Heatmaps of the posterior mean over pairs of gains around the best guess.
+    """Heatmaps of the posterior mean over pairs of gains around the best guess (see
+    :func:`posterior_pairs_figure`).
+
+    Returns:
+        ``path``, or ``None`` when the tuner has no ``posterior_mean``.
+    """
+    fig = posterior_pairs_figure(tuner, best, pairs=pairs, max_pairs=max_pairs)
+    return None if fig is None else _save(fig, path)
+
+
+def posterior_pairs_figure(
+    tuner: Any,
+    best: Any,
+    *,
+    pairs: Sequence[tuple[int, int]] | None = None,
+    max_pairs: int = 6,
+) -> Figure | None:
+    """Heatmaps of the posterior mean over pairs of gains around the best guess: one colour
+    scale for every panel, one labelled colour bar, the gains on physical axes (their grid
+    values, with units).
 
     Args:
         pairs: gain positions to pair (default: consecutive pairs (0, 1), (2, 3), ..., then
             others, up to ``max_pairs``).
 
     Returns:
-        ``path``, or ``None`` when the tuner has no ``posterior_mean``.
+        The figure, or ``None`` when the tuner has no ``posterior_mean``.
     """
     if posterior_mean_function(tuner) is None:
         return None
@@ -452,28 +592,36 @@ def plot_posterior_pairs(
         pairs = chosen[:max_pairs]
     pairs = list(pairs)
     center = space.validate(best)
+    grids = [posterior_pair_grid(tuner, center, i, j) for i, j in pairs]
+    means = np.concatenate([g[2].ravel() for g in grids]) if grids else np.zeros(1)
+    finite = means[np.isfinite(means)]
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    norm = Normalize(vmin=lo, vmax=hi if hi > lo else lo + 1e-12)
     rows, cols = _grid(len(pairs))
-    fig = Figure(figsize=(3.6 * cols, 3.1 * rows))
+    fig = Figure(figsize=(3.4 * cols + 0.9, 3.1 * rows), layout="constrained")
     axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
-    for ax, (i, j) in zip(axes[: len(pairs)], pairs, strict=True):
-        gi, gj, mean = posterior_pair_grid(tuner, center, i, j)
+    image = None
+    for ax, (i, j), (gi, gj, mean) in zip(axes[: len(pairs)], pairs, grids, strict=True):
         image = ax.imshow(
             mean.T,
             origin="lower",
             aspect="auto",
             cmap="viridis",
+            norm=norm,
             extent=(-0.5, gi.size - 0.5, -0.5, gj.size - 0.5),
         )
         ax.set_xticks(range(gi.size), [f"{v:.3g}" for v in gi], fontsize="x-small")
         ax.set_yticks(range(gj.size), [f"{v:.3g}" for v in gj], fontsize="x-small")
         bi = int(np.argmin(np.abs(gi - center[i])))
         bj = int(np.argmin(np.abs(gj - center[j])))
-        ax.plot([bi], [bj], "r*", markersize=10)
-        ax.set_xlabel(space.names[i], fontsize="small")
-        ax.set_ylabel(space.names[j], fontsize="small")
-        fig.colorbar(image, ax=ax, fraction=0.046)
+        ax.plot([bi], [bj], "r*", markersize=10, label="best guess")
+        gains = space.gains
+        ax.set_xlabel(_with_unit(gains[i].name, gains[i].unit), fontsize="small")
+        ax.set_ylabel(_with_unit(gains[j].name, gains[j].unit), fontsize="small")
     for ax in axes[len(pairs) :]:
         ax.set_visible(False)
+    if image is not None:
+        bar = fig.colorbar(image, ax=list(axes[: len(pairs)]), shrink=0.9)
+        bar.set_label("posterior mean utility")
     fig.suptitle("Posterior mean utility around the best guess (red star)")
-    fig.tight_layout()
-    return _save(fig, path)
+    return fig

@@ -158,3 +158,92 @@ def test_a_posterior_of_the_wrong_shape_is_refused():
 
     with pytest.raises(InvalidConfiguration, match="one mean per row"):
         P.posterior_slices(Broken(), space.low)
+
+
+# ---------------------------------------------------------------------- a paper's figures
+def _cassie_like_space():
+    from gains_core.spaces import Gain, GainSpace
+
+    gains = [Gain(f"kp_{k}", 10.0 * (k + 1), 20.0 * (k + 1), 3, unit="N m/rad") for k in range(12)]
+    return GainSpace(tuple(gains), name="twelve")
+
+
+def test_twelve_gains_have_twelve_colours_bounds_labels_and_integer_ticks():
+    from matplotlib.colors import to_hex
+
+    space = _cassie_like_space()
+    best = np.stack([space.low + (space.high - space.low) * f for f in (0.0, 0.5, 1.0, 0.5)])
+    fig = P.best_guess_history_figure(best, space, levels=[1, 2, 3, None])
+    gains_ax, labels_ax = fig.axes
+    lines = gains_ax.get_lines()
+    assert len({to_hex(line.get_color()) for line in lines}) == 12  # no colour used twice
+    legend = [t.get_text() for t in gains_ax.get_legend().get_texts()]
+    assert legend[0] == "kp_0 (10\u201320 N m/rad)"  # physical bounds and unit
+    assert legend[11] == "kp_11 (120\u2013240 N m/rad)"
+    # The labels: their own colours (none is a gain's), a legend, named ticks.
+    label_colours = {to_hex(c.get_facecolor()[0]) for c in labels_ax.collections}
+    assert label_colours == {to_hex(c) for c in P.LEVEL_COLORS}
+    assert not label_colours & {to_hex(line.get_color()) for line in lines}
+    assert [t.get_text() for t in labels_ax.get_legend().get_texts()] == [
+        "very bad",
+        "neutral",
+        "very good",
+    ]
+    assert [t.get_text() for t in labels_ax.get_yticklabels()] == [
+        "very bad",
+        "neutral",
+        "very good",
+    ]
+    fig.canvas.draw()  # integer iteration ticks only
+    ticks = labels_ax.get_xticks()
+    assert np.allclose(ticks, np.round(ticks))
+    assert gains_ax.get_ylabel().startswith("best guess")
+
+
+def test_torques_name_joints_and_label_their_limits_and_portraits_have_units():
+    traj = _trajectory()
+    traj = Trajectory(
+        **{
+            **traj.__dict__,
+            "output_names": ("stance_knee", "stance_hip", "swing_hip", "swing_knee"),
+        }
+    )
+    fig = P.torques_figure(traj)
+    panels = [ax for ax in fig.axes if ax.get_visible()]
+    assert [ax.get_title() for ax in panels] == ["left hip", "left knee", "right hip", "right knee"]
+    for ax in panels:
+        assert ax.get_ylabel() == "torque [N m]"
+        labels = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert "limit \u00b122 N m" in labels and "foot strike" in labels
+    assert P.actuator_names(_trajectory(), 4) == [f"actuator {k}" for k in range(1, 5)]
+    assert P.actuator_names(_trajectory({"actuator_names": list("abcd")}), 4) == list("abcd")
+    cassie = P.actuator_names(Trajectory(**{**traj.__dict__, "output_names": ("pelvis_roll",)}), 10)
+    assert cassie[0] == "left hip roll" and cassie[-1] == "right foot" and len(set(cassie)) == 10
+    fig = P.phase_portraits_figure(traj)
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "error [rad]" and ax.get_ylabel() == "error rate [rad/s]"
+    ya = 0.3 + traj.y
+    fig = P.phase_portraits_figure(
+        Trajectory(**{**traj.__dict__, "output_names": ("stance_leg_length", "b", "c", "d"),
+                      "extra": {"y_actual": ya, "dy_actual": traj.dy + 1}})
+    )  # fmt: skip
+    assert fig.axes[0].get_xlabel() == "stance_leg_length [m]"
+    assert fig.axes[0].get_ylabel() == "d/dt stance_leg_length [m/s]"
+
+
+def test_posterior_pairs_share_one_labelled_colour_scale_in_physical_units():
+    space = amber_space()
+    tuner = QuadraticPosterior(space, space.index_to_value([3, 0, 4, 1, 2, 2]))
+    fig = P.posterior_pairs_figure(tuner, space.index_to_value([1, 1, 1, 1, 1, 1]))
+    images = [im for ax in fig.axes for im in ax.get_images()]
+    assert len(images) == 6  # max_pairs
+    assert len({im.norm.vmin for im in images}) == 1 and len({im.norm.vmax for im in images}) == 1
+    every = np.concatenate([im.get_array().ravel() for im in images])
+    assert images[0].norm.vmin == pytest.approx(every.min())
+    assert images[0].norm.vmax == pytest.approx(every.max())
+    bars = [ax for ax in fig.axes if ax.get_label() == "<colorbar>"]
+    assert len(bars) == 1 and bars[0].get_ylabel() == "posterior mean utility"
+    heat = images[0].axes
+    assert heat.get_xlabel() == "q_knee_pos" and heat.get_ylabel() == "q_hip_pos"
+    assert [t.get_text() for t in heat.get_xticklabels()] == [f"{v:.3g}" for v in space.grid(0)]
+    assert heat.get_xticklabels()[-1].get_text() == "1.5e+03"  # physical values, not 0..1
