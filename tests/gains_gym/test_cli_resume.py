@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from gains_gym.cli import EXIT_OK, main
+from gains_gym.cli import EXIT_ERROR, EXIT_OK, main
 from gains_gym.store import ExperimentStore
 
 ITERATIONS = 200
@@ -79,3 +79,210 @@ def test_sigkill_during_tune_then_resume_matches_an_uninterrupted_run(tmp_path):
     final = [(d / "final_gains.json").read_text() for d in (killed, uninterrupted)]
     assert final[0] == final[1]
     assert _comparable(store) == _comparable(uninterrupted / "experiment.sqlite")
+
+
+# ---------------------------------------------------------------------- the lock (issue 15)
+def _short_run(out, iterations=4, *extra):
+    args = ["tune", "--robot", "check-6", "--tuner", "random", "--iterations", str(iterations)]
+    return main([*args, "--seed", "3", "--quiet", "--no-plots", "--out", str(out), *extra])
+
+
+def _set_runner(out, runner) -> None:
+    db = sqlite3.connect(out / "experiment.sqlite")
+    db.execute("INSERT OR REPLACE INTO meta VALUES ('runner', ?)", (json.dumps(runner),))
+    db.execute("DELETE FROM iterations WHERE iteration >= 2")  # unfinished
+    db.commit()
+    db.close()
+
+
+def _host() -> str:
+    import socket
+
+    return socket.gethostname()
+
+
+def test_a_sigkilled_unreaped_process_holds_no_lock(tmp_path, capsys):
+    from gains_gym.store import _process_start
+
+    out = tmp_path / "run"
+    assert _short_run(out) == EXIT_OK
+    zombie = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        started = _process_start(zombie.pid)
+        zombie.send_signal(signal.SIGKILL)
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline:  # killed, not reaped: a zombie
+            if open(f"/proc/{zombie.pid}/stat").read().rsplit(")", 1)[1].split()[0] == "Z":
+                break
+            time.sleep(0.01)
+        os.kill(zombie.pid, 0)  # the pid still exists
+        _set_runner(out, {"pid": zombie.pid, "host": _host(), "started": started, "since": 0})
+        assert main(["resume", str(out), "--quiet"]) == EXIT_OK
+        assert "being run" not in capsys.readouterr().err
+        with ExperimentStore.open(out / "experiment.sqlite") as store:
+            assert len(store) == 4 and store.runner() is None
+    finally:
+        zombie.wait()
+
+
+def test_a_lock_of_another_host_holds_only_while_its_heartbeat_is_fresh(tmp_path, capsys):
+    from gains_gym.store import STALE_AFTER
+
+    out = tmp_path / "run"
+    assert _short_run(out) == EXIT_OK
+    fresh = {"pid": 12345, "host": "another-node", "since": 0, "heartbeat": time.time()}
+    _set_runner(out, fresh)
+    assert main(["resume", str(out), "--quiet"]) == EXIT_ERROR
+    err = capsys.readouterr().err
+    assert "being run by process 12345 on another-node" in err and "--force" in err
+    with ExperimentStore.open(out / "experiment.sqlite") as store:
+        assert len(store) == 2  # nothing replayed or written
+    stale = {**fresh, "heartbeat": time.time() - STALE_AFTER - 1}
+    _set_runner(out, stale)
+    assert main(["resume", str(out), "--quiet"]) == EXIT_OK
+    with ExperimentStore.open(out / "experiment.sqlite") as store:
+        assert len(store) == 4 and store.get_meta("status")["completed"] == 4
+
+
+def test_resume_force_takes_over_with_a_warning(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert _short_run(out) == EXIT_OK
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        from gains_gym.store import _process_start
+
+        runner = {"pid": other.pid, "host": _host(), "started": _process_start(other.pid)}
+        _set_runner(out, {**runner, "since": 0})
+        assert main(["resume", str(out), "--quiet"]) == EXIT_ERROR
+        capsys.readouterr()
+        assert main(["resume", str(out), "--quiet", "--force"]) == EXIT_OK
+        err = capsys.readouterr().err
+        assert "Warning: --force takes" in err and f"process {other.pid}" in err
+        with ExperimentStore.open(out / "experiment.sqlite") as store:
+            assert len(store) == 4 and store.runner() is None
+    finally:
+        other.kill()
+        other.wait()
+
+
+def test_the_heartbeat_is_refreshed_while_running(tmp_path, monkeypatch):
+    import gains_gym.store as store_module
+
+    monkeypatch.setattr(store_module, "HEARTBEAT_SECONDS", 0.05)
+    path = tmp_path / "exp.sqlite"
+    with ExperimentStore.create(path, {}) as store:
+        store.claim_runner()
+        first = json.loads(store._meta("runner"))
+        time.sleep(0.3)
+        later = json.loads(store._meta("runner"))
+        assert later["heartbeat"] > first["heartbeat"] and later["pid"] == os.getpid()
+        store.release_runner()
+        assert store._meta("runner") is None
+
+
+def test_a_refused_web_resume_prints_no_page_address(tmp_path, capsys):
+    out = tmp_path / "web"
+    args = ["--operator", "web", "--port", "0", "--operator-option", "timeout=0.2"]
+    assert _short_run(out, 3, *args) == EXIT_ERROR
+    err = capsys.readouterr().err
+    assert "No answer to episode 1 within" in err  # counted as the page counts, from 1
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        from gains_gym.store import _process_start
+
+        runner = {"pid": other.pid, "host": _host(), "started": _process_start(other.pid)}
+        _set_runner(out, {**runner, "since": 0})
+        assert main(["resume", str(out), "--port", "0"]) == EXIT_ERROR
+        err = capsys.readouterr().err
+        assert "being run by process" in err and "Operator page" not in err
+    finally:
+        other.kill()
+        other.wait()
+
+
+def test_a_failed_web_start_leaves_nothing_and_the_retry_works(tmp_path, capsys):
+    import socket
+
+    out = tmp_path / "web"
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        args = ["--operator", "web", "--port", str(port), "--operator-option", "timeout=0.2"]
+        assert _short_run(out, 3, *args) == 2
+        assert "Cannot serve the page" in capsys.readouterr().err
+        assert not out.exists()
+        out.mkdir()  # a folder of the person's own: kept, and nothing left in it
+        assert _short_run(out, 3, *args) == 2
+        assert list(out.iterdir()) == []
+    args = ["--operator", "web", "--port", "0", "--operator-option", "timeout=0.2"]
+    assert _short_run(out, 3, *args) == EXIT_ERROR  # it ran: no answer in 0.2 s
+    err = capsys.readouterr().err
+    assert "exists already" not in err and "Operator page: http://127.0.0.1:" in err
+
+
+def test_resuming_a_finished_run_says_so_and_rewrites_nothing(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert _short_run(out) == EXIT_OK
+    files = {p: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.rglob("*") if p.is_file()}
+    capsys.readouterr()
+    assert main(["resume", str(out)]) == EXIT_OK
+    err = capsys.readouterr().err
+    assert "already finished" in err and "Resuming" not in err
+    assert {p: (p.stat().st_mtime_ns, p.read_bytes()) for p in files} == files
+
+
+def test_a_store_damaged_in_the_middle_is_refused_before_anything_is_written(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert _short_run(out, 6) == EXIT_OK
+    db = sqlite3.connect(out / "experiment.sqlite")
+    # Record 1 has no best guess yet (as a kill leaves a record): replay would complete it.
+    last = json.loads(db.execute("SELECT record FROM iterations WHERE iteration = 1").fetchone()[0])
+    last["best"] = None
+    db.execute("UPDATE iterations SET record = ? WHERE iteration = 1", (json.dumps(last),))
+    db.execute("DELETE FROM meta WHERE key = 'status'")
+    (out / "summary.json").unlink()
+    for damage in (
+        '{"iteration": 3}',  # no gains
+        "[1, 2, 3]",  # not a record
+        None,  # other gains than the tuner asks
+    ):
+        if damage is None:
+            rec = json.loads(
+                db.execute("SELECT record FROM iterations WHERE iteration = 3").fetchone()[0]
+            )
+            rec["gains"] = [g + 0.123 for g in rec["gains"]]
+            damage = json.dumps(rec)
+        good = db.execute("SELECT record FROM iterations WHERE iteration = 3").fetchone()[0]
+        db.execute("UPDATE iterations SET record = ? WHERE iteration = 3", (damage,))
+        db.commit()
+        before = (out / "experiment.sqlite").read_bytes()
+        assert main(["resume", str(out), "--quiet"]) == EXIT_ERROR
+        err = capsys.readouterr().err
+        assert "Traceback" not in err and ("damaged" in err or "Replaying iteration 3" in err)
+        assert (out / "experiment.sqlite").read_bytes() == before, damage
+        db.execute("UPDATE iterations SET record = ? WHERE iteration = 3", (good,))
+        db.commit()
+    db.close()
+    assert main(["resume", str(out), "--quiet"]) == EXIT_OK  # repaired: it completes
+
+
+def test_interrupted_counts_what_the_store_holds(tmp_path, capsys, monkeypatch):
+    from gains_gym.experiment import Experiment
+
+    learn = Experiment._learn
+    calls = []
+
+    def interrupted(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:  # the third record is committed, the tuner not told yet
+            raise KeyboardInterrupt
+        return learn(self, *args, **kwargs)
+
+    monkeypatch.setattr(Experiment, "_learn", interrupted)
+    out = tmp_path / "run"
+    assert _short_run(out, 6) == 130
+    with ExperimentStore.open(out / "experiment.sqlite") as store:
+        held = len(store)
+    assert held == 3
+    assert f"Interrupted after {held} iterations" in capsys.readouterr().err
