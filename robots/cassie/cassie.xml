@@ -20,6 +20,7 @@
   <asset>
     <texture name="grid" class="/" type="2d" builtin="checker" rgb1="0.8 0.8 0.8" rgb2="0.6 0.6 0.6" width="512" height="512"/>
     <material name="grid" class="/" texture="grid" texrepeat="8 8" reflectance="0"/>
+    <texture name="sky" class="/" type="skybox" builtin="gradient" rgb1="0.55 0.7 0.85" rgb2="0.95 0.95 0.97" width="64" height="64"/>
   </asset>
   <worldbody>
     <light name="overhead" class="/" directional="true" pos="0 0 4" dir="0 0 -1"/>
@@ -30,33 +31,33 @@
       <geom name="pelvis_visual" class="visual" type="box" size="0.1 0.14 0.08" pos="0.03 0 0.04"/>
       <geom name="pelvis_collision" class="body" type="box" size="0.1 0.14 0.08" pos="0.03 0 0.04"/>
       <site name="imu" class="/" pos="0.03155 0 -0.07996" size="0.01"/>
-      <camera name="track" class="/" pos="0 -3 0.3" xyaxes="1 0 0 0 0.1 1" mode="trackcom"/>
+      <camera name="track" class="/" fovy="40" pos="1.1 -2.3 -0.05" xyaxes="0.9021 0.4315 0 -0.0504 0.1054 0.9931" mode="trackcom"/>
       <body name="left_hip_roll" pos="0.021 0.135 0">
         <inertial pos="-0.03 0 -0.02" mass="1.82" diaginertia="0.00194133 0.00315467 0.00315467"/>
         <joint name="left_hip_roll" class="/" type="hinge" axis="1 0 0" limited="true" range="-15 22.5" armature="0.038125" damping="1"/>
-        <geom name="left_hip_roll_visual" class="visual" type="capsule" size="0.04" fromto="0 0 0 -0.07 0 0"/>
+        <geom name="left_hip_roll_visual" class="visual" type="capsule" size="0.04" fromto="0 0 0 -0.07 0 0" rgba="0.85 0.45 0.2 1"/>
         <body name="left_hip_yaw" pos="-0.07 0 0">
           <inertial pos="0 0 -0.045" mass="1.17" diaginertia="0.0012675 0.0012675 0.0009555"/>
           <joint name="left_hip_yaw" class="/" type="hinge" axis="0 0 1" limited="true" range="-22.5 22.5" armature="0.038125" damping="1"/>
-          <geom name="left_hip_yaw_visual" class="visual" type="capsule" size="0.035" fromto="0 0 0 0 0 -0.09"/>
+          <geom name="left_hip_yaw_visual" class="visual" type="capsule" size="0.035" fromto="0 0 0 0 0 -0.09" rgba="0.85 0.45 0.2 1"/>
           <body name="left_hip_pitch" pos="0 0 -0.09">
             <inertial pos="0 0 -0.06" mass="5.66" diaginertia="0.0256587 0.0256587 0.013584"/>
             <joint name="left_hip_pitch" class="/" type="hinge" axis="0 -1 0" limited="true" range="-50 80" armature="0.09344" damping="1"/>
-            <geom name="left_thigh_visual" class="visual" type="capsule" size="0.05" fromto="0 0 0 0 0 -0.12"/>
+            <geom name="left_thigh_visual" class="visual" type="capsule" size="0.05" fromto="0 0 0 0 0 -0.12" rgba="0.85 0.45 0.2 1"/>
             <geom name="left_thigh_collision" class="body" type="capsule" size="0.06" fromto="0 0 0 0 0 -0.12"/>
             <body name="left_knee" pos="0 0 -0.12">
               <inertial pos="0.03 0 -0.04" mass="0.95" diaginertia="0.000989583 0.000989583 0.000395833"/>
               <joint name="left_knee" class="/" type="hinge" axis="0 -1 0" limited="true" range="-164 -37" armature="0.09344" damping="1"/>
-              <geom name="left_knee_visual" class="visual" type="capsule" size="0.02" fromto="0 0 0 0.04741 0 -0.06068"/>
+              <geom name="left_knee_visual" class="visual" type="capsule" size="0.02" fromto="0 0 0 0.04741 0 -0.06068" rgba="0.85 0.45 0.2 1"/>
               <body name="left_shin" pos="0.04741 0 -0.06068">
                 <inertial pos="0 0 -0.2" mass="0.58" diaginertia="0.00901417 0.00901417 0.000154667"/>
                 <joint name="left_shin" class="/" type="hinge" axis="0 -1 0" limited="true" stiffness="2300" range="-20 20" damping="4.6"/>
-                <geom name="left_shin_visual" class="visual" type="capsule" size="0.02" fromto="0 0 0 0 0 -0.43476"/>
+                <geom name="left_shin_visual" class="visual" type="capsule" size="0.02" fromto="0 0 0 0 0 -0.43476" rgba="0.85 0.45 0.2 1"/>
                 <geom name="left_shin_collision" class="body" type="capsule" size="0.03" fromto="0 0 0 0 0 -0.43476"/>
                 <body name="left_tarsus" pos="0 0 -0.43476">
                   <inertial pos="0 0 -0.15" mass="1.03" diaginertia="0.0145659 0.0145659 0.000274667"/>
                   <joint name="left_tarsus" class="/" type="hinge" axis="0 -1 0" limited="true" range="50 170" armature="0.01" damping="0.1"/>
-                  <geom name="left_tarsus_visual" class="visual" type="capsule" size="0.018" fromto="0 0 0 -0.04 0 -0.408"/>
+                  <geom name="left_tarsus_visual" class="visual" type="capsule" size="0.018" fromto="0 0 0 -0.04 0 -0.408" rgba="0.85 0.45 0.2 1"/>
                   <geom name="left_tarsus_collision" class="body" type="capsule" size="0.025" fromto="0 0 0 -0.0321943 0 -0.328382"/>
                   <body name="left_heel_spring" pos="-0.03 0 0.01">
                     <inertial pos="0 0 -0.05" mass="0.13" diaginertia="0.000112667 0.000112667 8.66667e-06"/>
@@ -78,29 +79,29 @@
       <body name="right_hip_roll" pos="0.021 -0.135 0">
         <inertial pos="-0.03 0 -0.02" mass="1.82" diaginertia="0.00194133 0.00315467 0.00315467"/>
         <joint name="right_hip_roll" class="/" type="hinge" axis="-1 0 0" limited="true" range="-15 22.5" armature="0.038125" damping="1"/>
-        <geom name="right_hip_roll_visual" class="visual" type="capsule" size="0.04" fromto="0 0 0 -0.07 0 0"/>
+        <geom name="right_hip_roll_visual" class="visual" type="capsule" size="0.04" fromto="0 0 0 -0.07 0 0" rgba="0.25 0.5 0.8 1"/>
         <body name="right_hip_yaw" pos="-0.07 0 0">
           <inertial pos="0 0 -0.045" mass="1.17" diaginertia="0.0012675 0.0012675 0.0009555"/>
           <joint name="right_hip_yaw" class="/" type="hinge" axis="0 0 -1" limited="true" range="-22.5 22.5" armature="0.038125" damping="1"/>
-          <geom name="right_hip_yaw_visual" class="visual" type="capsule" size="0.035" fromto="0 0 0 0 0 -0.09"/>
+          <geom name="right_hip_yaw_visual" class="visual" type="capsule" size="0.035" fromto="0 0 0 0 0 -0.09" rgba="0.25 0.5 0.8 1"/>
           <body name="right_hip_pitch" pos="0 0 -0.09">
             <inertial pos="0 0 -0.06" mass="5.66" diaginertia="0.0256587 0.0256587 0.013584"/>
             <joint name="right_hip_pitch" class="/" type="hinge" axis="0 -1 0" limited="true" range="-50 80" armature="0.09344" damping="1"/>
-            <geom name="right_thigh_visual" class="visual" type="capsule" size="0.05" fromto="0 0 0 0 0 -0.12"/>
+            <geom name="right_thigh_visual" class="visual" type="capsule" size="0.05" fromto="0 0 0 0 0 -0.12" rgba="0.25 0.5 0.8 1"/>
             <geom name="right_thigh_collision" class="body" type="capsule" size="0.06" fromto="0 0 0 0 0 -0.12"/>
             <body name="right_knee" pos="0 0 -0.12">
               <inertial pos="0.03 0 -0.04" mass="0.95" diaginertia="0.000989583 0.000989583 0.000395833"/>
               <joint name="right_knee" class="/" type="hinge" axis="0 -1 0" limited="true" range="-164 -37" armature="0.09344" damping="1"/>
-              <geom name="right_knee_visual" class="visual" type="capsule" size="0.02" fromto="0 0 0 0.04741 0 -0.06068"/>
+              <geom name="right_knee_visual" class="visual" type="capsule" size="0.02" fromto="0 0 0 0.04741 0 -0.06068" rgba="0.25 0.5 0.8 1"/>
               <body name="right_shin" pos="0.04741 0 -0.06068">
                 <inertial pos="0 0 -0.2" mass="0.58" diaginertia="0.00901417 0.00901417 0.000154667"/>
                 <joint name="right_shin" class="/" type="hinge" axis="0 -1 0" limited="true" stiffness="2300" range="-20 20" damping="4.6"/>
-                <geom name="right_shin_visual" class="visual" type="capsule" size="0.02" fromto="0 0 0 0 0 -0.43476"/>
+                <geom name="right_shin_visual" class="visual" type="capsule" size="0.02" fromto="0 0 0 0 0 -0.43476" rgba="0.25 0.5 0.8 1"/>
                 <geom name="right_shin_collision" class="body" type="capsule" size="0.03" fromto="0 0 0 0 0 -0.43476"/>
                 <body name="right_tarsus" pos="0 0 -0.43476">
                   <inertial pos="0 0 -0.15" mass="1.03" diaginertia="0.0145659 0.0145659 0.000274667"/>
                   <joint name="right_tarsus" class="/" type="hinge" axis="0 -1 0" limited="true" range="50 170" armature="0.01" damping="0.1"/>
-                  <geom name="right_tarsus_visual" class="visual" type="capsule" size="0.018" fromto="0 0 0 -0.04 0 -0.408"/>
+                  <geom name="right_tarsus_visual" class="visual" type="capsule" size="0.018" fromto="0 0 0 -0.04 0 -0.408" rgba="0.25 0.5 0.8 1"/>
                   <geom name="right_tarsus_collision" class="body" type="capsule" size="0.025" fromto="0 0 0 -0.0321943 0 -0.328382"/>
                   <body name="right_heel_spring" pos="-0.03 0 0.01">
                     <inertial pos="0 0 -0.05" mass="0.13" diaginertia="0.000112667 0.000112667 8.66667e-06"/>

@@ -290,8 +290,15 @@ def _add_pelvis(worldbody: mjcf.Element, classes: _Classes) -> mjcf.Element:
     pelvis.add("geom", name="pelvis_visual", dclass=classes["visual"], **shell)
     pelvis.add("geom", name="pelvis_collision", dclass=classes["body"], **shell)
     pelvis.add("site", name="imu", pos=_digits(IMU_POSITION), size=[0.01])
+    # Ahead of the robot on its right, 2.5 m away, aimed 0.35 m below the centre of mass:
+    # the whole robot fills the frame, both legs apart (visual only).
     pelvis.add(
-        "camera", name="track", mode="trackcom", pos=[0, -3, 0.3], xyaxes=[1, 0, 0, 0, 0.1, 1]
+        "camera",
+        name="track",
+        mode="trackcom",
+        pos=[1.1, -2.3, -0.05],
+        xyaxes=[0.9021, 0.4315, 0, -0.0504, 0.1054, 0.9931],
+        fovy=40,
     )
     return pelvis
 
@@ -434,6 +441,23 @@ def _add_imu_sensors(root: mjcf.RootElement) -> None:
     root.sensor.add("framequat", name=orientation, objtype="site", objname="imu")
 
 
+#: Each leg's colour (visual geoms only): a person tells stance from swing at a glance.
+LEG_COLORS = {"left": [0.85, 0.45, 0.2, 1], "right": [0.25, 0.5, 0.8, 1]}
+
+
+def _colour_legs(root: mjcf.RootElement) -> None:
+    """The visual geoms of each leg in :data:`LEG_COLORS`, and a sky (visual only)."""
+    for geom in root.find_all("geom"):
+        name = geom.name or ""
+        for leg, rgba in LEG_COLORS.items():
+            if name.startswith(f"{leg}_") and name.endswith("_visual"):
+                geom.rgba = rgba
+    root.asset.add(
+        "texture", name="sky", type="skybox", builtin="gradient", width=64, height=64,
+        rgb1=[0.55, 0.7, 0.85], rgb2=[0.95, 0.95, 0.97],
+    )  # fmt: skip
+
+
 def build_model(*, arena: arenas.Arena | None = None) -> mjcf.RootElement:
     """Cassie on the ground of ``arena`` (default :data:`robots.arenas.FLAT`), as PyMJCF.
 
@@ -463,6 +487,7 @@ def build_model(*, arena: arenas.Arena | None = None) -> mjcf.RootElement:
     for leg in C.LEGS:
         _add_motors(root, leg)
     _add_imu_sensors(root)
+    _colour_legs(root)
     root.keyframe.add("key", name="home", qpos=_digits(_home_qpos(), 10))
     return root
 

@@ -78,7 +78,6 @@ def test_sizes_match(reference, new):
         "nsensordata",
         "nkey",
         "nmat",
-        "ntex",
         "ncam",
         "nlight",
     ):
@@ -156,7 +155,6 @@ GEOM_FIELDS = [
     "geom_gap",
     "geom_priority",
     "geom_group",
-    "geom_rgba",
     "geom_matid",
     "geom_bodyid",
 ]
@@ -186,8 +184,6 @@ def test_sites_cameras_and_lights_match(reference, new):
         ["site_pos", "site_quat", "site_size", "site_bodyid"],
     )
     for field in (
-        "cam_pos",
-        "cam_quat",
         "cam_mode",
         "cam_bodyid",
         "light_pos",
@@ -366,3 +362,23 @@ def test_episode_gives_the_golden_metrics(hardware):
     assert set(golden) <= set(metrics)  # metrics added later are not part of the check
     for name, value in golden.items():
         assert float(metrics[name]) == pytest.approx(value, rel=1e-9, abs=1e-12), name
+
+
+def test_only_the_visuals_differ_from_the_reference(reference, new):
+    """The visual changes of issue 15, and nothing else visual: each leg's visual geoms in
+    its own colour (the reference has them all grey), a sky (one texture more) and a
+    camera that frames the robot (cam_pos/cam_quat; the reference's sits 3 m to the side,
+    0.3 m up). geom_rgba, ntex, cam_pos and cam_quat are compared here instead of above."""
+    from robots.cassie.model import LEG_COLORS
+
+    assert new.ntex == reference.ntex + 1
+    assert mujoco.mj_name2id(new, mujoco.mjtObj.mjOBJ_TEXTURE, "sky") >= 0
+    names = _names(new, mujoco.mjtObj.mjOBJ_GEOM, new.ngeom)
+    for i, name in enumerate(names):
+        leg = name.split("_")[0]
+        if leg in LEG_COLORS and name.endswith("_visual"):
+            np.testing.assert_allclose(new.geom_rgba[i], LEG_COLORS[leg], err_msg=name)
+        else:
+            _close(reference.geom_rgba[i], new.geom_rgba[i], f"geom_rgba[{name}]")
+    assert LEG_COLORS["left"] != LEG_COLORS["right"]
+    assert new.ncam == reference.ncam == 1 and new.cam_pos[0][0] > 0  # ahead of the robot
