@@ -1,5 +1,7 @@
 import json
 
+import pytest
+
 from gains_gym.cli import EXIT_ERROR, EXIT_OK, EXIT_USAGE, main
 
 #: The paper's learned AMBER gains (valid on the check-6 space too).
@@ -339,3 +341,33 @@ def test_a_damaged_store_is_refused_clearly(tmp_path, capsys):
     (tmp_path / "foreign" / "experiment.sqlite").write_bytes(b"SQLite format 3\x00" + b"\x00" * 200)
     assert main(["resume", str(tmp_path / "foreign")]) == EXIT_ERROR
     assert "not a gains-gym experiment store" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "extra, code, words",
+    [
+        (["--tuner", "random", "--tuner-option", "acquisition=eubo"], 2, "Unknown option"),
+        (["--tuner", "sb3", "--tuner-option", "bogus=1"], 2, "Unknown option 'bogus'"),
+        (["--operator-option", "bogus=1"], 2, "Unknown option 'bogus'"),
+        (["--tuner-option", 'lines="x"'], 2, "option value does not fit"),
+        (["--out", "/etc/passwd"], 2, "is a file, not a folder"),
+        (["--out", "/proc/nope"], 2, "no place for an experiment"),
+    ],
+)  # fmt: skip
+def test_bad_options_exit_as_the_readme_says(tmp_path, capsys, extra, code, words):
+    args = ["tune", "--robot", "check-6", "--iterations", "2", "--quiet", "--no-plots"]
+    if "--out" not in extra:
+        extra = [*extra, "--out", str(tmp_path / "run")]
+    assert main([*args, *extra]) == code
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err and err.count("\n") == 1, err
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("value", ['"x"', "null", "[1]", "true"])
+def test_play_with_a_non_numeric_gain_is_a_usage_error(capsys, value):
+    names = ["q_knee_pos", "q_hip_pos", "q_knee_vel", "q_hip_vel", "epsilon", "w_vdot"]
+    gains = "{" + ", ".join(f'"{n}": {value if n == "epsilon" else 1}' for n in names) + "}"
+    assert main(["play", "--robot", "check-6", "--gains", gains]) == 2
+    err = capsys.readouterr().err
+    assert "epsilon must be a number" in err and err.count("\n") == 1, err
