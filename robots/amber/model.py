@@ -214,7 +214,9 @@ def _add_capsule(body: mjcf.Element, name: str, radius: float, z0: float, z1: fl
 def _add_torso(root: mjcf.RootElement, p: AmberParameters) -> mjcf.Element:
     """The torso: its frame at the hip, the planar floating base, the side camera."""
     torso = root.worldbody.add("body", name="torso", pos=[0, 0, 0])
-    torso.add("camera", name="side", mode="trackcom", pos=[0, -2.3, 0.0],
+    # 0.25 m below the centre of mass, looking level: the frame's centre sits near the knees,
+    # so the feet and the ground they strike are in view (visual only).
+    torso.add("camera", name="side", mode="trackcom", pos=[0, -2.3, -0.25],
               xyaxes=[1, 0, 0, 0, 0, 1])  # fmt: skip
     torso.add("joint", name="x", type="slide", axis=[1, 0, 0])
     torso.add("joint", name="z", type="slide", axis=[0, 0, 1])

@@ -25,7 +25,7 @@
     <light name="light" class="/" directional="true" pos="0 -2 3" dir="0 0.6 -1"/>
     <geom name="floor" class="/" type="plane" contype="1" conaffinity="1" size="0 0 0.05" material="grid" friction="0.6 0.005 0.0001"/>
     <body name="torso" pos="0 0 0">
-      <camera name="side" class="/" pos="0 -2.3 0" xyaxes="1 0 0 0 0 1" mode="trackcom"/>
+      <camera name="side" class="/" pos="0 -2.3 -0.25" xyaxes="1 0 0 0 0 1" mode="trackcom"/>
       <joint name="x" class="/" type="slide" axis="1 0 0"/>
       <joint name="z" class="/" type="slide" axis="0 0 1"/>
       <joint name="pitch" class="/" type="hinge" axis="0 1 0"/>

@@ -17,7 +17,7 @@
     <light pos="0 -2 3" dir="0 0.6 -1" directional="true" />
     <geom name="floor" type="plane" size="0 0 0.05" material="grid" contype="1" conaffinity="1" friction="0.6 0.005 0.0001" />
     <body name="torso" pos="0 0 0">
-      <camera name="side" mode="trackcom" pos="0 -2.3 0.0" xyaxes="1 0 0 0 0 1" />
+      <camera name="side" mode="trackcom" pos="0 -2.3 -0.25" xyaxes="1 0 0 0 0 1" /> <!-- issue 15: 0.25 m lower (visual only; was 0 -2.3 0.0) -->
       <joint name="x" type="slide" axis="1 0 0" />
       <joint name="z" type="slide" axis="0 0 1" />
       <joint name="pitch" type="hinge" axis="0 1 0" />
