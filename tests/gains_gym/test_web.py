@@ -2,6 +2,7 @@
 headless Chromium (Playwright), and resume of a human experiment with nothing lost."""
 
 import threading
+from urllib.parse import urlsplit
 
 import numpy as np
 import pytest
@@ -346,8 +347,9 @@ def test_the_page_plays_amber_episode_videos_side_by_side(tmp_path, browser):
             if i == 1:
                 page.wait_for_function(playing, arg="#previous video", timeout=20_000)
                 src = page.locator("#previous video").get_attribute("src")
-                assert src == "/artifacts/0/video"
-            assert page.locator("#current video").get_attribute("src") == f"/artifacts/{i}/video"
+                assert src == f"{urlsplit(served.url).path}artifacts/0/video"  # the token
+            src = page.locator("#current video").get_attribute("src")
+            assert src == f"{urlsplit(served.url).path}artifacts/{i}/video"
             if preference:
                 page.locator(f"#pref-{preference}").check()
             page.locator("#level-2").check()
