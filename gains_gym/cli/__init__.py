@@ -19,6 +19,7 @@ Exit codes (scripts may rely on them):
     2    bad usage: unknown option or name (robot, tuner, operator, benchmark), invalid
          configuration or option value
     3    a gains-gym error: unreadable, corrupt or foreign store, store exists already,
+         the experiment run by another live process (``resume --force`` takes it over),
          invalid gains, a failed simulation, no answer in time
     4    ``bench``: a benchmark command failed (its own output says why)
     130  interrupted (Ctrl-C); the store keeps every finished iteration and every answer
