@@ -318,6 +318,7 @@ class _Worker:
         self._futures: dict[int, Any] = {}
         self._next = 0
         self._lock = threading.Lock()
+        self._queue: Any = None
         self._reader = threading.Thread(target=self._read, name="gains-gym-video", daemon=True)
         self._reader.start()
 
@@ -326,7 +327,9 @@ class _Worker:
         return self.proc.poll() is None
 
     def submit(self, *args: Any) -> Any:
-        import pickle
+        """Queue a job; returns its future at once (a writer thread feeds the worker, whose
+        pipe takes only what it has room for while it renders the previous video)."""
+        import queue
         from concurrent.futures import Future
 
         future: Future = Future()
@@ -334,13 +337,25 @@ class _Worker:
             job = self._next
             self._next += 1
             self._futures[job] = future
+            if self._queue is None:
+                self._queue = queue.SimpleQueue()
+                threading.Thread(target=self._write, name="gains-gym-video-in", daemon=True).start()
+        self._queue.put((job, args))
+        return future
+
+    def _write(self) -> None:
+        import pickle
+
+        while True:
+            job, args = self._queue.get()
             try:
                 pickle.dump((job, args), self.proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
                 self.proc.stdin.flush()
-            except (BrokenPipeError, OSError) as exc:
-                self._futures.pop(job, None)
-                future.set_exception(RuntimeError(f"the video worker is gone ({exc})"))
-        return future
+            except (BrokenPipeError, OSError, ValueError) as exc:
+                with self._lock:
+                    future = self._futures.pop(job, None)
+                if future is not None:
+                    future.set_exception(RuntimeError(f"the video worker is gone ({exc})"))
 
     def _read(self) -> None:
         import pickle
