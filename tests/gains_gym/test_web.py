@@ -343,6 +343,12 @@ def test_the_page_plays_amber_episode_videos_side_by_side(tmp_path, browser):
         page.goto(served.url)
         for i, preference in enumerate((None, "more")):
             page.locator(f'form#questions[data-iteration="{i}"]').wait_for(timeout=60_000)
+            # The recorded poses are drawn first (viewer.js); each MP4, made in the
+            # background, is offered when ready and plays when the person asks for it.
+            page.locator("#current canvas.viewer-canvas").wait_for(timeout=20_000)
+            boxes = ("#current", "#previous") if i == 1 else ("#current",)
+            for box in boxes:
+                page.locator(f"{box} .viewer-video-toggle").click(timeout=60_000)
             page.wait_for_function(playing, arg="#current video", timeout=20_000)
             if i == 1:
                 page.wait_for_function(playing, arg="#previous video", timeout=20_000)
@@ -364,7 +370,7 @@ def test_the_page_plays_amber_episode_videos_side_by_side(tmp_path, browser):
     assert served.wait(timeout=120) == 0, "".join(served.lines)
     with ExperimentStore.open(store_path(out)) as store:
         names = [(i, n) for i, n, _ in store.artifacts()]
-        assert names == [(0, "video"), (1, "final_video"), (1, "video")]
+        assert names == [(0, "poses"), (0, "video"), (1, "final_video"), (1, "poses"), (1, "video")]
         assert len(store.answers()) == 2
 
 
