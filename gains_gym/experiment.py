@@ -435,6 +435,9 @@ class Experiment:
         self._learn(record, feedback, timings)
         if self.store is not None:
             self.store.put_record(i, record.to_dict(), replace=True)
+        learned = getattr(self.operator, "learned", None)
+        if callable(learned):  # e.g. the web page's posterior after this answer
+            learned()
         if safe_error is not None:
             raise RobotError(
                 f'Iteration {i} was answered "unsafe, stop" but sending the safe starting '

@@ -213,6 +213,16 @@ class WebOperator:
             "posterior": self._posterior(),
         }
 
+    def learned(self) -> None:
+        """Called by the experiment once the tuner has learned from an answer: the page's
+        posterior (store meta ``"posterior"``) is the one after the latest answer, also
+        after the last one, when no further question is posted."""
+        posterior = self._posterior()
+        if posterior is not None:
+            records = self._experiment.history.records
+            answered = sum(r.failure is None for r in records)
+            self._store().set_meta("posterior", {**posterior, "answers": answered})
+
     def _posterior(self) -> dict[str, Any] | None:
         """The tuner's utility posterior mean along each gain around its best guess."""
         from gains_gym.plots import posterior_slices

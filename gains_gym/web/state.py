@@ -73,7 +73,8 @@ def experiment_state(store: ExperimentStore, *, base: str = "/") -> dict[str, An
         this and the previous episode's videos, or ``None``), ``history`` (per iteration:
         gains, best guess, label, preference, utilities, ``failure`` when the gains were
         refused or the robot failed, ``unsafe``), ``posterior`` (the tuner's
-        posterior mean along each gain, when the tuner has one), ``expected_seconds``,
+        posterior mean along each gain after the latest answer, with ``answers``, when the
+        tuner has one), ``expected_seconds``,
         ``now`` (the server's clock, epoch seconds: the page's timer since the gains were
         sent, the query's ``sent_at`` or else ``since``, does not depend on the browser's
         clock).
@@ -117,7 +118,8 @@ def experiment_state(store: ExperimentStore, *, base: str = "/") -> dict[str, An
         "running": store.runner() is not None,
         "query": query,
         "history": _history(records),
-        "posterior": None if pending is None else pending.get("posterior"),
+        "posterior": store.get_meta("posterior")
+        or (None if pending is None else pending.get("posterior")),
         "expected_seconds": _expected_seconds(records),
         "now": time.time(),
     }

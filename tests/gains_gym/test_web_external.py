@@ -533,3 +533,29 @@ def test_unsafe_stop_on_the_page_sends_the_safe_gains_within_a_second(
     assert all(r["gains"] != banned for r in records[2:])
     episodes = [m for m in log_lines(log) if m["purpose"] == "episode"]
     assert [[m["gains"]["kp"], m["gains"]["kd"]] for m in episodes[2:]].count(banned) == 0
+
+
+def test_the_page_shows_the_posterior_after_the_latest_answer_also_the_last(tmp_path):
+    path = tmp_path / "exp.sqlite"
+    operator = WebOperator(poll_interval=0.05, timeout=60)
+    experiment = Experiment(make_tuner("preference", SPACE, seed=0), operator, ToyRobot(()))
+    config = {"problem": "toy-robot", "tuner": "preference", "operator": "web"}
+    experiment.store = ExperimentStore.create(path, {"experiment": {**config, "iterations": 3}})
+    experiment.store.set_meta("space", SPACE.to_config())
+    server = OperatorServer(path, port=0).start()
+    thread = threading.Thread(target=experiment.run, args=(3,), daemon=True)
+    thread.start()
+    try:
+        for i in range(3):
+            q = wait_for_query(server.url, i)["query"]
+            body = {"query_id": q["query_id"], "iteration": i, "level": 2}
+            if i:
+                body["preference"] = "more"
+            assert post(server.url + "api/answer", body)[0] == 200
+        thread.join(timeout=30)
+        state = get_json(server.url + "api/state")
+        assert state["query"] is None or state["query"]["state"] != "waiting"
+        assert state["posterior"]["answers"] == 3  # learned from the last answer too
+    finally:
+        server.close()
+        experiment.close()
