@@ -7,11 +7,12 @@
 //   GainsViewer.update(q)                           on every poll (MP4s that became ready)
 //
 // AMBER is planar: a side view. Cassie: a side view (x, z) and a front view (y, z).
-// Left leg blue, right leg orange, the trunk grey; a foot on the ground is a filled dot.
+// Left leg orange, right leg blue (as in the MJCF models and their videos), the trunk grey;
+// a foot on the ground is a filled dot.
 "use strict";
 
 (function () {
-  const LEG_COLORS = {left: "#1f5fbf", right: "#e06a10"};
+  const LEG_COLORS = {left: "#d97333", right: "#4080cc"};
   const TRUNK = "#4a4f57";
   const SPEEDS = [0.25, 0.5, 1];
   const CONTACT = 0.01;  // a foot within 1 cm of the ground is drawn as standing
@@ -296,7 +297,7 @@
     currentBox.append(root);  // under the drawing: both drawings start at the same height
     root.append(controls());
     root.append(el("div", {class: "viewer-legend muted", text:
-      "Left leg blue, right leg orange; a filled foot is on the ground. Both episodes play on one clock."}));
+      "Left leg orange, right leg blue; a filled foot is on the ground. Both episodes play on one clock."}));
     draw();
     viewer.raf = requestAnimationFrame(tick);
   }

@@ -210,14 +210,14 @@ def test_the_page_draws_both_episodes_before_any_mp4(tmp_path, browser, monkeypa
         # Slow motion.
         page.locator('.viewer-speeds button[data-speed="0.25"]').click()
         assert page.locator(".gains-viewer").get_attribute("data-speed") == "0.25"
-        # The drawing is not blank: legs in their colours (blue left, orange right).
+        # The drawing is not blank: legs in their colours (orange left, blue right).
         colours = page.evaluate(
             """() => {
             const c = document.querySelector('#current canvas.viewer-canvas');
             const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
             let blue = 0, orange = 0;
             for (let i = 0; i < d.length; i += 4) {
-                if (d[i] < 60 && d[i + 1] > 70 && d[i + 1] < 120 && d[i + 2] > 160) blue++;
+                if (d[i] < 90 && d[i + 1] > 100 && d[i + 1] < 150 && d[i + 2] > 180) blue++;
                 if (d[i] > 200 && d[i + 1] > 80 && d[i + 1] < 130 && d[i + 2] < 60) orange++;
             }
             return [blue, orange];
