@@ -214,6 +214,34 @@ def check_same_seed_same_asks(tuner: str | TunerFactory, seed: int = 3) -> None:
         )
 
 
+def check_grid_index_api(tuner: str | TunerFactory, seed: int = 4) -> None:
+    """``ask_index()`` and ``best_index()`` are the grid indices of the actions ``ask()`` and
+    ``best()`` give: two tuners with one seed, told the same feedback, one asked by value and
+    one by index, agree at every iteration."""
+    space = small_space()
+    make = _factory(tuner)
+    by_value, by_index = make(space, seed=seed), make(space, seed=seed)
+    for i, fb in enumerate(feedback_stream(space, seed, 8)):
+        index = by_index.ask_index()
+        _require(
+            isinstance(index, np.ndarray) and index.dtype == np.int64 and index.shape == (3,),
+            f"{_name(tuner)}: ask_index() must be an int64 array of shape (3,), got {index!r}.",
+        )
+        value = by_value.ask()
+        _require(
+            np.array_equal(space.index_to_value(index), value),
+            f"{_name(tuner)}: at iteration {i} ask_index() gives {index.tolist()} but ask() "
+            f"gives {value.tolist()}.",
+        )
+        for t in (by_value, by_index):
+            t.tell(fb)
+        best = by_index.best_index()
+        _require(
+            np.array_equal(space.index_to_value(best), by_value.best()),
+            f"{_name(tuner)}: at iteration {i} best_index() is not the index of best().",
+        )
+
+
 def check_state_round_trip(tuner: str | TunerFactory, seed: int = 5) -> None:
     """``get_state()`` is JSON-ready, and ``from_state`` rebuilds a tuner with the same next
     asks and best guesses as the original."""
@@ -353,6 +381,7 @@ CHECKS: tuple[Callable[..., None], ...] = (
     check_best_on_grid,
     check_rejects_bad_feedback,
     check_same_seed_same_asks,
+    check_grid_index_api,
     check_state_round_trip,
     check_finds_known_optimum,
     check_rejects_unknown_options,

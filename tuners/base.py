@@ -106,6 +106,12 @@ class Tuner(ABC):
         """The next gain vector to evaluate, physical values of shape ``(v,)`` on the grid."""
         return self.space.index_to_value(np.asarray(self._ask_index(), dtype=np.int64))
 
+    def ask_index(self) -> np.ndarray:
+        """The next action as grid indices, shape ``(v,)`` (``int64``; ``index[i]`` in
+        ``0 .. levels[i] - 1``): the same action :meth:`ask` would return, for adapters to
+        frameworks that work on the grid (``space.index_to_value`` turns it into gains)."""
+        return np.asarray(self._ask_index(), dtype=np.int64).copy()
+
     def ask_batch(self, n: int) -> np.ndarray:
         """``n`` gain vectors to evaluate together (in parallel), shape ``(n, v)``.
 
@@ -144,6 +150,11 @@ class Tuner(ABC):
     def best(self) -> np.ndarray:
         """The current best guess, physical values of shape ``(v,)`` on the grid."""
         return self.space.index_to_value(np.asarray(self._best_index(), dtype=np.int64))
+
+    def best_index(self) -> np.ndarray:
+        """The current best guess as grid indices, shape ``(v,)`` (``int64``): the action
+        :meth:`best` returns."""
+        return np.asarray(self._best_index(), dtype=np.int64).copy()
 
     @property
     def n_told(self) -> int:
