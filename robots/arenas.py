@@ -87,9 +87,9 @@ class Arena:
         """Ground height under ``(x, y)`` [m] (the top surface, ignoring other pieces)."""
         return 0.0
 
-    def lowest_height(self) -> float:
-        """The lowest ground height anywhere [m] (0 or below): a fall check compares a height
-        with the ground under the robot only when it is this low."""
+    def highest_height(self) -> float:
+        """The highest ground height anywhere [m] (0 or above): a fall check looks up the
+        ground under the robot only when the robot is within its fall height of this."""
         return 0.0
 
     def as_dict(self) -> dict[str, Any]:
@@ -163,8 +163,8 @@ class Slope(Arena):
         _box(root, "floor_top", common, x0=self.start + self.length, x1=_HALF + self.length,
              top=top)  # fmt: skip
 
-    def lowest_height(self) -> float:
-        return min(0.0, self.ground_height(self.start + self.length))
+    def highest_height(self) -> float:
+        return max(0.0, self.ground_height(self.start + self.length))
 
     def ground_height(self, x: float, y: float = 0.0) -> float:
         run = min(max(x - self.start, 0.0), self.length)
@@ -194,6 +194,9 @@ class Step(Arena):
         root.worldbody.add("geom", name="floor", type="plane", size=[0, 0, 0.05], **common)
         end = self.start + (self.length if self.length is not None else 2 * _HALF)
         _box(root, "floor_step", common, x0=self.start, x1=end, top=self.height)
+
+    def highest_height(self) -> float:
+        return self.height
 
     def ground_height(self, x: float, y: float = 0.0) -> float:
         end = self.start + (self.length if self.length is not None else math.inf)
@@ -282,8 +285,8 @@ class Rough(Arena):
         adr, n = model.hfield_adr[hid], model.hfield_nrow[hid] * model.hfield_ncol[hid]
         model.hfield_data[adr : adr + n] = z.ravel()  # row-major: y rows, x columns
 
-    def lowest_height(self) -> float:
-        return min(0.0, float(self.heights.min()))
+    def highest_height(self) -> float:
+        return max(0.0, float(self.heights.max()))
 
     def ground_height(self, x: float, y: float = 0.0) -> float:
         gx, gy = self._grid

@@ -298,7 +298,7 @@ def simulate(
     site_ids = [m.site(s).id for s in FOOT_SITES]
     contacts = _GroundContacts(m)
     arena = config.arena
-    lowest = arena.lowest_height()
+    highest = arena.highest_height()
     site_xpos = d.site_xpos
     stance_foot = np.zeros((n_ticks, 2))
     rec = _Recorder(n_ticks)
@@ -356,7 +356,7 @@ def simulate(
         if touched:
             fell, reason = True, f"{touched} touched the floor"
         stance_foot[k] = site_xpos[site_ids[stance], ::2]  # (x, z) of the stance foot
-        if qpos[QPOS_Z] < config.fall_height + lowest and (
+        if qpos[QPOS_Z] < config.fall_height + highest and (
             qpos[QPOS_Z] - arena.ground_height(qpos[QPOS_X]) < config.fall_height
         ):
             fell, reason = True, "hip too low"

@@ -277,7 +277,7 @@ def simulate(
     site_xpos = d.site_xpos
     ground = ground_geoms(m)
     terrain = arena or FLAT
-    lowest = terrain.lowest_height()
+    highest = terrain.highest_height()
     gyro, accel = (
         slice(m.sensor_adr[m.sensor(s).id], m.sensor_adr[m.sensor(s).id] + 3)
         for s in IMU_SENSORS[:2]
@@ -339,7 +339,7 @@ def simulate(
             scuffs.append(t_next)
         swing_touching = swing_touch
         touched = m.geom(touched).name if touched >= 0 else ""
-        low = qpos[2] < FALL_HEIGHT + lowest and (
+        low = qpos[2] < FALL_HEIGHT + highest and (
             qpos[2] - terrain.ground_height(qpos[0], qpos[1]) < FALL_HEIGHT
         )
         if low or tilt > FALL_TILT or touched:

@@ -88,3 +88,14 @@ def test_no_module_builds_mjcf_by_string_or_elementtree():
         text = path.read_text()
         for marker in ("xml.etree", "ElementTree", "<mujoco", "<body", "<geom", "<worldbody"):
             assert marker not in text, f"{path} builds MJCF by hand ({marker!r})"
+
+
+@pytest.mark.parametrize(
+    "arena",
+    [as_arena(name) for name in (*ARENAS, "curb")] + [Slope(angle=-8.0), Rough(amplitude=0.03)],
+    ids=lambda a: a.kind,
+)
+def test_no_ground_is_higher_than_the_arena_says(arena):
+    """The fall checks look the ground up only below ``highest_height`` + the fall height."""
+    xs = np.linspace(-3.0, 15.0, 181)
+    assert max(arena.ground_height(x, 0.1) for x in xs) <= arena.highest_height() + 1e-12
