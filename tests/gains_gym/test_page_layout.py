@@ -8,8 +8,6 @@ import shutil
 import threading
 
 import numpy as np
-import pytest
-from test_web_support import CHROMIUM_ARGS, chromium_path
 
 from gains_gym.experiment import Experiment
 from gains_gym.operators.web import WebOperator
@@ -63,18 +61,6 @@ def _recorder(folder):
         return {"video": target}
 
     return record
-
-
-@pytest.fixture(scope="module")
-def browser():
-    if shutil.which("chromium") is None:
-        pytest.skip("the browser tests need Debian's chromium (apt-get install -y chromium)")
-    from playwright.sync_api import sync_playwright  # the [test] extra
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 def _in_view(page, selector):

@@ -9,7 +9,6 @@ from concurrent.futures import Future
 
 import numpy as np
 import pytest
-from test_web_support import CHROMIUM_ARGS, chromium_path
 
 from gains_gym import video as video_module
 from gains_gym.experiment import Experiment, ExperimentConfig
@@ -125,16 +124,6 @@ class _HeldWorker:
         for future, args in self.jobs:
             future.set_result(video_module._render_in_worker(*args))
         self.jobs = []
-
-
-@pytest.fixture(scope="module")
-def browser():
-    from playwright.sync_api import sync_playwright  # the [test] extra
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 def test_the_page_draws_both_episodes_before_any_mp4(tmp_path, browser, monkeypatch):

@@ -7,9 +7,7 @@ from urllib.parse import urlsplit
 import numpy as np
 import pytest
 from test_web_support import (
-    CHROMIUM_ARGS,
     ServingProcess,
-    chromium_path,
     get_json,
     post,
     store_path,
@@ -169,16 +167,6 @@ def test_web_operator_needs_a_store():
 
 # ---------------------------------------------------------------------- in a real browser
 ANSWERS = [(None, 3), ("more", 1), ("less", 2), ("none", 3), ("more", 2)]
-
-
-@pytest.fixture(scope="module")
-def browser():
-    from playwright.sync_api import sync_playwright  # the [test] extra
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 def test_a_person_answers_a_five_episode_experiment_through_the_page(tmp_path, browser):

@@ -5,16 +5,13 @@ notes stored with the answer, and "Unsafe, stop"; driven in headless Chromium.""
 from __future__ import annotations
 
 import json
-import shutil
 import threading
 import time
 
 import numpy as np
 import pytest
 from test_web_support import (
-    CHROMIUM_ARGS,
     ServingProcess,
-    chromium_path,
     get_json,
     post,
     wait_for_query,
@@ -109,18 +106,6 @@ def toy(tmp_path):
 def _answers(experiment):
     with ExperimentStore.open(experiment.store.path) as store:
         return store.answers(), store.records()
-
-
-@pytest.fixture(scope="module")
-def browser():
-    if shutil.which("chromium") is None:
-        pytest.skip("the browser tests need Debian's chromium (apt-get install -y chromium)")
-    from playwright.sync_api import sync_playwright  # the [test] extra
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 @pytest.fixture
