@@ -24,6 +24,7 @@ An arena that needs data after compiling (the heightfield's heights) fills it in
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from functools import cached_property
@@ -59,7 +60,7 @@ _THICK = 0.5
 
 
 @dataclass(frozen=True)
-class Arena:
+class Arena(ABC):
     """Base of the ground family; subclasses set :attr:`kind` and :meth:`add_geoms`."""
 
     kind: ClassVar[str] = ""
@@ -77,10 +78,11 @@ class Arena:
             common["material"] = material
         self.add_geoms(root, common)
 
+    @abstractmethod
     def add_geoms(self, root, common: dict[str, Any]) -> None:
-        raise NotImplementedError
+        """Add the ground's geoms (named ``floor*``) with the ``common`` attributes."""
 
-    def prepare(self, model: mujoco.MjModel) -> None:
+    def prepare(self, model: mujoco.MjModel) -> None:  # noqa: B027 - optional hook
         """Fill what the compiled ``model`` needs from this arena (default: nothing)."""
 
     def ground_height(self, x: float, y: float = 0.0) -> float:
@@ -278,7 +280,7 @@ class Rough(Arena):
         root.worldbody.add("geom", name="floor", type="hfield", hfield="floor_terrain",
                            pos=centre, **common)  # fmt: skip
 
-    def prepare(self, model: mujoco.MjModel) -> None:
+    def prepare(self, model: mujoco.MjModel) -> None:  # noqa: B027 - optional hook
         hid = model.hfield("floor_terrain").id
         lo, span = self._range()
         z = (self.heights - lo) / span
