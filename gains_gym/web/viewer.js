@@ -30,14 +30,8 @@
 
   let viewer = null;  // the shown viewer: {q, episodes: [...], t, playing, speed, ...}
 
-  function el(tag, attrs = {}, children = []) {
-    const node = document.createElement(tag);
-    for (const [k, v] of Object.entries(attrs)) {
-      if (k === "text") node.textContent = v; else node.setAttribute(k, v);
-    }
-    for (const c of children) node.append(c);
-    return node;
-  }
+  // DOM elements are made with app.js's el(tag, attrs, children): the viewer runs only when
+  // app.js calls it, after both scripts have loaded.
 
   function artifact(q, key, iteration, name) {
     // The state gives the URL (with the page's token); else the page's own path.
