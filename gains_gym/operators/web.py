@@ -165,6 +165,8 @@ class WebOperator:
         self.poll_interval = float(poll_interval)
         self.timeout = timeout
         self._experiment: Any = None
+        # the posterior after the latest learned answer: (records then, posterior)
+        self._latest: tuple[int, dict[str, Any] | None] | None = None
 
     def bind(self, experiment: Any) -> None:
         """Attach the experiment whose store carries the queries and answers."""
@@ -217,13 +219,21 @@ class WebOperator:
         """Called by the experiment once the tuner has learned from an answer: the page's
         posterior (store meta ``"posterior"``) is the one after the latest answer, also
         after the last one, when no further question is posted."""
-        posterior = self._posterior()
+        records = self._experiment.history.records
+        posterior = self._compute_posterior()
+        self._latest = (len(records), posterior)
         if posterior is not None:
-            records = self._experiment.history.records
             answered = sum(r.failure is None for r in records)
             self._store().set_meta("posterior", {**posterior, "answers": answered})
 
     def _posterior(self) -> dict[str, Any] | None:
+        """The posterior for a query: the one :meth:`learned` computed when the tuner has
+        learned nothing since (each is computed once), else computed now (after a resume)."""
+        if self._latest is not None and self._latest[0] == len(self._experiment.history.records):
+            return self._latest[1]
+        return self._compute_posterior()
+
+    def _compute_posterior(self) -> dict[str, Any] | None:
         """The tuner's utility posterior mean along each gain around its best guess."""
         from gains_gym.plots import posterior_slices
 
