@@ -151,10 +151,18 @@ def test_a_person_judges_two_episodes_side_by_side_without_scrolling(tmp_path, b
                 page.locator("#submit").click()
             assert sent.value.status == 200
             if i + 1 < ITERATIONS:
-                text = page.locator("#busy-text").inner_text()
-                assert (
-                    text.startswith("Answer saved.")
-                    or page.locator(f'form#questions[data-iteration="{i + 1}"]').is_visible()
+                # The page handles the reply after the POST returns: wait (5 s at most) until it
+                # says the answer is saved or already asks the next question.
+                page.wait_for_function(
+                    """(next) => {
+                        const busy = document.querySelector("#busy-text");
+                        const form = document.querySelector(
+                            `form#questions[data-iteration="${next}"]`);
+                        return (busy && busy.innerText.startsWith("Answer saved."))
+                            || (form && form.offsetParent !== null && !form.hidden);
+                    }""",
+                    arg=i + 1,
+                    timeout=5_000,
                 )
         page.locator("#notice", has_text="finished").wait_for(timeout=20_000)
         # The history chart: a line per gain, the labels in their own colours with a legend.
