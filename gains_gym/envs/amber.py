@@ -134,9 +134,7 @@ def amber_metrics(traj: Trajectory, *, duration: float, gait_speed: float) -> di
     end_time = float(traj.t[-1]) if len(traj.t) else 0.0
     out.update(push_outcomes(traj.extra.get("pushes", []), end_time=end_time, fell=traj.fell))
     scuffs = np.asarray(traj.extra.get("scuff_times", ()), dtype=float)
-    out["scuffs"] = float(scuffs.size)
-    end = float(traj.t[-1]) if len(traj.t) else 0.0
-    out["tripped"] = float(bool(traj.fell) and bool(np.any(scuffs >= end - TRIP_WINDOW)))
+    out["tripped"] = float(bool(traj.fell) and bool(np.any(scuffs >= end_time - TRIP_WINDOW)))
     out["speed_error"] = abs(out["speed"] - gait_speed)
     n = len(traj.t)
     feet = np.asarray(traj.extra.get("stance_foot_xz", np.zeros((n, 2))))[:, :1]
