@@ -216,9 +216,11 @@ def cassie_metrics(traj: Trajectory) -> dict[str, float]:
     out["tuned_rms"] = float(np.sqrt(np.mean(tuned**2))) if tuned.size else 0.0
     out["untuned_rms"] = float(np.sqrt(np.mean(untuned**2))) if untuned.size else 0.0
     cmd = np.asarray(traj.extra.get("command", np.zeros((n, 2))))
+    commanded = np.zeros(2)  # where the joystick would have taken the pelvis [m]
     if n > 1:
         dt = float(np.median(np.diff(traj.t)))
-        target = traj.base[0, :2] + np.cumsum(cmd, axis=0)[-1] * dt
+        commanded = np.cumsum(cmd, axis=0)[-1] * dt
+        target = traj.base[0, :2] + commanded
         out["base_drift"] = float(np.linalg.norm(traj.base[-1, :2] - target))
         w, x, y, z = traj.q[-1, 3:7]
         out["yaw_drift"] = float(abs(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))))
@@ -239,15 +241,16 @@ def cassie_metrics(traj: Trajectory) -> dict[str, float]:
     end = float(traj.t[-1]) if n else 0.0
     out.update(push_outcomes(traj.extra.get("pushes", []), end_time=end, fell=bool(traj.fell)))
     out.update(_estimator_errors(traj))
-    out.update(_ground(traj, cmd))
+    out.update(_ground(traj, commanded))
     for k, v in out.items():
         if not np.isfinite(v):
             out[k] = 1e6
     return out
 
 
-def _ground(traj: Trajectory, cmd: np.ndarray) -> dict[str, float]:
-    """Slips, scuffs and the speed kept along the commanded direction (ground_metrics)."""
+def _ground(traj: Trajectory, commanded: np.ndarray) -> dict[str, float]:
+    """Slips, scuffs and the speed kept along the ``commanded`` displacement (2,) [m]
+    (ground_metrics)."""
     from gains_gym.ground_metrics import ground_metrics
 
     n = len(traj.t)
@@ -255,8 +258,7 @@ def _ground(traj: Trajectory, cmd: np.ndarray) -> dict[str, float]:
     if n < 2 or len(feet) != n:
         return ground_metrics(traj, horizontal=np.zeros((n, 2)), distance=0.0,
                               expected_distance=0.0)  # fmt: skip
-    dt = float(np.median(np.diff(traj.t)))
-    expected = np.sum(cmd, axis=0) * dt  # where the joystick would have taken it [m]
+    expected = commanded
     length = float(np.linalg.norm(expected))
     made = traj.base[-1, :2] - traj.base[0, :2]
     along = float(made @ expected / length) if length > 0 else 0.0
