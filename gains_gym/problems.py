@@ -4,6 +4,9 @@ hidden utility a synthetic operator has by default.
 * ``check-12`` / ``check-6``: the paper's simulated check (``f = -||x - x*||`` in unit
   coordinates) on the Cassie-shaped (12 gains, d = 8) or AMBER-shaped space; an episode
   "measures" the distance to ``x*`` with noise, so metric-based tuners have a number.
+* ``check-12-<shape>`` / ``check-6-<shape>``: the check with a hidden utility of another
+  shape (``multimodal``, ``irrelevant``, ``scales``, ``one-label``, ``narrow``; see
+  :mod:`gains_gym.check_shapes`), normalised so that regrets compare across shapes.
 * ``amber`` / ``cassie``: one episode of the robot's gains environment.
 
 Options are checked by name before anything is built (:meth:`Registry.make
@@ -14,7 +17,6 @@ its environment's constructor (:meth:`EnvProblem.options_of`), which ``gym.make`
 
 from __future__ import annotations
 
-import functools
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -22,16 +24,19 @@ from typing import Any
 
 import numpy as np
 
-from gains_core.errors import InvalidConfiguration
+from gains_core.errors import InvalidConfiguration, UnknownName
 from gains_core.options import accepted_options, check_options, signature_options
 from gains_core.registry import Registry, load_target
 from gains_core.spaces import GainSpace, make_space
-from gains_gym.utilities import DistanceUtility, MetricUtility, Utility
+from gains_gym.check_shapes import CHECK_SHAPES, CheckShape, DistanceShape, make_check_shape
+from gains_gym.operators.synthetic import DEFAULT_THRESHOLDS
+from gains_gym.utilities import MetricUtility, Utility
 
 __all__ = [
     "Evaluation",
     "Problem",
     "CheckProblem",
+    "CheckProblemFactory",
     "EnvProblem",
     "EnvProblemFactory",
     "GymProblem",
@@ -89,26 +94,59 @@ class Problem(ABC):
 
 
 class CheckProblem(Problem):
-    """The paper's check: utility ``-||x - x*||`` with ``x*`` a random grid action.
+    """The paper's check, utility ``-||x - x*||`` with ``x*`` a random grid action, or a
+    check of another shape (:mod:`gains_gym.check_shapes`).
 
     Args:
         space: ``"cassie"`` (12 gains, d = 8) or ``"amber"`` (6 gains), or a GainSpace.
-        seed: picks ``x*`` and seeds the measurement noise.
-        metric_noise: standard deviation of the noise on the measured distance (unit
-            coordinates) reported as the ``distance`` metric.
+        seed: picks ``x*`` (and the shape's other parameters) and seeds the measurement
+            noise.
+        metric_noise: standard deviation of the noise on the measured ``-utility`` reported
+            as the ``distance`` metric (for ``distance``: the distance to ``x*`` in unit
+            coordinates; else normalised units).
+        shape: one of :data:`~gains_gym.check_shapes.CHECK_SHAPES`. ``"distance"`` keeps
+            the paper's un-normalised :class:`~gains_gym.utilities.DistanceUtility` as
+            :attr:`utility` (the numbers of earlier ``check-12`` / ``check-6`` runs); any
+            other shape's utility is normalised (a random action at about -1).
+
+    Attributes:
+        check_shape: the normalised :class:`~gains_gym.check_shapes.CheckShape` (for
+            ``"distance"`` the same optimum as :attr:`utility`).
+        regret_normaliser: utility units per normalised unit: the normalised regret of a
+            guess ``x`` is ``-utility(x) / regret_normaliser`` (the median random distance
+            for ``"distance"``, 1 for the other shapes).
+
+    Raises:
+        UnknownName: ``shape`` is not a check shape (the message lists them).
     """
 
     def __init__(
-        self, space: str | GainSpace = "cassie", *, seed: int = 0, metric_noise: float = 0.05
+        self,
+        space: str | GainSpace = "cassie",
+        *,
+        seed: int = 0,
+        metric_noise: float = 0.05,
+        shape: str = "distance",
     ):
         if not np.isfinite(metric_noise) or metric_noise < 0:
             raise InvalidConfiguration(f"metric_noise must be >= 0, got {metric_noise}.")
+        if shape not in CHECK_SHAPES:
+            raise UnknownName("check shape", str(shape), CHECK_SHAPES)
         self.space = make_space(space) if isinstance(space, str) else space
-        self.name = f"check-{self.space.dim}"
+        self.shape = shape
+        self.name = check_problem_name(self.space.dim, shape)
         self.seed = int(seed)
         self.metric_noise = float(metric_noise)
+        # distance: the optimum is the generator's first draw, as it always was
         rng = np.random.default_rng([self.seed, 0x0C4EC])
-        self.utility = DistanceUtility.random(self.space, rng)
+        self.check_shape: CheckShape = make_check_shape(shape, self.space, rng)
+        self.utility: Utility
+        if type(self.check_shape) is DistanceShape:  # the paper's, un-normalised
+            self.utility = self.check_shape.distance
+            self.regret_normaliser = self.check_shape.normaliser
+        else:
+            self.utility = self.check_shape
+            self.regret_normaliser = 1.0
 
     def evaluate(self, gains: np.ndarray, *, iteration: int | None = None) -> Evaluation:
         distance = -self.utility(gains)
@@ -118,11 +156,43 @@ class CheckProblem(Problem):
         return Evaluation(metrics={"distance": float(distance)}, score=-float(distance))
 
     def describe(self) -> dict[str, Any]:
+        """The problem, with ``shape``, ``regret_normaliser``, the synthetic operator's
+        default ``label_thresholds`` (utility units) and the normalised ``check_shape``."""
+        thresholds = getattr(self.utility, "label_thresholds", None) or DEFAULT_THRESHOLDS
         return {
             **super().describe(),
-            "optimum": self.utility.optimum.tolist(),
+            "optimum": self.check_shape.optimum.tolist(),
             "metric_noise": self.metric_noise,
+            "shape": self.shape,
+            "regret_normaliser": self.regret_normaliser,
+            "label_thresholds": list(thresholds),
+            "check_shape": self.check_shape.describe(),
         }
+
+
+def check_problem_name(dim: int, shape: str) -> str:
+    """``check-<dim>`` for the paper's shape, else ``check-<dim>-<shape>``."""
+    return f"check-{dim}" if shape == "distance" else f"check-{dim}-{shape}"
+
+
+class CheckProblemFactory:
+    """Builds :class:`CheckProblem` of one space and shape; registered as a problem, it
+    takes ``metric_noise`` (and the seed), not the shape, which its name says."""
+
+    def __init__(self, space: str, shape: str = "distance"):
+        if shape not in CHECK_SHAPES:
+            raise UnknownName("check shape", str(shape), CHECK_SHAPES)
+        self.space = space
+        self.shape = shape
+
+    def __call__(self, *, seed: int = 0, metric_noise: float = 0.05) -> CheckProblem:
+        return CheckProblem(self.space, seed=seed, metric_noise=metric_noise, shape=self.shape)
+
+    def option_names(self) -> frozenset[str]:
+        return frozenset({"seed", "metric_noise"})
+
+    def __repr__(self) -> str:
+        return f"CheckProblemFactory({self.space!r}, {self.shape!r})"
 
 
 class EnvProblem(Problem):
@@ -398,8 +468,10 @@ class ProblemRegistry(Registry[Problem]):
 
 
 PROBLEMS: Registry[Problem] = ProblemRegistry("problem", group="gains_gym.problems")
-PROBLEMS.register("check-12", functools.partial(CheckProblem, "cassie"))
-PROBLEMS.register("check-6", functools.partial(CheckProblem, "amber"))
+for _shape in CHECK_SHAPES:
+    PROBLEMS.register(check_problem_name(12, _shape), CheckProblemFactory("cassie", _shape))
+    PROBLEMS.register(check_problem_name(6, _shape), CheckProblemFactory("amber", _shape))
+del _shape
 PROBLEMS.register("amber", EnvProblemFactory("gains_gym/AmberGains-v0"))
 PROBLEMS.register("cassie", EnvProblemFactory("gains_gym/CassieGains-v0"))
 PROBLEMS.register("external", "gains_gym.external:ExternalProblem")

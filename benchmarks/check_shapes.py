@@ -1,0 +1,434 @@
+"""Tuners on checks of several shapes: normalised regret of the best guess per shape.
+
+The paper's check has one shape (``-||u - u*||``); :mod:`gains_gym.check_shapes` adds
+``multimodal`` (traps), ``irrelevant`` (3 of 12 gains matter), ``scales`` (gain weights
+spread over 30x), ``one-label`` (labels nearly all "very good") and ``narrow`` (a sharp peak
+on a weak slope). Problems ``check-12`` / ``check-12-<shape>`` (12 gains, d = 8, 100
+iterations) or, with ``--space 6``, ``check-6`` / ``check-6-<shape>`` (AMBER-shaped, 50
+iterations); synthetic operator "correct with probability 0.9" (``flip_probability =
+0.1`` on preferences and ordinal labels; ``--noise-free`` for none), each shape's own label
+thresholds.
+
+Tuners (label: registered name and options): ``ordinal`` (default) -- the CLI's default
+tuner with no options; ``paper`` -- ordinal with Thompson sampling, the paper's rule;
+``preference``; ``botorch`` (only where ``import botorch`` works and the tuner is
+registered; an unknown or unimportable tuner is skipped with a note); ``random``. A label
+whose tuner configuration (defaults filled in) equals an earlier one's is not run twice: while
+the ordinal tuner's default acquisition is Thompson sampling, ``paper`` is skipped with a note
+(read ``ordinal (default)``). The JSON records each tuner's full configuration.
+
+Normalised regret = ``-f(best guess) / regret_normaliser``: 0 at the optimum, about 1 for a
+median random action (``check-12``'s raw distance is divided by its median random
+distance). Prints per shape the final regret (mean ± standard error over seeds) and the
+median tuner time per iteration (ask + tell, ms); paired differences at the last
+iteration, ``A - B`` of regret per seed (negative: A better; wins = seeds where A's regret
+is lower, losses = higher) for ``ordinal - botorch``, ``ordinal - paper``, ``ordinal -
+preference`` and each tuner ``- random``; the time ratio botorch / ordinal per iteration.
+Writes ``check_shapes.json`` (everything, every seed's curve) and ``check_shapes.png`` (one
+panel per shape, regret vs iteration with standard-error bands) into ``--out``; finished
+cells are kept in ``sweep_check-<space>.sqlite`` there (keyed by configuration, not code:
+``--fresh`` after changing a tuner), so an interrupted run resumes. Run::
+
+    python -m benchmarks.check_shapes [--space 12] [--seeds 40] [--first-seed 0]
+                                      [--shapes ...] [--tuners ...] [--noise-free]
+                                      [--workers 2] [--out results/check_shapes]
+
+``--quick`` runs 3 seeds of 20 iterations (a smoke test). The full 12-gain run (6 shapes x
+40 seeds; a cell of 100 iterations took about 40 s for ordinal, 50 s for botorch, 4 s for
+preference on a busy 2-core machine) takes about 3 hours with 2 workers; ``--space 6`` (50
+iterations) much less.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+#: Iterations per space (number of gains).
+ITERATIONS = {12: 100, 6: 50}
+#: ``--quick``: seeds and iterations.
+QUICK_SEEDS, QUICK_ITERATIONS = 3, 20
+
+#: label -> (tuner name, options).
+TUNERS = {
+    "ordinal": ("ordinal", {}),
+    "paper": ("ordinal", {"acquisition": "thompson"}),
+    "preference": ("preference", {}),
+    "botorch": ("botorch", {}),
+    "random": ("random", {}),
+}
+#: How a label is shown in tables.
+DISPLAY = {"ordinal": "ordinal (default)", "paper": "paper (thompson)"}
+#: Tuners that need an extra package, with its import name.
+NEEDS = {"botorch": "botorch"}
+
+OPERATORS = {"90%-correct": {"flip_probability": 0.1}, "noise-free": {}}
+
+
+def problem_name(space: int, shape: str) -> str:
+    """The registered check problem of ``shape`` on the ``space``-gain space."""
+    from gains_gym.problems import check_problem_name
+
+    return check_problem_name(space, shape)
+
+
+def available_tuners(labels: list[str]) -> tuple[list[str], list[str]]:
+    """``(kept, notes)``: the labels whose tuner is registered and importable (and whose
+    extra package imports), and why each other one is skipped."""
+    import importlib
+
+    from tuners.base import TUNERS as REGISTERED
+
+    kept, notes = [], []
+    for label in labels:
+        name = TUNERS[label][0]
+        try:
+            if label in NEEDS:
+                importlib.import_module(NEEDS[label])
+            REGISTERED.get(name)
+        except Exception as exc:  # noqa: BLE001 - any failure to load means: skip it
+            notes.append(f"skipped tuner {label!r} ({name}): {type(exc).__name__}: {exc}")
+            continue
+        kept.append(label)
+    return kept, notes
+
+
+def effective_configs(labels: list[str], space: int) -> dict[str, dict]:
+    """Each label's tuner configuration with its defaults filled in (``Tuner.config``),
+    JSON-ready, as built on the ``space``-gain check."""
+    from gains_core.spaces import make_space
+    from tuners.base import make_tuner
+
+    gains = make_space("cassie" if space == 12 else "amber")
+    out = {}
+    for label in labels:
+        name, options = TUNERS[label]
+        config = make_tuner(name, gains, seed=0, **options).config
+        out[label] = json.loads(json.dumps(config, default=str))
+    return out
+
+
+def drop_duplicates(labels: list[str], configs: dict[str, dict]) -> tuple[list[str], list[str]]:
+    """``(kept, notes)``: a label whose tuner and configuration equal an earlier label's is
+    not run twice (``paper`` when the default ordinal tuner already uses Thompson sampling)."""
+    kept, notes = [], []
+    for label in labels:
+        same = [
+            k for k in kept if TUNERS[k][0] == TUNERS[label][0] and configs[k] == configs[label]
+        ]
+        if same:
+            notes.append(
+                f"skipped tuner {label!r}: its configuration is that of "
+                f"{DISPLAY.get(same[0], same[0])!r} (read its results)"
+            )
+            continue
+        kept.append(label)
+    return kept, notes
+
+
+def _spec(space: int, shapes, tuners, seeds, iterations, operator):
+    from gains_gym.sweep import SweepSpec, Variant
+
+    return SweepSpec(
+        problems=[problem_name(space, s) for s in shapes],
+        tuners=[Variant(TUNERS[t][0], t, TUNERS[t][1]) for t in tuners],
+        operators=[Variant("synthetic", operator, OPERATORS[operator])],
+        seeds=list(seeds),
+        iterations=iterations,
+    )
+
+
+def _mean_se(x):
+    import numpy as np
+
+    x = np.asarray(x, dtype=float)
+    se = x.std(axis=0, ddof=1) / np.sqrt(len(x)) if len(x) > 1 else np.zeros(x.shape[1:])
+    return x.mean(axis=0), se
+
+
+def _curves(spec, results, shapes, space: int) -> dict:
+    """``{shape: {tuner: entry}}``: per seed normalised regret curves and tuner times."""
+    import numpy as np
+
+    from gains_gym.problems import make_problem
+
+    by_problem = {problem_name(space, s): s for s in shapes}
+    normaliser: dict = {}
+    out: dict = {}
+    for cell in spec.cells():
+        shape = by_problem[cell.problem]
+        key = (cell.problem, cell.seed)
+        if key not in normaliser:
+            normaliser[key] = make_problem(cell.problem, seed=cell.seed).regret_normaliser
+        r = results[cell.key]
+        regret = -np.asarray(r.best_utilities, dtype=float) / normaliser[key]
+        entry = out.setdefault(shape, {}).setdefault(
+            cell.tuner,
+            {"seeds": [], "per_seed": [], "ms_per_iteration": [], "regret_normaliser": []},
+        )
+        entry["seeds"].append(cell.seed)
+        entry["per_seed"].append(regret.tolist())
+        entry["ms_per_iteration"].append(1e3 * r.tuner_seconds)
+        entry["regret_normaliser"].append(normaliser[key])
+    for by_tuner in out.values():
+        for entry in by_tuner.values():
+            mean, se = _mean_se(entry["per_seed"])
+            entry["mean"], entry["se"] = mean.tolist(), se.tolist()
+            entry["final_mean"], entry["final_se"] = float(mean[-1]), float(se[-1])
+            entry["median_ms_per_iteration"] = float(np.median(entry["ms_per_iteration"]))
+    return out
+
+
+#: Paired comparisons ``(A, B)`` reported when both ran (then each tuner against random).
+PAIRS = (("ordinal", "botorch"), ("ordinal", "paper"), ("ordinal", "preference"))
+
+
+def _pairs(labels: list[str]) -> list[tuple[str, str]]:
+    pairs = [(a, b) for a, b in PAIRS if a in labels and b in labels]
+    if "random" in labels:
+        pairs += [(t, "random") for t in labels if t != "random"]
+    return pairs
+
+
+def _paired(curves: dict, labels: list[str]) -> list[dict]:
+    """Paired final-regret differences ``A - B`` per shape (negative: A better)."""
+    import numpy as np
+
+    rows = []
+    for shape, by_tuner in curves.items():
+        for a, b in _pairs(labels):
+            ea, eb = by_tuner[a], by_tuner[b]
+            assert ea["seeds"] == eb["seeds"]
+            d = np.array(ea["per_seed"])[:, -1] - np.array(eb["per_seed"])[:, -1]
+            se = float(d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else 0.0
+            rows.append(
+                {
+                    "shape": shape,
+                    "tuner": a,
+                    "versus": b,
+                    "mean_difference": float(d.mean()),
+                    "se": se,
+                    "wins": int(np.sum(d < 0)),
+                    "losses": int(np.sum(d > 0)),
+                    "ties": int(np.sum(d == 0)),
+                    "seeds": len(d),
+                }
+            )
+    return rows
+
+
+def _time_ratio(curves: dict, a: str = "botorch", b: str = "ordinal") -> dict | None:
+    """Median ms per iteration of ``a`` over that of ``b``, per shape and over all cells."""
+    import numpy as np
+
+    shapes = [s for s, by_tuner in curves.items() if a in by_tuner and b in by_tuner]
+    if not shapes:
+        return None
+    per_shape = {
+        s: curves[s][a]["median_ms_per_iteration"] / curves[s][b]["median_ms_per_iteration"]
+        for s in shapes
+    }
+    all_a = np.concatenate([curves[s][a]["ms_per_iteration"] for s in shapes])
+    all_b = np.concatenate([curves[s][b]["ms_per_iteration"] for s in shapes])
+    return {
+        "tuner": a,
+        "versus": b,
+        "per_shape": per_shape,
+        "overall": float(np.median(all_a) / np.median(all_b)),
+    }
+
+
+def _plot(curves: dict, path: Path, title: str) -> None:
+    """One panel per shape: mean normalised regret and standard-error band per tuner."""
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from gains_gym.plots import draw_learning_curves
+
+    n = len(curves)
+    cols = min(3, n)
+    rows = (n + cols - 1) // cols
+    fig = Figure(figsize=(5.0 * cols, 3.8 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    for ax, (shape, by_tuner) in zip(axes, curves.items(), strict=False):
+        per_seed = {DISPLAY.get(t, t): np.array(entry["per_seed"]) for t, entry in by_tuner.items()}
+        styles = {DISPLAY.get("paper", "paper"): "--", "random": ":"}
+        draw_learning_curves(ax, per_seed, optimum=0.0, linestyles=styles)
+        seeds = len(next(iter(per_seed.values())))
+        ax.set_title(f"{shape} ({seeds} seeds)")
+        ax.set_xlabel("iteration")
+        ax.set_ylabel("normalised regret of the best guess")
+        ax.set_ylim(bottom=-0.02)
+        ax.legend(loc="upper right", fontsize=7)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def _parser() -> argparse.ArgumentParser:
+    from gains_gym.check_shapes import CHECK_SHAPES
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--space",
+        type=int,
+        default=12,
+        choices=sorted(ITERATIONS, reverse=True),
+        help="12: Cassie-shaped check (100 iterations); 6: AMBER-shaped (50 iterations)",
+    )
+    parser.add_argument("--shapes", nargs="+", default=list(CHECK_SHAPES), choices=CHECK_SHAPES)
+    parser.add_argument("--tuners", nargs="+", default=list(TUNERS), choices=list(TUNERS))
+    parser.add_argument("--seeds", type=int, default=None, help="number of seeds (default 40)")
+    parser.add_argument(
+        "--first-seed",
+        type=int,
+        default=0,
+        help="seeds FIRST .. FIRST+N-1 (default 0); the tuners' defaults are chosen on seeds "
+        "100 and up, which are not reported",
+    )
+    parser.add_argument(
+        "--iterations", type=int, default=None, help="default 100 (--space 12) or 50 (6)"
+    )
+    parser.add_argument("--noise-free", action="store_true", help="no flipped answers")
+    parser.add_argument("--workers", type=int, default=1, choices=(1, 2))
+    parser.add_argument("--out", default="results/check_shapes")
+    parser.add_argument(
+        "--fresh", action="store_true", help="discard finished cells kept from earlier runs"
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"{QUICK_SEEDS} seeds of {QUICK_ITERATIONS} iterations (unless given)",
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> dict:
+    args = _parser().parse_args(argv)
+    seeds = args.seeds if args.seeds is not None else (QUICK_SEEDS if args.quick else 40)
+    iterations = args.iterations or (QUICK_ITERATIONS if args.quick else ITERATIONS[args.space])
+    if seeds < 1 or iterations < 1:
+        from gains_core.errors import InvalidConfiguration
+
+        raise InvalidConfiguration(
+            f"--seeds and --iterations must be >= 1, got {seeds}, {iterations}."
+        )
+    operator = "noise-free" if args.noise_free else "90%-correct"
+    labels, notes = available_tuners(list(dict.fromkeys(args.tuners)))
+    configs = effective_configs(labels, args.space)
+    labels, same = drop_duplicates(labels, configs)
+    notes += same
+    for note in notes:
+        print(note, file=sys.stderr)
+    if not labels:
+        raise SystemExit("no tuner left to run")
+
+    from gains_gym.sweep import run_sweep
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    spec = _spec(
+        args.space,
+        args.shapes,
+        labels,
+        range(args.first_seed, args.first_seed + seeds),
+        iterations,
+        operator,
+    )
+    store = out / f"sweep_check-{args.space}.sqlite"
+    if args.fresh and store.exists():
+        store.unlink()
+    total, done = len(spec.cells()), [0]
+
+    def progress(cell, result):
+        done[0] += 1
+        print(
+            f"\r{done[0]}/{total} cells ({cell.problem}, {cell.tuner}, seed {cell.seed}: "
+            f"{result.wall_seconds:.1f} s)".ljust(90),
+            end="",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    t0 = time.perf_counter()
+    results = run_sweep(spec, store, workers=args.workers, callback=progress)
+    print(file=sys.stderr)
+    curves = _curves(spec, results, args.shapes, args.space)
+    report = {
+        "space": args.space,
+        "operator": operator,
+        "operator_options": OPERATORS[operator],
+        "iterations": iterations,
+        "seeds": list(spec.seeds),
+        "tuners": {
+            t: {"name": TUNERS[t][0], "options": TUNERS[t][1], "config": configs[t]} for t in labels
+        },
+        "skipped": notes,
+        "spec": spec.to_dict(),
+        "regret": "normalised regret = -utility(best guess) / regret_normaliser",
+        "paired_sign": "A - B of final normalised regret; negative: A better; wins: A lower",
+        "curves": curves,
+        "paired": _paired(curves, labels),
+        "time_ratio": _time_ratio(curves),
+        "wall_seconds": time.perf_counter() - t0,
+    }
+    (out / "check_shapes.json").write_text(json.dumps(report, indent=1))
+    title = f"check-{args.space}, {operator} feedback, {iterations} iterations"
+    _plot(curves, out / "check_shapes.png", title)
+    print(format_report(report))
+    print(
+        f"\nwrote {out / 'check_shapes.json'} and {out / 'check_shapes.png'}; "
+        f"{report['wall_seconds']:.0f} s with {args.workers} worker(s)"
+    )
+    return report
+
+
+def format_report(report: dict) -> str:
+    """The report's tables as text."""
+    n = report["iterations"]
+    lines = [
+        f"check-{report['space']}, {report['operator']} feedback: normalised regret of the "
+        f"best guess at iteration {n} (mean ± standard error over {len(report['seeds'])} "
+        f"seeds; 0 = optimum, 1 = a median random action) and median tuner time",
+    ]
+    for shape, by_tuner in report["curves"].items():
+        lines += ["", f"{shape}", f"  {'tuner':<22}{'regret':>9}{'se':>8}{'ms/it':>9}"]
+        for tuner, e in by_tuner.items():
+            lines.append(
+                f"  {DISPLAY.get(tuner, tuner):<22}{e['final_mean']:>9.3f}{e['final_se']:>8.3f}"
+                f"{e['median_ms_per_iteration']:>9.1f}"
+            )
+    lines += [
+        "",
+        "paired differences of final regret, A - B (negative: A better; wins/losses = seeds "
+        "where A's regret is lower/higher)",
+        f"  {'shape':<12}{'A - B':<40}{'mean':>9}{'se':>8}   wins/losses",
+    ]
+    for r in report["paired"]:
+        pair = f"{DISPLAY.get(r['tuner'], r['tuner'])} - {DISPLAY.get(r['versus'], r['versus'])}"
+        lines.append(
+            f"  {r['shape']:<12}{pair:<40}{r['mean_difference']:>+9.3f}{r['se']:>8.3f}"
+            f"   {r['wins']}/{r['losses']}"
+        )
+    ratio = report["time_ratio"]
+    if ratio is not None:
+        lines += ["", "time per iteration, botorch / ordinal (ratio of medians)"]
+        lines += [f"  {s:<12}{v:>8.1f}x" for s, v in ratio["per_shape"].items()]
+        lines.append(f"  {'all':<12}{ratio['overall']:>8.1f}x")
+    for note in report["skipped"]:
+        lines.append(f"note: {note}")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    main()
