@@ -236,6 +236,7 @@ TUNERS.register("preference", "tuners.preference:PreferenceTuner")
 TUNERS.register("ordinal", "tuners.ordinal:OrdinalTuner")
 TUNERS.register("metric-bo", "tuners.metric_bo:MetricBOTuner")
 TUNERS.register("sb3", "tuners.sb3:SB3Tuner")
+TUNERS.register("botorch", "tuners.botorch_pairwise:BoTorchTuner")
 
 
 def register_tuner(name: str, target: str | type[Tuner], *, overwrite: bool = False) -> None:
