@@ -45,12 +45,16 @@ from gains_core.feedback import Feedback
 from gains_core.spaces import GainSpace
 from tuners.base import Tuner
 from tuners.gp.acquisitions import AcquisitionContext, make_acquisition
+from tuners.gp.hyperparameters import GaussianPrior, fit_map
 from tuners.gp.kernels import make_kernel
 from tuners.gp.laplace import LaplacePosterior, Observations
 from tuners.gp.search import hill_climb
 from tuners.gp.subsets import SubsetRule
 
 __all__ = ["GPTuner"]
+
+#: The learnable hyperparameters of the kernel (the others belong to likelihoods).
+_KERNEL = frozenset({"lengthscale", "lengthscales", "variance"})
 
 
 class GPTuner(Tuner):
@@ -73,15 +77,16 @@ class GPTuner(Tuner):
         local_steps: hill-climbing moves per start for pointwise acquisitions (``None``:
             10; Thompson sampling never climbs).
         jitter: diagonal jitter of the prior covariance, relative to ``variance``.
-        learn: names of hyperparameters to fit by maximizing the Laplace evidence
-            (``"lengthscale"`` -- a common factor on every gain's lengthscale --,
-            ``"variance"`` and the subclass's noise parameters, e.g. ``"preference_noise"``).
+        learn: names of hyperparameters to fit to the data (maximum a posteriori of the
+            Laplace evidence, :mod:`tuners.gp.hyperparameters`): ``"lengthscales"`` (one per
+            gain), ``"lengthscale"`` (a common factor on every gain's lengthscale),
+            ``"variance"`` and the subclass's own (``"preference_noise"``,
+            ``"ordinal_noise"``, ``"thresholds"``, ``"noise_variance"``).
         learn_after: first number of feedback records at which to learn.
         learn_every: learn again after every this many feedback records.
-        learn_factor: each learning step tries every named hyperparameter multiplied and
-            divided by this factor and keeps what raises the evidence (coordinate ascent on a
-            log grid), within ``learn_range`` times the configured value either way.
-        learn_range: see ``learn_factor``.
+        prior_spread: standard deviation of each learned hyperparameter's Gaussian prior,
+            in unconstrained units (logarithms; latent units for the first ordinal
+            cut-point), centred on the configured value; the search stays within 3 of them.
         **config: subclass options, stored for :meth:`get_state`.
     """
 
@@ -104,8 +109,7 @@ class GPTuner(Tuner):
         learn: list[str] | tuple[str, ...] = (),
         learn_after: int = 10,
         learn_every: int = 5,
-        learn_factor: float = 1.25,
-        learn_range: float = 4.0,
+        prior_spread: float = 0.75,
         **config: Any,
     ):
         learn = [str(n) for n in learn]
@@ -129,8 +133,7 @@ class GPTuner(Tuner):
             learn=learn,
             learn_after=learn_after,
             learn_every=learn_every,
-            learn_factor=learn_factor,
-            learn_range=learn_range,
+            prior_spread=prior_spread,
             **config,
         )
         self.kernel = make_kernel(kernel, space.dim, lengthscale, variance, bias)
@@ -152,19 +155,16 @@ class GPTuner(Tuner):
         for name, value in (("learn_after", learn_after), ("learn_every", learn_every)):
             if isinstance(value, bool) or int(value) != value or value < 1:
                 raise InvalidConfiguration(f"{name} must be an integer >= 1, got {value!r}.")
-        if not (np.isfinite(learn_factor) and learn_factor > 1):
-            raise InvalidConfiguration(f"learn_factor must be > 1, got {learn_factor!r}.")
-        if not (np.isfinite(learn_range) and learn_range >= 1):
-            raise InvalidConfiguration(f"learn_range must be >= 1, got {learn_range!r}.")
+        if not (np.isfinite(prior_spread) and prior_spread > 0):
+            raise InvalidConfiguration(f"prior_spread must be > 0, got {prior_spread!r}.")
         for name in learn:
             if name not in self._learnable():
                 raise UnknownName("learnable hyperparameter", name, self._learnable())
         self.learn = learn
         self.learn_after = int(learn_after)
         self.learn_every = int(learn_every)
-        self.learn_factor = float(learn_factor)
-        self.learn_range = float(learn_range)
-        self._initial: dict[str, float] = {}
+        self.prior_spread = float(prior_spread)
+        self._prior_center: dict[str, np.ndarray] = {}
         self._index_of: dict[tuple[int, ...], int] = {}
         self._points: list[np.ndarray] = []
         self._posterior: LaplacePosterior | None = None
@@ -219,12 +219,33 @@ class GPTuner(Tuner):
             raise UnknownName("learnable hyperparameter", name, self._learnable())
 
     def _learnable(self) -> tuple[str, ...]:
-        return ("lengthscale", "variance")
+        return ("lengthscale", "lengthscales", "variance")
+
+    def _get_unconstrained(self, name: str) -> np.ndarray | None:
+        """The hyperparameter ``name`` in unconstrained coordinates (logarithms), ``(k,)``;
+        ``None`` while the model has nothing it applies to (subclasses add their own)."""
+        if name == "lengthscales":
+            return np.log(self.kernel.lengthscales)
+        return np.array([np.log(self._get_hyperparameter(name))])
+
+    def _set_unconstrained(self, name: str, value: np.ndarray) -> None:
+        if name == "lengthscales":
+            self.kernel = self.kernel.with_params(lengthscales=np.exp(value))
+        else:
+            self._set_hyperparameter(name, float(np.exp(value[0])))
 
     @property
-    def hyperparameters(self) -> dict[str, float]:
-        """Current values of the learnable hyperparameters."""
-        return {name: self._get_hyperparameter(name) for name in self._learnable()}
+    def hyperparameters(self) -> dict[str, float | list[float]]:
+        """Current values of the learnable hyperparameters (``lengthscales`` and
+        ``thresholds`` as lists)."""
+        out: dict[str, float | list[float]] = {}
+        for name in self._learnable():
+            if name == "lengthscales":
+                out[name] = self.kernel.lengthscales.tolist()
+            else:
+                value = self._get_hyperparameter(name)
+                out[name] = value if np.ndim(value) == 0 else list(value)
+        return out
 
     def _best_value(self, posterior: LaplacePosterior) -> float | None:
         """The value EI improves on: the best posterior mean at a visited action."""
@@ -242,29 +263,61 @@ class GPTuner(Tuner):
             and told >= self.learn_after
             and (told - self.learn_after) % self.learn_every == 0
         ):
-            self._posterior = self._learn_hyperparameters(self._fit(self._posterior))
+            self._posterior = self._learn_hyperparameters(self._fit(self._alpha()))
         else:
-            self._posterior = self._fit(self._posterior)
+            self._posterior = self._fit(self._alpha())
 
     def _learn_hyperparameters(self, posterior: LaplacePosterior) -> LaplacePosterior:
-        """One sweep of coordinate ascent of the Laplace evidence over ``self.learn``."""
+        """Set ``self.learn`` to their maximum a posteriori (:func:`fit_map`); the prior of
+        each is centred on its value when it was first learned (the configured one)."""
+        names, parts = [], []
         for name in self.learn:
-            start = self._initial.setdefault(name, self._get_hyperparameter(name))
-            current = self._get_hyperparameter(name)
-            for factor in (self.learn_factor, 1.0 / self.learn_factor):
-                trial = current * factor
-                if not start / self.learn_range <= trial <= start * self.learn_range:
-                    continue
-                self._set_hyperparameter(name, trial)
-                candidate = self._fit(posterior)
-                if candidate.log_evidence > posterior.log_evidence:
-                    posterior, current = candidate, trial
-                    break
-                self._set_hyperparameter(name, current)
-        return posterior
+            value = self._get_unconstrained(name)
+            if value is not None:
+                names.append(name)
+                parts.append(value)
+                self._prior_center.setdefault(name, value.copy())
+        if not names or posterior.A.shape[0] == 0:
+            return posterior
+        sizes = np.cumsum([0] + [p.size for p in parts])
+        theta0 = np.concatenate(parts)
+        center = np.concatenate([self._prior_center[name] for name in names])
+        prior = GaussianPrior(center, self.prior_spread)
+        n = len(self._points)
 
-    def _fit(self, previous: LaplacePosterior | None) -> LaplacePosterior:
-        """The posterior given every feedback so far; Newton starts from ``previous``.
+        def set_all(theta: np.ndarray) -> None:
+            for k, name in enumerate(names):
+                self._set_unconstrained(name, theta[sizes[k] : sizes[k + 1]])
+
+        def posterior_at(theta: np.ndarray, alpha0: np.ndarray | None) -> LaplacePosterior:
+            set_all(theta)
+            return self._fit(posterior.alpha if alpha0 is None else alpha0)
+
+        def perturbed_at(theta: np.ndarray):
+            def perturbed(i: int, delta: float):
+                moved = theta.copy()
+                moved[i] += delta
+                set_all(moved)
+                in_kernel = names[int(np.searchsorted(sizes, i, side="right")) - 1] in _KERNEL
+                out = (self.kernel, None) if in_kernel else (None, self._observations(n))
+                set_all(theta)
+                return out
+
+            return perturbed
+
+        fit = fit_map(theta0, posterior_at, perturbed_at, prior)
+        if fit is None:  # Newton converged nowhere: keep the hyperparameters and posterior
+            set_all(theta0)
+            return posterior
+        set_all(fit.theta)
+        return fit.posterior
+
+    def _alpha(self) -> np.ndarray | None:
+        """The current posterior's ``alpha`` (Newton's next starting point), if any."""
+        return None if self._posterior is None else self._posterior.alpha
+
+    def _fit(self, alpha0: np.ndarray | None) -> LaplacePosterior:
+        """The posterior given every feedback so far; Newton starts from ``alpha0``.
 
         Fitting on every tell (not lazily) keeps the chain of warm starts a function of the
         feedback log, so a tuner restored by re-telling the log is bit-for-bit the same.
@@ -276,7 +329,7 @@ class GPTuner(Tuner):
             self._observations(n),
             prior_mean=self._prior_mean(),
             jitter=self.jitter,
-            alpha0=None if previous is None else previous.alpha,
+            alpha0=alpha0,
         )
 
     def posterior(self) -> LaplacePosterior:

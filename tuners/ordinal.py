@@ -42,7 +42,10 @@ class OrdinalTuner(PreferenceTuner):
         thresholds: ``R - 1`` increasing latent thresholds, or ``None`` for
             :func:`~tuners.gp.likelihoods.default_thresholds` of the labels' ``R``.
         ordinal_noise: ``c_o > 0`` of the ordinal likelihood (latent units).
-        ordinal_lapse: probability ``eps`` of a label given at random.
+        ordinal_lapse: probability ``eps`` of a wrong label.
+        ordinal_confusion: what a wrong label is: ``"uniform"`` (any category at random) or
+            ``"adjacent"`` (a neighbouring category; see
+            :class:`~tuners.gp.likelihoods.OrdinalLikelihood`).
         preference_noise: ``c_p`` of the preference likelihood (latent units).
         preference_lapse: lapse rate ``eps`` of the preference likelihood.
         **options: :class:`~tuners.preference.PreferenceTuner` options.
@@ -59,6 +62,7 @@ class OrdinalTuner(PreferenceTuner):
         thresholds: Sequence[float] | None = None,
         ordinal_noise: float = 0.3,
         ordinal_lapse: float = 0.0,
+        ordinal_confusion: str = "uniform",
         preference_noise: float = 0.1,
         preference_lapse: float = 0.1,
         **options: Any,
@@ -71,6 +75,7 @@ class OrdinalTuner(PreferenceTuner):
             thresholds=thresholds,
             ordinal_noise=ordinal_noise,
             ordinal_lapse=ordinal_lapse,
+            ordinal_confusion=ordinal_confusion,
             preference_noise=preference_noise,
             preference_lapse=preference_lapse,
             **options,
@@ -78,30 +83,55 @@ class OrdinalTuner(PreferenceTuner):
         self._fixed_thresholds = thresholds
         self.ordinal_noise = float(ordinal_noise)
         self.ordinal_lapse = float(ordinal_lapse)
+        self.ordinal_confusion = ordinal_confusion
         # Validates thresholds, noise and lapse now rather than at the first label.
         OrdinalLikelihood(
             default_thresholds(3) if thresholds is None else thresholds,
             self.ordinal_noise,
             self.ordinal_lapse,
+            self.ordinal_confusion,
         )
         self.ordinal_likelihood: OrdinalLikelihood | None = None
         self._labels: list[tuple[int, int]] = []  # (point, level)
 
+    def _likelihood(self, thresholds) -> OrdinalLikelihood:
+        """The ordinal likelihood with ``thresholds`` and the tuner's noise model."""
+        return OrdinalLikelihood(
+            thresholds, self.ordinal_noise, self.ordinal_lapse, self.ordinal_confusion
+        )
+
     def _learnable(self) -> tuple[str, ...]:
-        return (*super()._learnable(), "ordinal_noise")
+        return (*super()._learnable(), "ordinal_noise", "thresholds")
 
     def _get_hyperparameter(self, name: str) -> float:
         if name == "ordinal_noise":
             return self.ordinal_noise
+        if name == "thresholds":
+            lik = self.ordinal_likelihood
+            return None if lik is None else lik.thresholds.tolist()
         return super()._get_hyperparameter(name)
+
+    def _get_unconstrained(self, name: str) -> np.ndarray | None:
+        if name == "thresholds":  # the first cut-point and the logarithms of the gaps
+            lik = self.ordinal_likelihood
+            if lik is None:
+                return None
+            b = lik.thresholds
+            return np.concatenate([b[:1], np.log(np.diff(b))])
+        return super()._get_unconstrained(name)
+
+    def _set_unconstrained(self, name: str, value: np.ndarray) -> None:
+        if name == "thresholds":
+            b = value[0] + np.concatenate([[0.0], np.cumsum(np.exp(value[1:]))])
+            self.ordinal_likelihood = self._likelihood(b)
+        else:
+            super()._set_unconstrained(name, value)
 
     def _set_hyperparameter(self, name: str, value: float) -> None:
         if name == "ordinal_noise":
             self.ordinal_noise = float(value)
             if self.ordinal_likelihood is not None:
-                self.ordinal_likelihood = OrdinalLikelihood(
-                    self.ordinal_likelihood.thresholds, self.ordinal_noise, self.ordinal_lapse
-                )
+                self.ordinal_likelihood = self._likelihood(self.ordinal_likelihood.thresholds)
         else:
             super()._set_hyperparameter(name, value)
 
@@ -118,7 +148,7 @@ class OrdinalTuner(PreferenceTuner):
                         f"{label.n_levels - 1} thresholds (or thresholds=None)."
                     )
                 thr = default_thresholds(label.n_levels) if b is None else b
-                lik = OrdinalLikelihood(thr, self.ordinal_noise, self.ordinal_lapse)
+                lik = self._likelihood(thr)
             elif label.n_levels != lik.n_levels:
                 raise InvalidFeedback(
                     f"Ordinal label with {label.n_levels} categories after labels with "

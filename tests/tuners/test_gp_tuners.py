@@ -134,40 +134,45 @@ def test_metric_bo_learns_from_scores_only():
     assert t.posterior().A.shape[0] == 1
 
 
-def test_learning_keeps_hyperparameters_in_range_and_raises_the_evidence():
+def test_learning_keeps_hyperparameters_in_range_and_raises_the_map_objective():
     space = small_space()
+    spread = 0.5
     t = make_tuner(
         "ordinal",
         space,
         seed=0,
-        learn=["lengthscale", "ordinal_noise"],
+        learn=["lengthscales", "ordinal_noise", "thresholds"],
         learn_after=2,
         learn_every=1,
-        learn_range=2.0,
+        prior_spread=spread,
     )
     start = t.hyperparameters
     stream = feedback_stream(space, 1, 12)
-    for fb in stream[:-1]:
+    for fb in stream:
         t.tell(fb)
-    fixed = make_tuner(
-        "ordinal",
-        space,
-        seed=0,
-        **{
-            "lengthscale": t.hyperparameters["lengthscale"],
-            "ordinal_noise": t.hyperparameters["ordinal_noise"],
-        },
+    learned = t.hyperparameters
+    assert learned != start
+    ratio = np.array(learned["lengthscales"]) / np.array(start["lengthscales"])
+    assert np.all(np.abs(np.log(ratio)) <= 3 * spread + 1e-9)
+    assert abs(np.log(learned["ordinal_noise"] / start["ordinal_noise"])) <= 3 * spread + 1e-9
+    assert len(learned["thresholds"]) == 2 and np.all(np.diff(learned["thresholds"]) > 0)
+    # The last tell learned: the evidence plus the log prior beats the configured values'
+    # (whose log prior is 0, the prior's centre).
+    centre = np.concatenate(
+        [np.log(start["lengthscales"]), [np.log(start["ordinal_noise"])], [-1.0, np.log(2.0)]]
     )
-    for fb in stream[:-1]:
-        fixed.tell(fb)
-    t.tell(stream[-1])
-    for name in ("lengthscale", "ordinal_noise"):
-        assert start[name] / 2 - 1e-12 <= t.hyperparameters[name] <= start[name] * 2 + 1e-12
-    assert t.hyperparameters != start
+    theta = np.concatenate(
+        [
+            np.log(learned["lengthscales"]),
+            [np.log(learned["ordinal_noise"])],
+            [learned["thresholds"][0], np.log(np.diff(learned["thresholds"]))[0]],
+        ]
+    )
+    log_prior = -0.5 * np.sum(((theta - centre) / spread) ** 2)
     default = make_tuner("ordinal", space, seed=0)
     for fb in stream:
         default.tell(fb)
-    assert t.posterior().log_evidence >= default.posterior().log_evidence - 1e-9
+    assert t.posterior().log_evidence + log_prior > default.posterior().log_evidence
 
 
 def test_eubo_finds_the_optimum_of_a_small_noise_free_check():

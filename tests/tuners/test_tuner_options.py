@@ -21,8 +21,8 @@ from tuners.random_search import RandomTuner
 
 PREFERENCE_OPTIONS = (
     "acquisition, acquisition_options, bias, jitter, kernel, learn, learn_after, learn_every, "
-    "learn_factor, learn_range, lengthscale, lines, local_steps, n_random, neighbour_radius, "
-    "preference_lapse, preference_noise, variance"
+    "lengthscale, lines, local_steps, n_random, neighbour_radius, preference_lapse, "
+    "preference_noise, prior_spread, variance"
 )
 
 

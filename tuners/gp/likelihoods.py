@@ -23,7 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.special import expit, log_expit
 
-from gains_core.errors import InvalidConfiguration
+from gains_core.errors import InvalidConfiguration, UnknownName
 
 __all__ = [
     "Likelihood",
@@ -175,14 +175,27 @@ class OrdinalLikelihood(Likelihood):
     at 0 and the covariance the Fisher information of the categorical answer
     (:meth:`information`), as for :class:`PreferenceLikelihood`.
 
+    With ``confusion="adjacent"`` a lapse moves the label to a neighbouring category
+    instead (a person who hesitates between "neutral" and "very good"): with the true
+    category ``c``, ``P(r | c) = 1 - eps`` for ``r = c`` and ``eps`` shared by the
+    neighbours of ``c``, so that ``P(r | f) = sum_c P(r | c) pi_c(f)``. A "very good" label
+    then still says the action is not "very bad".
+
     Args:
         thresholds: ``(R - 1,)`` increasing finite thresholds ``b_1 .. b_{R-1}`` (latent units).
         noise: ``c_o > 0``, the spread of the category boundaries.
         lapse: ``eps`` in ``[0, 1)``.
+        confusion: ``"uniform"`` (a lapse is a label at random) or ``"adjacent"``.
     """
 
+    CONFUSIONS = ("uniform", "adjacent")
+
     def __init__(
-        self, thresholds: Sequence[float] | np.ndarray, noise: float = 0.1, lapse: float = 0.0
+        self,
+        thresholds: Sequence[float] | np.ndarray,
+        noise: float = 0.1,
+        lapse: float = 0.0,
+        confusion: str = "uniform",
     ):
         b = np.asarray(thresholds, dtype=float).reshape(-1)
         if b.size == 0 or not np.all(np.isfinite(b)) or np.any(np.diff(b) <= 0):
@@ -193,10 +206,21 @@ class OrdinalLikelihood(Likelihood):
             raise InvalidConfiguration(f"Ordinal noise c_o must be positive, got {noise!r}.")
         if not (np.isfinite(lapse) and 0.0 <= lapse < 1.0):
             raise InvalidConfiguration(f"Ordinal lapse must lie in [0, 1), got {lapse!r}.")
+        if confusion not in self.CONFUSIONS:
+            raise UnknownName("ordinal confusion", confusion, self.CONFUSIONS)
         self.thresholds = b
         self.noise = float(noise)
         self.lapse = float(lapse)
+        self.confusion = confusion
         self._edges = np.concatenate([[-np.inf], b, [np.inf]])
+        R = b.size + 1
+        T = (1.0 - self.lapse) * np.eye(R)  # T[r, c] = P(label r | true category c)
+        for c in range(R):
+            neighbours = [k for k in (c - 1, c + 1) if 0 <= k < R]
+            for k in neighbours:
+                T[k, c] += self.lapse / len(neighbours)
+        with np.errstate(divide="ignore"):
+            self._log_confusion = np.log(T)
 
     @property
     def n_levels(self) -> int:
@@ -228,6 +252,8 @@ class OrdinalLikelihood(Likelihood):
 
     def _mixture(self, f: np.ndarray, r: np.ndarray):
         """``log p``, ``g``, ``d2 log p / df2`` of the lapse mixture."""
+        if self.lapse > 0.0 and self.confusion == "adjacent":
+            return self._confused(f, r)
         log_pi, d1, d2 = self._model(f, r)
         if self.lapse == 0.0:
             return log_pi, d1, d2 - d1**2
@@ -236,6 +262,21 @@ class OrdinalLikelihood(Likelihood):
         rho = np.exp(np.log1p(-eps) + log_pi - log_p)  # share of the model in p
         g = rho * d1
         return log_p, g, rho * d2 - g**2
+
+    def _confused(self, f: np.ndarray, r: np.ndarray):
+        """``log p``, ``g``, ``d2 log p / df2`` of ``P(r | f) = sum_c T[r, c] pi_c(f)``."""
+        if np.any(r < 1) or np.any(r > self.n_levels):
+            self._model(f, r)  # raises with the valid levels
+        terms = []
+        for c in range(1, self.n_levels + 1):
+            log_pi, d1, d2 = self._model(f, np.full(f.shape, c))
+            terms.append((self._log_confusion[r - 1, c - 1] + log_pi, d1, d2))
+        log_terms = np.stack([t[0] for t in terms])
+        log_p = np.logaddexp.reduce(log_terms, axis=0)
+        weight = np.exp(log_terms - log_p)  # each category's share of p
+        g = np.sum(weight * np.stack([t[1] for t in terms]), axis=0)  # p' / p
+        second = np.sum(weight * np.stack([t[2] for t in terms]), axis=0)  # p'' / p
+        return log_p, g, second - g**2
 
     def derivatives(self, z, y):
         f = np.asarray(z, dtype=float)
@@ -256,6 +297,8 @@ class OrdinalLikelihood(Likelihood):
 
     def __repr__(self) -> str:
         lapse = f", lapse={self.lapse:g}" if self.lapse else ""
+        if self.lapse and self.confusion != "uniform":
+            lapse += f", confusion={self.confusion!r}"
         return (
             f"OrdinalLikelihood(thresholds={self.thresholds.tolist()}, noise={self.noise:g}{lapse})"
         )
