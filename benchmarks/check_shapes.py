@@ -10,12 +10,12 @@ iterations); synthetic operator "correct with probability 0.9" (``flip_probabili
 thresholds.
 
 Tuners (label: registered name and options): ``ordinal`` (default) -- the CLI's default
-tuner with no options; ``paper`` -- ordinal with Thompson sampling, the paper's rule;
+tuner with no options; ``paper`` -- ordinal with the paper's rule and model (Thompson
+sampling, fixed hyperparameters, no label lapse);
 ``preference``; ``botorch`` (only where ``import botorch`` works and the tuner is
 registered; an unknown or unimportable tuner is skipped with a note); ``random``. A label
-whose tuner configuration (defaults filled in) equals an earlier one's is not run twice: while
-the ordinal tuner's default acquisition is Thompson sampling, ``paper`` is skipped with a note
-(read ``ordinal (default)``). The JSON records each tuner's full configuration.
+whose tuner configuration (defaults filled in) equals an earlier one's is not run twice
+(it is skipped with a note). The JSON records each tuner's full configuration.
 
 Normalised regret = ``-f(best guess) / regret_normaliser``: 0 at the optimum, about 1 for a
 median random action (``check-12``'s raw distance is divided by its median random
@@ -60,7 +60,7 @@ QUICK_SEEDS, QUICK_ITERATIONS = 3, 20
 #: label -> (tuner name, options).
 TUNERS = {
     "ordinal": ("ordinal", {}),
-    "paper": ("ordinal", {"acquisition": "thompson"}),
+    "paper": ("ordinal", {"acquisition": "thompson", "learn": [], "ordinal_lapse": 0.0}),
     "preference": ("preference", {}),
     "botorch": ("botorch", {}),
     "random": ("random", {}),

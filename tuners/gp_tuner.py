@@ -15,28 +15,39 @@ at every ``tell`` (Newton warm-started from the previous mode) and, like the bes
 a function of the feedback log alone, so :meth:`Tuner.from_state` (which re-tells the log
 and restores the generator) reproduces the next ask exactly.
 
-Default hyperparameters (unit coordinates; chosen on the 12-gain check with seeds
-100-159, not on the benchmark's seeds 0-9; see ``benchmarks/learning_curves.py``):
+Defaults (unit coordinates; chosen on the check problems with seeds 100-159, never on the
+seeds the benchmarks report, 0-39; see ``benchmarks/check_shapes.py`` and
+``benchmarks/learning_curves.py``):
 
-* RBF kernel with lengthscale 0.6 of each gain's range for every gain: 0.4 and 1.0 (and
-  Matern-5/2 with 0.8-1.0) were clearly worse, 0.5 about as good. In 12 dimensions two
-  random actions are ~1.6 apart, so 0.6 keeps neighbours (1/7 apart) strongly correlated
-  while far actions are nearly independent.
+* ``acquisition="eubo"``: the paper's Thompson sampling (``acquisition="thompson"``, one
+  option away) lost to it in every cell of the 12-gain check (e.g. ordinal, 90 %-correct,
+  seeds 100-119: -0.56 against -0.31 at iteration 100).
+* RBF kernel with lengthscale 0.6 of each gain's range for every gain as the starting
+  point: 0.4 and 1.0 (and Matern-5/2 with 0.8-1.0) were clearly worse with fixed values.
+  In 12 dimensions two random actions are ~1.6 apart, so 0.6 keeps neighbours (1/7
+  apart) strongly correlated while far actions are nearly independent.
 * ``variance = 1`` and ``bias = 1``: a constant offset with prior variance 1 is part of
   the kernel, i.e. the prior mean is learned. Preferences cannot see it; ordinal labels
   place it. Without it, every unvisited action sits at the prior mean 0 ("neutral") above
-  the visited "very bad" ones and the acquisitions chase them (ordinal, 90 %-correct
-  check: -1.8 without, -0.4 with).
-* Hyperparameter learning by the Laplace evidence (``learn=[...]``) is available but off:
-  on the check it chose short lengthscales and made every tuner worse (e.g. preference,
-  noise-free: -0.19 learned vs -0.07 fixed at iteration 100).
+  the visited "very bad" ones and the acquisitions chase them.
+* Hyperparameters from the data (``learn``): any of the lengthscales (one per gain), the
+  signal variance and the likelihoods' parameters at the maximum a posteriori of the
+  Laplace evidence (:mod:`tuners.gp.hyperparameters`), each with a log-normal prior centred
+  on the configured value (spread ``prior_spread``), refitted after 10 tells and every 10
+  after that. By default only the ordinal tuner's cut-points and label noise are learned
+  (:attr:`default_learn`): on the check shapes with 10 % flipped answers, learning the
+  kernel's lengthscales and variance as well lost on the paper's distance check and on the
+  multimodal shape and was only level where the gains' scales differ 30-fold (see
+  :mod:`tuners.ordinal`). Plain evidence maximisation (no prior, the earlier coordinate
+  search) chose lengthscales that were too short and made every tuner worse; learning
+  ``preference_noise`` drove it to 0.04 and cost 0.17 on the check.
 """
 
 from __future__ import annotations
 
 from abc import abstractmethod
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -67,7 +78,8 @@ class GPTuner(Tuner):
         lengthscale: one lengthscale or one per gain, unit coordinates.
         variance: prior variance of the latent utility.
         bias: prior variance of an unknown constant offset of the utility.
-        acquisition: ``"thompson"``, ``"eubo"``, ``"ei"`` or ``"ucb"``.
+        acquisition: ``"eubo"`` (default), ``"thompson"`` (the paper's rule), ``"ei"`` or
+            ``"ucb"``.
         acquisition_options: keyword options of the acquisition (``beta``, ``xi``).
         lines: random lines through the incumbent in the decision subset.
         neighbour_radius: coordinate neighbours of the incumbent in the subset (``None``:
@@ -81,7 +93,8 @@ class GPTuner(Tuner):
             Laplace evidence, :mod:`tuners.gp.hyperparameters`): ``"lengthscales"`` (one per
             gain), ``"lengthscale"`` (a common factor on every gain's lengthscale),
             ``"variance"`` and the subclass's own (``"preference_noise"``,
-            ``"ordinal_noise"``, ``"thresholds"``, ``"noise_variance"``).
+            ``"ordinal_noise"``, ``"thresholds"``, ``"noise_variance"``); ``None``: the
+            class's :attr:`default_learn`, ``[]``: none (the paper's fixed values).
         learn_after: first number of feedback records at which to learn.
         learn_every: learn again after every this many feedback records.
         prior_spread: standard deviation of each learned hyperparameter's Gaussian prior,
@@ -89,6 +102,9 @@ class GPTuner(Tuner):
             cut-point), centred on the configured value; the search stays within 3 of them.
         **config: subclass options, stored for :meth:`get_state`.
     """
+
+    #: What ``learn=None`` learns (subclasses set their own).
+    default_learn: ClassVar[tuple[str, ...]] = ()
 
     def __init__(
         self,
@@ -99,20 +115,20 @@ class GPTuner(Tuner):
         lengthscale: float | list[float] = 0.6,
         variance: float = 1.0,
         bias: float = 1.0,
-        acquisition: str = "thompson",
+        acquisition: str = "eubo",
         acquisition_options: Mapping[str, Any] | None = None,
         lines: int = 1,
         neighbour_radius: int | None = None,
         n_random: int | None = None,
         local_steps: int | None = None,
         jitter: float = 1e-6,
-        learn: list[str] | tuple[str, ...] = (),
+        learn: list[str] | tuple[str, ...] | None = None,
         learn_after: int = 10,
-        learn_every: int = 5,
+        learn_every: int = 10,
         prior_spread: float = 0.75,
         **config: Any,
     ):
-        learn = [str(n) for n in learn]
+        learn = [str(n) for n in (type(self).default_learn if learn is None else learn)]
         acquisition_options = dict(acquisition_options or {})
         if isinstance(lengthscale, np.ndarray):
             lengthscale = lengthscale.tolist()

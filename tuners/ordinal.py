@@ -7,13 +7,20 @@ Each ordinal label ``r`` of an action ``a`` ("very bad" .. "very good") is model
 labels; the thresholds ``b_1 < .. < b_{R-1}`` are given in latent units (default: evenly
 from -1 to 1, i.e. ``(-1, 1)`` for 3 categories, within one prior standard deviation).
 
-Defaults (see :mod:`tuners.gp_tuner`): ``c_o = 0.3``, no label lapse; preferences with
-``c_p = 0.1`` and a lapse rate of 0.1 (:class:`~tuners.gp.likelihoods.PreferenceLikelihood`),
-so that one flipped answer cannot outweigh many right ones. The labels anchor the latent
-scale, which is what makes the lapse rate pay here. On the 12-gain check with 90 %-correct
-feedback (EUBO, seeds 120-159, best guess at iteration 100) the preference lapse rate gave
--0.310 (0), -0.294 (0.05), -0.270 (0.1), -0.293 (0.15); noise-free it costs little (-0.042
-with 0.1). A label lapse (``ordinal_lapse``) did not help there (-0.286 with both at 0.1).
+Defaults (see :mod:`tuners.gp_tuner`; chosen on seeds 100-119 of the check shapes of
+:mod:`gains_gym.check_shapes` with 10 % flipped answers): EUBO; preferences as in
+:class:`~tuners.preference.PreferenceTuner` (``c_p = 0.2``, no lapse), so that the two
+tuners are the same model with and without labels; labels with ``c_o = 0.3`` and a lapse
+rate of 0.1 to an adjacent category (``ordinal_confusion="adjacent"``: a person who
+hesitates between two neighbouring categories, which is also what the synthetic operator's
+flips do); the cut-points and ``c_o`` learned from the data (:attr:`default_learn`; MAP of
+the Laplace evidence). With fixed cut-points (-1, 1), labels that fall mostly into one
+category hurt: on the ``one-label`` shape (93 % of actions "very good") the ordinal tuner
+ended at regret 0.45 against the preference tuner's 0.19 (seeds 100-109). Learning the
+kernel's lengthscales and variance too was worse on the paper's distance check (0.30 against
+0.21, seeds 110-119) and on the multimodal shape (0.29 against 0.22, 9 of 10 seeds) and only
+level on the shape with very different scales per gain (0.14 against 0.16). The paper's
+model is ``acquisition="thompson", learn=[], ordinal_lapse=0`` (fixed cut-points, no lapse).
 """
 
 from __future__ import annotations
@@ -53,6 +60,7 @@ class OrdinalTuner(PreferenceTuner):
 
     name: ClassVar[str] = "ordinal"
     feedback_kinds: ClassVar[frozenset[str]] = frozenset({"preference", "ordinal"})
+    default_learn: ClassVar[tuple[str, ...]] = ("thresholds", "ordinal_noise")
 
     def __init__(
         self,
@@ -61,10 +69,10 @@ class OrdinalTuner(PreferenceTuner):
         seed: int | None = None,
         thresholds: Sequence[float] | None = None,
         ordinal_noise: float = 0.3,
-        ordinal_lapse: float = 0.0,
-        ordinal_confusion: str = "uniform",
-        preference_noise: float = 0.1,
-        preference_lapse: float = 0.1,
+        ordinal_lapse: float = 0.1,
+        ordinal_confusion: str = "adjacent",
+        preference_noise: float = 0.2,
+        preference_lapse: float = 0.0,
         **options: Any,
     ):
         if thresholds is not None:

@@ -10,10 +10,16 @@ another acquisition (``acquisition="eubo"`` is the strong alternative, see
 :mod:`tuners.gp.acquisitions`).
 
 Defaults (unit coordinates, latent utility with prior variance 1, see
-:mod:`tuners.gp_tuner`): RBF kernel, lengthscale 0.6 of each gain's range, ``c_p = 0.2``,
-no lapse. A lapse rate (``preference_lapse``) makes the model robust to flipped answers
-but, with preferences alone, also leaves the latent scale unanchored: on the 12-gain
-check it made this tuner worse with 90 %-correct feedback too (-0.44 vs -0.28).
+:mod:`tuners.gp_tuner`): EUBO, RBF kernel with lengthscale 0.6 of each gain's range, ``c_p =
+0.2``, no lapse. One lengthscale per gain and the variance can be learned from the data
+(``learn=["lengthscales", "variance"]``, MAP of the Laplace evidence) but are fixed by
+default: on the check shapes with 10 % flips learning them did not pay (e.g. the multimodal
+shape, seeds 100-109: regret 0.37 learned against 0.32 fixed). A lapse rate
+(``preference_lapse``) makes the model robust to flipped answers but, with preferences
+alone, also leaves the latent scale unanchored: on the check shapes with 10 % flips it made
+this tuner worse (``c_p = 0.1`` with lapse 0.1 on the multimodal shape, seeds 100-109:
+regret 0.43 against 0.32). The paper's rule is ``acquisition="thompson"`` (and ``learn=[]``
+for its fixed values).
 """
 
 from __future__ import annotations

@@ -169,10 +169,10 @@ def test_learning_keeps_hyperparameters_in_range_and_raises_the_map_objective():
         ]
     )
     log_prior = -0.5 * np.sum(((theta - centre) / spread) ** 2)
-    default = make_tuner("ordinal", space, seed=0)
+    fixed = make_tuner("ordinal", space, seed=0, learn=[])
     for fb in stream:
-        default.tell(fb)
-    assert t.posterior().log_evidence + log_prior > default.posterior().log_evidence
+        fixed.tell(fb)
+    assert t.posterior().log_evidence + log_prior > fixed.posterior().log_evidence
 
 
 def test_eubo_finds_the_optimum_of_a_small_noise_free_check():
@@ -187,15 +187,21 @@ def test_eubo_finds_the_optimum_of_a_small_noise_free_check():
 
 
 def test_newton_converges_at_every_tell_with_noisy_feedback():
-    """Regression: with the lapse likelihoods Newton once stalled at rounding level."""
+    """Regression: with the lapse likelihoods Newton once stalled at rounding level.
+
+    With the default's learned label noise (``c_o`` down to about 0.1) the adjacent-lapse
+    label likelihood is steep and not log-concave, and Newton sometimes needs 40-100
+    iterations (a few ms each); the paper's fixed model converges in fewer than 40.
+    """
     from gains_core.spaces import cassie_space
     from gains_gym.experiment import Experiment
 
-    problem = CheckProblem(cassie_space(), seed=1)
-    operator = SyntheticOperator(problem.utility, seed=1, flip_probability=0.1)
-    tuner = make_tuner("ordinal", problem.space, seed=1, acquisition="eubo")
-    experiment = Experiment(tuner, operator)
-    for _ in range(40):
-        experiment.step()
-        post = tuner.posterior()
-        assert post.converged and post.n_iter < 40, (post.n_iter, experiment.iteration)
+    for options, limit in (({"learn": [], "ordinal_lapse": 0.0}, 40), ({}, 100)):
+        problem = CheckProblem(cassie_space(), seed=1)
+        operator = SyntheticOperator(problem.utility, seed=1, flip_probability=0.1)
+        tuner = make_tuner("ordinal", problem.space, seed=1, **options)
+        experiment = Experiment(tuner, operator)
+        for _ in range(40):
+            experiment.step()
+            post = tuner.posterior()
+            assert post.converged and post.n_iter < limit, (post.n_iter, experiment.iteration)

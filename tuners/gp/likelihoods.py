@@ -263,20 +263,22 @@ class OrdinalLikelihood(Likelihood):
         g = rho * d1
         return log_p, g, rho * d2 - g**2
 
-    def _confused(self, f: np.ndarray, r: np.ndarray):
-        """``log p``, ``g``, ``d2 log p / df2`` of ``P(r | f) = sum_c T[r, c] pi_c(f)``."""
+    def _categories(self, f: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``log pi_c``, ``pi_c' / pi_c`` and ``pi_c'' / pi_c`` of every category, ``(R, m)``."""
+        rows = [self._model(f, np.full(f.shape, c)) for c in range(1, self.n_levels + 1)]
+        return tuple(np.stack([row[k] for row in rows]) for k in range(3))
+
+    def _confused(self, f: np.ndarray, r: np.ndarray, categories=None):
+        """``log p``, ``g``, ``d2 log p / df2`` of ``P(r | f) = sum_c T[r, c] pi_c(f)``
+        (``categories``: :meth:`_categories` of ``f``, if already computed)."""
         if np.any(r < 1) or np.any(r > self.n_levels):
             self._model(f, r)  # raises with the valid levels
-        terms = []
-        for c in range(1, self.n_levels + 1):
-            log_pi, d1, d2 = self._model(f, np.full(f.shape, c))
-            terms.append((self._log_confusion[r - 1, c - 1] + log_pi, d1, d2))
-        log_terms = np.stack([t[0] for t in terms])
+        log_pi, d1, d2 = self._categories(f) if categories is None else categories
+        log_terms = self._log_confusion[r - 1].T + log_pi  # (R, m)
         log_p = np.logaddexp.reduce(log_terms, axis=0)
         weight = np.exp(log_terms - log_p)  # each category's share of p
-        g = np.sum(weight * np.stack([t[1] for t in terms]), axis=0)  # p' / p
-        second = np.sum(weight * np.stack([t[2] for t in terms]), axis=0)  # p'' / p
-        return log_p, g, second - g**2
+        g = np.sum(weight * d1, axis=0)  # p' / p
+        return log_p, g, np.sum(weight * d2, axis=0) - g**2  # p'' / p - (p' / p)^2
 
     def derivatives(self, z, y):
         f = np.asarray(z, dtype=float)
@@ -290,8 +292,14 @@ class OrdinalLikelihood(Likelihood):
             return self.derivatives(z, y)[2]
         f = np.asarray(z, dtype=float)
         total = np.zeros_like(f)
+        adjacent = self.confusion == "adjacent"
+        categories = self._categories(f) if adjacent else None
         for level in range(1, self.n_levels + 1):
-            log_p, g, _ = self._mixture(f, np.full(f.shape, level))
+            r = np.full(f.shape, level)
+            if adjacent:
+                log_p, g, _ = self._confused(f, r, categories)
+            else:
+                log_p, g, _ = self._mixture(f, r)
             total += g**2 * np.exp(log_p)  # (dp/df)^2 / p = g^2 p
         return total
 
