@@ -5,8 +5,10 @@ per seed (problems ``check-12``: Cassie-shaped, 12 gains, d = 8, 100 iterations;
 ``check-6``: AMBER-shaped, d = [4, 4, 5, 5, 4, 5], 50 iterations). Synthetic operator with
 its default thresholds (-1.2, -0.6), noise-free or "correct with probability 0.9"
 (``flip_probability = 0.1`` on preferences and ordinal labels). Tuners: random,
-preference and ordinal with Thompson sampling (the paper's rule) and with EUBO, and
-metric-bo (EI and UCB) on the problem's noisy distance measurement.
+preference and ordinal with Thompson sampling (the paper's rule) and with EUBO (their
+default), metric-bo (EI and UCB) on the problem's noisy distance measurement, and
+``botorch`` (BoTorch's PairwiseGP + EUBO) when BoTorch is installed (about 1 s an
+iteration at iteration 100: it adds about 25 minutes).
 
 Prints a table of the true utility of the best guess (mean and standard error over seeds)
 at the middle and last iteration, paired differences (ordinal - preference, each tuner -
@@ -38,16 +40,27 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 ITERATIONS = {"check-12": 100, "check-6": 50}
 
-#: label -> (tuner name, options); defaults are each tuner's own.
+#: label -> (tuner name, options); defaults are each tuner's own (EUBO since issue 14).
 TUNERS = {
     "random": ("random", {}),
-    "preference/thompson": ("preference", {}),
-    "preference/eubo": ("preference", {"acquisition": "eubo"}),
-    "ordinal/thompson": ("ordinal", {}),
-    "ordinal/eubo": ("ordinal", {"acquisition": "eubo"}),
+    "preference/thompson": ("preference", {"acquisition": "thompson"}),
+    "preference/eubo": ("preference", {}),
+    "ordinal/thompson": ("ordinal", {"acquisition": "thompson"}),
+    "ordinal/eubo": ("ordinal", {}),
     "metric-bo/ei": ("metric-bo", {}),
     "metric-bo/ucb": ("metric-bo", {"acquisition": "ucb"}),
+    "botorch": ("botorch", {}),
 }
+
+
+def _installed(label: str) -> bool:
+    """Whether the tuner of ``label`` can run here (BoTorch is an optional extra)."""
+    if TUNERS[label][0] != "botorch":
+        return True
+    import importlib.util
+
+    return importlib.util.find_spec("botorch") is not None
+
 
 OPERATORS = {
     "noise-free": {},
@@ -105,6 +118,8 @@ def _paired(curves: dict, at: list[int]) -> list[dict]:
             a, b = f"ordinal/{acq}", f"preference/{acq}"
             if a in by_tuner and b in by_tuner:
                 pairs.append((a, b))
+        if "botorch" in by_tuner:
+            pairs += [(t, "botorch") for t in ("ordinal/eubo", "preference/eubo") if t in by_tuner]
         if "random" in by_tuner:
             pairs += [(t, "random") for t in by_tuner if t != "random"]
         for a, b in pairs:
@@ -174,7 +189,13 @@ def _table(problem: str, curves: dict, at: list[int]) -> list[dict]:
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problems", nargs="+", default=list(ITERATIONS), choices=list(ITERATIONS))
-    parser.add_argument("--tuners", nargs="+", default=list(TUNERS), choices=list(TUNERS))
+    parser.add_argument(
+        "--tuners",
+        nargs="+",
+        default=[t for t in TUNERS if _installed(t)],
+        choices=list(TUNERS),
+        help="default: every tuner whose packages are installed (botorch is optional)",
+    )
     parser.add_argument("--seeds", type=int, default=10, help="number of seeds")
     parser.add_argument(
         "--first-seed",

@@ -31,10 +31,8 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 VARIANTS = {
     "default": ("ordinal", {}),
     "preference": ("preference", {}),
-    "preference/thompson": ("preference", {}),
-    "preference/eubo": ("preference", {"acquisition": "eubo"}),
-    "ordinal/thompson": ("ordinal", {}),
-    "ordinal/eubo": ("ordinal", {"acquisition": "eubo"}),
+    "preference/thompson": ("preference", {"acquisition": "thompson"}),
+    "ordinal/thompson": ("ordinal", {"acquisition": "thompson"}),
     "metric-bo/ei": ("metric-bo", {}),
     "botorch": ("botorch", {}),
 }

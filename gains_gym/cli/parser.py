@@ -71,9 +71,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--robot",
         "--problem",
         default="amber",
-        help="robot or problem to tune: amber, cassie, check-12, check-6, external (your own "
-        "robot, with --space), gym:ID (any Gymnasium environment with a Box action space) "
-        "(default: amber); `gains-gym list` shows all",
+        help="robot or problem to tune: amber, cassie, check-12, check-6 (and their shapes, "
+        "e.g. check-12-multimodal), external (your own robot, with --space), gym:ID (any "
+        "Gymnasium environment with a Box action space) (default: amber); `gains-gym list` "
+        "shows all",
     )
     tune.add_argument(
         "--space",
