@@ -40,7 +40,7 @@ seeds the benchmarks report, 0-39; see ``benchmarks/check_shapes.py`` and
   multimodal shape and was only level where the gains' scales differ 30-fold (see
   :mod:`tuners.ordinal`). Plain evidence maximisation (no prior, the earlier coordinate
   search) chose lengthscales that were too short and made every tuner worse; learning
-  ``preference_noise`` drove it to 0.04 and cost 0.17 on the check.
+  ``preference_noise`` together with the rest drove it to 0.04 and cost 0.17 on the check.
 """
 
 from __future__ import annotations
