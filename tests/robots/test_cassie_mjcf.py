@@ -354,14 +354,18 @@ def _episode_metrics(hardware: str) -> dict[str, float]:
 
 @pytest.mark.parametrize("hardware", ["lab", "ideal"])
 def test_episode_gives_the_golden_metrics(hardware):
-    """The same walk as with the reference file: the model is the same to the last bit,
-    so 1e-9 relative is a guard against library drift, not against the model."""
+    """The same walk as with the reference file. The model is the same to the last bit
+    (the file's text is compared); the metrics guard against library drift. Rounding
+    differs between CPUs (libm and BLAS kernels), and the ``lab`` walk's closed loop with
+    sensor noise amplifies it: on another x86-64 machine the ``ideal`` metrics moved by
+    4e-9 relative and the ``lab`` ones by up to 2.7e-3 (``yaw_drift``) in 1.5 s."""
     assert MJCF_PATH.read_text() == build_mjcf()  # the environments load this file
     golden = json.loads(GOLDEN_METRICS.read_text())[hardware]
     metrics = _episode_metrics(hardware)
     assert set(golden) <= set(metrics)  # metrics added later are not part of the check
+    rel = {"ideal": 1e-7, "lab": 1e-2}[hardware]
     for name, value in golden.items():
-        assert float(metrics[name]) == pytest.approx(value, rel=1e-9, abs=1e-12), name
+        assert float(metrics[name]) == pytest.approx(value, rel=rel, abs=1e-12), name
 
 
 def test_only_the_visuals_differ_from_the_reference(reference, new):
