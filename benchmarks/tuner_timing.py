@@ -6,10 +6,10 @@ is run for 99 iterations; then the 100th iteration's ``tell`` (Laplace posterior
 warm-started Newton) followed by the next ``ask`` (decision subset + acquisition) is timed
 ``--repeats`` times on deep copies of the tuner. Prints the median and 90th percentile
 over all seeds and repeats, and the split into tell and ask. A tuner that learns its
-hyperparameters (``learn``) refits them every ``learn_every`` tells: the refit at
-iteration 100 is timed apart (``refit``, on copies, forced whether or not 100 is on the
-schedule) and its share per iteration (``refit / learn_every``) is added to the median
-(``amortised``). Run::
+hyperparameters (``learn``) refits them every ``learn_every`` tells: the tell and ask are
+timed without the refit, the refit at iteration 100 (from the values of the previous
+refit) is timed apart (``refit``), and its share per iteration (``refit / learn_every``)
+is added to the median (``amortised``). Run::
 
     python -m benchmarks.tuner_timing [--seeds 5] [--repeats 15] [--json out.json]
 
@@ -68,8 +68,16 @@ def time_variant(name: str, options: dict, seeds: int, repeats: int, iteration: 
             ordinal=response.feedback.ordinal,
             metrics=MetricReport(gains, evaluation.metrics, evaluation.score),
         )
-        for _ in range(repeats):
-            t = copy.deepcopy(tuner)
+        learns = bool(getattr(tuner, "learn", None))
+        try:
+            copy.deepcopy(tuner)
+            copies = repeats
+        except TypeError:  # botorch's tuner holds modules: time the tuner itself, once
+            copies = 0
+        for _ in range(max(copies, 1)):
+            t = copy.deepcopy(tuner) if copies else tuner
+            if learns:  # a tell off the refit schedule; the refit is timed below
+                t.learn = []
             t0 = time.perf_counter()
             t.tell(fb)
             t1 = time.perf_counter()
@@ -81,11 +89,13 @@ def time_variant(name: str, options: dict, seeds: int, repeats: int, iteration: 
         post = t.posterior()
         newton.append(getattr(post, "n_iter", 0))
         subset.append(len(getattr(t, "visited", ())))
-        if getattr(tuner, "learn", None):
+        if learns:  # the refit a scheduled tell adds, from the last refit's values
             learn_every = tuner.learn_every
             for _ in range(max(1, repeats // 3)):
                 t = copy.deepcopy(tuner)
+                t.learn = []
                 t.tell(fb)
+                t.learn = list(tuner.learn)
                 t0 = time.perf_counter()
                 t._posterior = t._learn_hyperparameters(t.posterior())
                 refit.append(time.perf_counter() - t0)
