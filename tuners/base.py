@@ -127,6 +127,15 @@ class Tuner(ABC):
         """``n`` actions as grid indices, shape ``(n, v)``."""
         return np.stack([np.asarray(self._ask_index(), dtype=np.int64) for _ in range(n)])
 
+    def _unit_points(self, gains: Any) -> np.ndarray:
+        """Physical ``gains`` ``(v,)`` or ``(n, v)`` (any in-bounds values), validated, in
+        unit coordinates ``(n, v)`` (for tuners that predict at arbitrary gains)."""
+        x = np.asarray(gains, dtype=float)
+        rows = x.reshape(1, -1) if x.ndim == 1 else x
+        if rows.ndim != 2:
+            raise InvalidGains(f"gains must have shape (v,) or (n, v), got {x.shape}.")
+        return self.space.to_unit(np.stack([self.space.validate(r) for r in rows]))
+
     def tell(self, feedback: Feedback) -> None:
         """Learn from the operator's feedback about one evaluated action.
 

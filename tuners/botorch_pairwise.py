@@ -66,7 +66,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from gains_core.errors import InvalidConfiguration, InvalidGains, MissingDependency, UnknownName
+from gains_core.errors import InvalidConfiguration, MissingDependency, UnknownName
 from gains_core.feedback import Feedback
 from gains_core.spaces import GainSpace
 from tuners.base import Tuner
@@ -327,13 +327,6 @@ class BoTorchTuner(Tuner):
     def posterior(self) -> PairwisePosterior | None:
         """The fitted ``PairwiseGP`` posterior, or ``None`` before the first comparison."""
         return self._posterior
-
-    def _unit_points(self, gains: Any) -> np.ndarray:
-        x = np.asarray(gains, dtype=float)
-        rows = x.reshape(1, -1) if x.ndim == 1 else x
-        if rows.ndim != 2:
-            raise InvalidGains(f"gains must have shape (v,) or (n, v), got {x.shape}.")
-        return self.space.to_unit(np.stack([self.space.validate(r) for r in rows]))
 
     def _predict_unit(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         torch = self._botorch["torch"]

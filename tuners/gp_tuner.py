@@ -51,7 +51,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from gains_core.errors import InvalidConfiguration, InvalidGains, UnknownName
+from gains_core.errors import InvalidConfiguration, UnknownName
 from gains_core.feedback import Feedback
 from gains_core.spaces import GainSpace
 from tuners.base import Tuner
@@ -353,13 +353,6 @@ class GPTuner(Tuner):
         if self._posterior is None:
             self._posterior = self._fit(None)
         return self._posterior
-
-    def _unit_points(self, gains: Any) -> np.ndarray:
-        x = np.asarray(gains, dtype=float)
-        rows = x.reshape(1, -1) if x.ndim == 1 else x
-        if rows.ndim != 2:
-            raise InvalidGains(f"gains must have shape (v,) or (n, v), got {x.shape}.")
-        return self.space.to_unit(np.stack([self.space.validate(r) for r in rows]))
 
     def predict(self, gains: Any) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean and variance of the latent utility at physical ``gains``
