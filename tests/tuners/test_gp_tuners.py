@@ -187,16 +187,15 @@ def test_eubo_finds_the_optimum_of_a_small_noise_free_check():
 
 
 def test_newton_converges_at_every_tell_with_noisy_feedback():
-    """Regression: with the lapse likelihoods Newton once stalled at rounding level.
-
-    With the default's learned label noise (``c_o`` down to about 0.1) the adjacent-lapse
-    label likelihood is steep and not log-concave, and Newton sometimes needs 40-100
-    iterations (a few ms each); the paper's fixed model converges in fewer than 40.
+    """Regression: with the lapse likelihoods Newton once stalled at rounding level, and
+    on the clipped curvature it then converged only linearly (40-100 iterations with the
+    default's learned, steep label likelihood). Newton steps on the exact Hessian where it
+    is negative definite bring that to at most 14 (measured over 100 tells, seeds 1-3).
     """
     from gains_core.spaces import cassie_space
     from gains_gym.experiment import Experiment
 
-    for options, limit in (({"learn": [], "ordinal_lapse": 0.0}, 40), ({}, 100)):
+    for options, limit in (({"learn": [], "ordinal_lapse": 0.0}, 20), ({}, 20)):
         problem = CheckProblem(cassie_space(), seed=1)
         operator = SyntheticOperator(problem.utility, seed=1, flip_probability=0.1)
         tuner = make_tuner("ordinal", problem.space, seed=1, **options)

@@ -194,3 +194,37 @@ def test_prior_only_posterior_and_bad_inputs():
     X, _, obs = _data()
     with pytest.raises(InvalidConfiguration, match="data points"):
         LaplacePosterior(X[:5], kernel, obs)
+
+
+def test_exact_newton_steps_reach_the_clipped_newtons_mode_in_fewer_iterations():
+    """Where lapse likelihoods have negative curvature, Newton steps on the exact Hessian
+    (used while it is negative definite) find the same mode as steps on the curvature
+    clipped at 0 alone, in fewer iterations."""
+    rng = np.random.default_rng(3)
+    n = 30
+    X = rng.random((n, 3))
+    truth = -np.linalg.norm(X - 0.5, axis=1) * 3
+    i, j = rng.integers(0, n, 60), rng.integers(0, n, 60)
+    keep = i != j
+    i, j = i[keep], j[keep]
+    y = np.sign(truth[i] - truth[j]).astype(int)
+    y[rng.random(y.size) < 0.15] *= -1  # flipped answers, far on the wrong side
+    levels = 1 + (truth > -1.2).astype(int) + (truth > -0.6).astype(int)
+    levels[:4] = 4 - levels[:4]  # flipped labels
+    obs = [
+        Observations(PreferenceLikelihood(0.05, lapse=0.1), pair_design(i, j, n), y),
+        Observations(
+            OrdinalLikelihood([-1.2, -0.6], 0.05, lapse=0.1, confusion="adjacent"),
+            point_design(np.arange(n), n),
+            levels,
+        ),
+    ]
+    kernel = make_kernel("rbf", 3, 0.5)
+    post = LaplacePosterior(X, kernel, obs)
+    clipped = LaplacePosterior.__new__(LaplacePosterior)
+    clipped.__dict__.update(post.__dict__)
+    clipped._exact_step = lambda *args: None  # Newton on the clipped curvature only
+    clipped._fit(np.zeros(n), 200, 1e-8)
+    assert post.converged and clipped.converged
+    np.testing.assert_allclose(post.f_hat, clipped.f_hat, atol=1e-6)
+    assert post.n_iter < clipped.n_iter, (post.n_iter, clipped.n_iter)

@@ -184,3 +184,37 @@ def test_default_thresholds():
     np.testing.assert_allclose(default_thresholds(3), [-1.0, 1.0])
     np.testing.assert_allclose(default_thresholds(5), [-1.0, -1 / 3, 1 / 3, 1.0])
     np.testing.assert_allclose(default_thresholds(2), [0.0])
+
+
+@pytest.mark.parametrize(
+    "lik",
+    [
+        PreferenceLikelihood(0.2, lapse=0.1),
+        OrdinalLikelihood([-1.0, 1.0], 0.1, lapse=0.1, confusion="adjacent"),
+        OrdinalLikelihood([-1.0, 1.0], 0.2, lapse=0.1),
+    ],
+    ids=["preference", "ordinal-adjacent", "ordinal-uniform"],
+)
+def test_exact_curvature_is_the_unclipped_second_derivative(lik):
+    """``curvature`` is ``-d2 log p / dz2`` itself (negative where a lapse explains the
+    answer), and ``derivatives``' ``w`` is it clipped at 0."""
+    z = np.linspace(-3.0, 3.0, 61)
+    y = np.full(z.shape, 1) if isinstance(lik, PreferenceLikelihood) else np.full(z.shape, 3)
+    _, w_fd = _fd(lik, z, y)
+    curvature = lik.curvature(z, y)
+    np.testing.assert_allclose(curvature, w_fd, rtol=1e-3, atol=1e-3)
+    assert np.min(curvature) < -0.01  # not log-concave on the wrong side
+    np.testing.assert_allclose(lik.derivatives(z, y)[2], np.maximum(curvature, 0.0))
+    logp, g, _ = lik.exact_derivatives(z, y)
+    np.testing.assert_array_equal(logp, lik.log_prob(z, y))
+    np.testing.assert_array_equal(g, lik.derivatives(z, y)[1])
+
+
+def test_log_concave_likelihoods_have_their_clipped_curvature():
+    z = np.linspace(-2.0, 2.0, 9)
+    for lik, y in (
+        (PreferenceLikelihood(0.2), np.ones(9)),
+        (OrdinalLikelihood([-1.0, 1.0], 0.2), np.full(9, 2)),
+        (GaussianLikelihood(0.1), np.zeros(9)),
+    ):
+        np.testing.assert_array_equal(lik.curvature(z, y), lik.derivatives(z, y)[2])

@@ -24,9 +24,9 @@ The caller says how ``K`` and the likelihoods move with each hyperparameter by a
 ``perturbed(i, delta)`` that returns the kernel and the observation blocks (same designs
 and targets) with ``theta_i`` shifted by ``delta`` (``None`` for the one it leaves alone).
 The partial derivatives ``dK``, ``dlogp``, ``dg`` and ``dinfo`` at the fixed mode are taken
-by central differences of these explicit quantities (no refits), and ``info'(z)`` and ``W``
-by central differences in ``z``; the rest is the closed form above. The mode must have
-converged for the formula to hold.
+by central differences of these explicit quantities (no refits), ``info'(z)`` by central
+differences in ``z``, and ``W`` is the likelihoods' exact curvature; the rest is the
+closed form above. The mode must have converged for the formula to hold.
 """
 
 from __future__ import annotations
@@ -62,8 +62,9 @@ def _stack(blocks: Sequence[Observations], f: np.ndarray) -> tuple[np.ndarray, .
 
 
 def _slopes(blocks: Sequence[Observations], f: np.ndarray, h: float) -> tuple[np.ndarray, ...]:
-    """``d info / d z`` and the exact curvature ``-d g / d z`` (not clipped at 0, unlike
-    Newton's ``w``) at the mode's projections, by central differences, ``(m,)`` each."""
+    """``d info / d z`` (by central differences) and the exact curvature ``-d g / d z``
+    (:meth:`~tuners.gp.likelihoods.Likelihood.curvature`, not clipped at 0 like Newton's
+    ``w``) at the mode's projections, ``(m,)`` each."""
     info_slope, curvature = [], []
     for o in blocks:
         if o.size == 0:
@@ -72,9 +73,7 @@ def _slopes(blocks: Sequence[Observations], f: np.ndarray, h: float) -> tuple[np
         hi = o.likelihood.information(z + h, o.targets)
         lo = o.likelihood.information(z - h, o.targets)
         info_slope.append((hi - lo) / (2.0 * h))
-        g_hi = o.likelihood.derivatives(z + h, o.targets)[1]
-        g_lo = o.likelihood.derivatives(z - h, o.targets)[1]
-        curvature.append(-(g_hi - g_lo) / (2.0 * h))
+        curvature.append(o.likelihood.curvature(z, o.targets))
     if not info_slope:
         return np.zeros(0), np.zeros(0)
     return np.concatenate(info_slope), np.concatenate(curvature)

@@ -15,9 +15,11 @@ so that ``(K^-1 + W)^-1 = K - K A' S B^-1 S A K`` and ``K`` is never inverted. N
 method runs on ``alpha = K^-1 (f - m)``, with ``f = m + K alpha``, and a backtracking line
 search on the objective ``Psi = sum log p - alpha' K alpha / 2``, stopping when the
 gradient ``A' g - alpha`` is below ``tol``. For log-concave likelihoods (the paper's) the
-objective is strictly concave and the mode unique. For the lapse-robust preference
-likelihood, which is not log-concave, Newton uses the curvature clipped at 0 (still an
-ascent method) and the covariance uses the Fisher information
+objective is strictly concave and the mode unique. The lapse-robust likelihoods are not
+log-concave far on an answer's wrong side: there Newton takes its step on the exact
+Hessian while that is negative definite (quadratic convergence near the mode), and
+otherwise on the curvature clipped at 0 (still an ascent method, but only linear where
+curvature is clipped); the covariance uses the Fisher information
 (:meth:`~tuners.gp.likelihoods.Likelihood.information`).
 
 Predictions at new points ``X* (s, v)``: mean ``m + k(X, X*)' alpha`` and covariance
@@ -103,16 +105,25 @@ def _split_blocks(observations: Sequence[Observations], n: int) -> list[Observat
 
 def _log_lik(blocks: list[Observations], f: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
     """Summed log-likelihood, stacked ``g`` and ``w`` over every block."""
+    total, g, curvature = _exact_log_lik(blocks, f)
+    return total, g, np.maximum(curvature, 0.0)
+
+
+def _exact_log_lik(
+    blocks: list[Observations], f: np.ndarray
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """Summed log-likelihood, stacked ``g`` and exact curvature (``w`` before it is clipped
+    at 0, :meth:`~tuners.gp.likelihoods.Likelihood.exact_derivatives`) over every block."""
     total = 0.0
-    gs, ws = [], []
+    gs, cs = [], []
     for o in blocks:
-        logp, g, w = o.likelihood.derivatives(o.design @ f, o.targets)
+        logp, g, c = o.likelihood.exact_derivatives(o.design @ f, o.targets)
         total += float(np.sum(logp))
         gs.append(g)
-        ws.append(w)
+        cs.append(c)
     if not gs:
         return 0.0, np.zeros(0), np.zeros(0)
-    return total, np.concatenate(gs), np.concatenate(ws)
+    return total, np.concatenate(gs), np.concatenate(cs)
 
 
 class LaplaceObjective:
@@ -189,6 +200,7 @@ class LaplacePosterior:
         self.blocks = _split_blocks(observations, n)
         self.A = np.vstack([o.design for o in self.blocks]) if self.blocks else np.zeros((0, n))
         self.K = kernel(X) + self.jitter * kernel.variance * np.eye(n)
+        self._chol_K: np.ndarray | None = None  # Cholesky factor of K, when needed
         start = np.zeros(n)
         if alpha0 is not None:
             a0 = np.asarray(alpha0, dtype=float).reshape(-1)
@@ -201,27 +213,52 @@ class LaplacePosterior:
 
     # ------------------------------------------------------------------ fitting
     def _objective(self, alpha: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """``Psi``, ``f``, ``g`` and the exact curvature at ``alpha``."""
         f = self.prior_mean + self.K @ alpha
-        ll, g, w = _log_lik(self.blocks, f)
-        return ll - 0.5 * float(alpha @ (f - self.prior_mean)), f, g, w
+        ll, g, curvature = _exact_log_lik(self.blocks, f)
+        return ll - 0.5 * float(alpha @ (f - self.prior_mean)), f, g, curvature
 
     def _factor(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         SA = np.sqrt(w)[:, None] * self.A
         B = np.eye(SA.shape[0]) + SA @ self.K @ SA.T
         return SA, cholesky(B, lower=True)
 
+    def _exact_step(
+        self, alpha: np.ndarray, g: np.ndarray, curvature: np.ndarray
+    ) -> np.ndarray | None:
+        """Newton's step in ``alpha`` on the exact Hessian ``-(K^-1 + A' diag(c) A)``, where
+        it is negative definite (else ``None``): ``(I + W K) d = A' g - alpha``.
+
+        Where some curvature is negative (a lapse likelihood far on its wrong side), the
+        step on the clipped curvature converges only linearly; this one converges
+        quadratically near a mode. Negative definiteness is tested by the Cholesky factor
+        of ``I + Lk' W Lk`` (``K = Lk Lk'``), both ``(n, n)``.
+        """
+        n = alpha.shape[0]
+        W = self.A.T @ (curvature[:, None] * self.A)
+        if self._chol_K is None:
+            self._chol_K = cholesky(self.K, lower=True)
+        Lk = self._chol_K
+        try:
+            cholesky(np.eye(n) + Lk.T @ W @ Lk, lower=True)
+        except np.linalg.LinAlgError:
+            return None
+        return np.linalg.solve(np.eye(n) + W @ self.K, self.A.T @ g - alpha)
+
     def _fit(self, alpha: np.ndarray, max_iter: int, tol: float) -> None:
         if self.A.shape[0] == 0:
             alpha = np.zeros_like(alpha)
-        psi, f, g, w = self._objective(alpha)
+        psi, f, g, curvature = self._objective(alpha)
         self.n_iter = 0
         self.converged = self.A.shape[0] == 0
         while not self.converged and self.n_iter < max_iter:
             self.n_iter += 1
-            SA, L = self._factor(w)
-            b = SA.T @ (SA @ (f - self.prior_mean)) + self.A.T @ g
-            c = solve_triangular(L, SA @ (self.K @ b), lower=True)
-            step = b - SA.T @ solve_triangular(L.T, c, lower=False) - alpha
+            step = self._exact_step(alpha, g, curvature) if np.any(curvature < 0) else None
+            if step is None:  # Newton on the curvature clipped at 0
+                SA, L = self._factor(np.maximum(curvature, 0.0))
+                b = SA.T @ (SA @ (f - self.prior_mean)) + self.A.T @ g
+                c = solve_triangular(L, SA @ (self.K @ b), lower=True)
+                step = b - SA.T @ solve_triangular(L.T, c, lower=False) - alpha
             t = 1.0
             slack = 1e-12 * (1.0 + abs(psi))  # rounding of Psi near the mode
             for _ in range(30):  # backtracking: never accept a lower objective
@@ -232,7 +269,7 @@ class LaplacePosterior:
             else:
                 break  # no ascent left at machine precision
             alpha = alpha + t * step
-            psi, f, g, w = trial
+            psi, f, g, curvature = trial
             # Stationarity: the gradient of Psi in f is A' g - alpha.
             self.converged = float(np.max(np.abs(self.A.T @ g - alpha))) <= tol
         if not self.converged and self.A.shape[0] > 0:

@@ -10,8 +10,11 @@ projections ``z (m,)`` and targets ``y (m,)``:
 * its derivative ``g_k = d log p / d z_k``,
 * its negative second derivative ``w_k = -d^2 log p / d z_k^2 >= 0``.
 
-All three likelihoods are log-concave in ``z`` (``w >= 0``), which the Laplace
-approximation (:mod:`tuners.gp.laplace`) relies on. Log-sigmoids use
+The paper's likelihoods are log-concave in ``z`` (``w >= 0``). The lapse-robust ones are
+not, far on the wrong side: there ``derivatives`` clips ``w`` at 0 (a Newton step on the
+clipped curvature is an ascent step) and :meth:`Likelihood.curvature` gives the exact,
+unclipped value (for Newton steps near the mode and the evidence gradient,
+:mod:`tuners.gp.laplace`, :mod:`tuners.gp.evidence`). Log-sigmoids use
 :func:`scipy.special.log_expit`, so nothing overflows for large ``|z|``.
 """
 
@@ -69,6 +72,18 @@ class Likelihood(ABC):
         """``(log p, g, w)``, each ``(m,)``: log-likelihood and its first derivative and
         negative second derivative with respect to ``z``."""
 
+    def exact_derivatives(
+        self, z: np.ndarray, y: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(log p, g, curvature)`` like :meth:`derivatives`, with the exact
+        ``-d^2 log p / d z^2`` (negative where ``log p`` is convex) in place of ``w``; the
+        same as :meth:`derivatives` for a log-concave likelihood."""
+        return self.derivatives(z, y)
+
+    def curvature(self, z: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The exact ``-d^2 log p / d z^2``, ``(m,)`` (:meth:`exact_derivatives`)."""
+        return self.exact_derivatives(z, y)[2]
+
     def log_prob(self, z: np.ndarray, y: np.ndarray) -> np.ndarray:
         """``log p(y_k | z_k)``, shape ``(m,)``."""
         return self.derivatives(z, y)[0]
@@ -115,6 +130,10 @@ class PreferenceLikelihood(Likelihood):
         self.lapse = float(lapse)
 
     def derivatives(self, z, y):
+        logp, g, curvature = self.exact_derivatives(z, y)
+        return logp, g, np.maximum(curvature, 0.0)
+
+    def exact_derivatives(self, z, y):
         u = np.asarray(z, dtype=float) / self.noise
         p = (1.0 + np.asarray(y, dtype=float)) / 2.0  # target probability of "first wins"
         c = self.noise
@@ -133,7 +152,7 @@ class PreferenceLikelihood(Likelihood):
         # q'' / q' = (1 - 2 sigmoid(u)) / c, so
         # d2 log p / dz2 = g (1 - 2 sigmoid(u)) / c - p r_q^2 - (1 - p) r_1q^2.
         curvature = g * (1.0 - 2.0 * expit(u)) / c - p * r_q**2 - (1.0 - p) * r_1q**2
-        return logp, g, np.maximum(-curvature, 0.0)
+        return logp, g, -curvature
 
     def information(self, z, y):
         """Fisher information ``q'^2 / (q (1 - q))`` of one answer, ``(m,)``."""
@@ -281,9 +300,13 @@ class OrdinalLikelihood(Likelihood):
         return log_p, g, np.sum(weight * d2, axis=0) - g**2  # p'' / p - (p' / p)^2
 
     def derivatives(self, z, y):
+        logp, g, curvature = self.exact_derivatives(z, y)
+        return logp, g, np.maximum(curvature, 0.0)
+
+    def exact_derivatives(self, z, y):
         f = np.asarray(z, dtype=float)
-        logp, g, curvature = self._mixture(f, np.asarray(y, dtype=np.int64))
-        return logp, g, np.maximum(-curvature, 0.0)
+        logp, g, second = self._mixture(f, np.asarray(y, dtype=np.int64))
+        return logp, g, -second
 
     def information(self, z, y):
         """``w`` for ``eps = 0``; otherwise the Fisher information
