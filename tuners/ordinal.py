@@ -9,7 +9,7 @@ from -1 to 1, i.e. ``(-1, 1)`` for 3 categories, within one prior standard devia
 
 Defaults (see :mod:`tuners.gp_tuner`; chosen on seeds 100-119 of the check shapes of
 :mod:`gains_gym.check_shapes` with 10 % flipped answers): EUBO; preferences as in
-:class:`~tuners.preference.PreferenceTuner` (``c_p = 0.2``, no lapse), so that the two
+:class:`~tuners.preference.PreferenceTuner` (``c_p`` scaled to the grid, no lapse), so that the two
 tuners are the same model with and without labels; labels with ``c_o = 0.3`` and a lapse
 rate of 0.1 to an adjacent category (``ordinal_confusion="adjacent"``: a person who
 hesitates between two neighbouring categories, which is also what the synthetic operator's
@@ -53,7 +53,8 @@ class OrdinalTuner(PreferenceTuner):
         ordinal_confusion: what a wrong label is: ``"uniform"`` (any category at random) or
             ``"adjacent"`` (a neighbouring category; see
             :class:`~tuners.gp.likelihoods.OrdinalLikelihood`).
-        preference_noise: ``c_p`` of the preference likelihood (latent units).
+        preference_noise: ``c_p`` of the preference likelihood (latent units); ``None``:
+            scaled to the grid (:func:`~tuners.preference.grid_preference_noise`).
         preference_lapse: lapse rate ``eps`` of the preference likelihood.
         **options: :class:`~tuners.preference.PreferenceTuner` options.
     """
@@ -71,7 +72,7 @@ class OrdinalTuner(PreferenceTuner):
         ordinal_noise: float = 0.3,
         ordinal_lapse: float = 0.1,
         ordinal_confusion: str = "adjacent",
-        preference_noise: float = 0.2,
+        preference_noise: float | None = None,
         preference_lapse: float = 0.0,
         **options: Any,
     ):

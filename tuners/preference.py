@@ -10,11 +10,15 @@ another acquisition (``acquisition="eubo"`` is the strong alternative, see
 :mod:`tuners.gp.acquisitions`).
 
 Defaults (unit coordinates, latent utility with prior variance 1, see
-:mod:`tuners.gp_tuner`): EUBO, RBF kernel with lengthscale 0.6 of each gain's range, ``c_p =
-0.2``, no lapse. One lengthscale per gain and the variance can be learned from the data
-(``learn=["lengthscales", "variance"]``, MAP of the Laplace evidence) but are fixed by
-default: on the check shapes with 10 % flips learning them did not pay (e.g. the multimodal
-shape, seeds 100-109: regret 0.37 learned against 0.32 fixed). A lapse rate
+:mod:`tuners.gp_tuner`): EUBO, RBF kernel with lengthscale 0.6 of each gain's range, ``c_p``
+scaled to the grid (:func:`grid_preference_noise`: 0.2 with 12 gains of 8 levels, 0.4 on
+AMBER's coarser 6-gain grid), no lapse. One lengthscale per gain and the variance can be
+learned from the data (``learn=["lengthscales", "variance"]``, MAP of the Laplace evidence)
+but are fixed by default: on the check shapes with 10 % flips learning them did not pay
+(e.g. the multimodal shape, seeds 100-109: regret 0.37 learned against 0.32 fixed). On
+AMBER's grid, learning ``c_p`` alone helped the preference tuner (0.12 against 0.34 on
+the distance check, seeds 100-119) but less than the grid-scaled value did with labels,
+and not on the 12-gain grid (0.20 against 0.19). A lapse rate
 (``preference_lapse``) makes the model robust to flipped answers but, with preferences
 alone, also leaves the latent scale unanchored: on the check shapes with 10 % flips it made
 this tuner worse (``c_p = 0.1`` with lapse 0.1 on the multimodal shape, seeds 100-109:
@@ -30,11 +34,35 @@ import numpy as np
 
 from gains_core.feedback import Feedback
 from gains_core.spaces import GainSpace
+from tuners.gp.kernels import Kernel
 from tuners.gp.laplace import Observations, pair_design
 from tuners.gp.likelihoods import PreferenceLikelihood
 from tuners.gp_tuner import GPTuner
 
-__all__ = ["PreferenceTuner"]
+__all__ = ["PreferenceTuner", "grid_preference_noise", "PREFERENCE_NOISE_PER_STEP"]
+
+#: The default ``c_p`` in units of one grid step's prior spread (:func:`grid_preference_noise`).
+PREFERENCE_NOISE_PER_STEP = 0.85
+
+
+def grid_preference_noise(space: GainSpace, kernel: Kernel) -> float:
+    """The default ``c_p``: :data:`PREFERENCE_NOISE_PER_STEP` times the prior standard
+    deviation of the utility difference across one grid step of one gain, averaged over
+    the gains (:meth:`~tuners.gp.kernels.Kernel.step_spread`, latent units).
+
+    A person then tells apart two actions one grid step apart with about the confidence
+    of ``sigmoid(1 / 0.85) = 0.76`` when their utilities differ by the prior's typical
+    amount. With the default kernel (RBF, lengthscale 0.6, variance 1) this is 0.20 on
+    the 12-gain space with 8 levels per gain and 0.40 on AMBER's 6 gains with 4-5 levels:
+    the values that did best on each (seeds 100-119 of the check shapes, 10 % flips; the
+    12-gain space's 0.2 beat 0.4 on all six shapes, and on the 6-gain space 0.4 beat 0.2
+    on five of six, e.g. the one-label shape 0.04 against 0.21 with labels, 0.14 against
+    0.34 without). A grid's coarser steps mean larger utility differences between the
+    actions a person compares, and so answers are less decisive per unit of utility.
+    """
+    steps = [1.0 / (n - 1) if n > 1 else 0.0 for n in space.levels]
+    spread = kernel.step_spread(steps)
+    return PREFERENCE_NOISE_PER_STEP * spread if spread > 0 else 0.2
 
 
 class PreferenceTuner(GPTuner):
@@ -43,7 +71,9 @@ class PreferenceTuner(GPTuner):
     Args:
         space: the gain space.
         seed: seed of the tuner's generator.
-        preference_noise: ``c_p > 0`` of the logistic preference likelihood (latent units).
+        preference_noise: ``c_p > 0`` of the logistic preference likelihood (latent units);
+            ``None``: scaled to the grid, :func:`grid_preference_noise` (0.2 on a 12-gain
+            grid of 8 levels, 0.4 on AMBER's).
         preference_lapse: probability ``eps`` of an answer that is wrong whatever the
             utilities (:class:`~tuners.gp.likelihoods.PreferenceLikelihood`).
         **options: the GP options of :class:`~tuners.gp_tuner.GPTuner` (kernel, lengthscale,
@@ -58,7 +88,7 @@ class PreferenceTuner(GPTuner):
         space: GainSpace,
         *,
         seed: int | None = None,
-        preference_noise: float = 0.2,
+        preference_noise: float | None = None,
         preference_lapse: float = 0.0,
         **options: Any,
     ):
@@ -69,6 +99,8 @@ class PreferenceTuner(GPTuner):
             preference_lapse=preference_lapse,
             **options,
         )
+        if preference_noise is None:
+            preference_noise = grid_preference_noise(space, self.kernel)
         self.preference_likelihood = PreferenceLikelihood(preference_noise, preference_lapse)
         self._pairs: list[tuple[int, int, int]] = []  # (first, second, outcome)
 

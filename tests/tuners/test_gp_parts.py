@@ -40,6 +40,23 @@ def test_rbf_and_matern_profiles():
     assert make_kernel("matern52", 1, 0.5)(x, y)[0, 0] == pytest.approx(expected)
 
 
+@pytest.mark.parametrize("name", ["rbf", "matern52"])
+def test_step_spread_is_the_prior_sd_of_a_one_gain_move(name):
+    k = make_kernel(name, 3, [0.2, 0.5, 1.0], variance=2.0, bias=0.7)
+    steps = np.array([0.1, 0.25, 0.5])
+    sds = []
+    for i, step in enumerate(steps):
+        X = np.zeros((2, 3))
+        X[1, i] = step
+        K = k(X)
+        sds.append(np.sqrt(K[0, 0] + K[1, 1] - 2 * K[0, 1]))
+    assert k.step_spread(steps) == pytest.approx(np.mean(sds))
+    assert k.step_spread(0.0) == 0.0
+    # Larger steps, larger differences; the bias does not enter.
+    assert k.step_spread(0.2) < k.step_spread(0.4)
+    assert k.with_params(bias=0.0).step_spread(steps) == pytest.approx(k.step_spread(steps))
+
+
 def test_kernel_errors_and_copies():
     with pytest.raises(UnknownName, match="rbf"):
         make_kernel("rbff", 2)

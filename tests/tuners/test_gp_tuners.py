@@ -204,3 +204,27 @@ def test_newton_converges_at_every_tell_with_noisy_feedback():
             experiment.step()
             post = tuner.posterior()
             assert post.converged and post.n_iter < limit, (post.n_iter, experiment.iteration)
+
+
+def test_default_preference_noise_is_scaled_to_the_grid():
+    """``c_p`` defaults to 0.85 x one grid step's prior spread: 0.2 on the 12-gain grid of 8
+    levels, 0.4 on AMBER's 4-5 levels; a finer grid or a longer lengthscale lowers it, and
+    a given value is kept."""
+    from gains_core.spaces import GainSpace, amber_space, cassie_space
+    from tuners.preference import grid_preference_noise
+
+    for name in ("preference", "ordinal"):
+        assert make_tuner(name, cassie_space()).preference_likelihood.noise == pytest.approx(
+            0.2, abs=0.005
+        )
+        assert make_tuner(name, amber_space()).preference_likelihood.noise == pytest.approx(
+            0.4, abs=0.005
+        )
+        given = make_tuner(name, amber_space(), preference_noise=0.3)
+        assert given.preference_likelihood.noise == 0.3
+    coarse = GainSpace.box([0.0, 0.0], [1.0, 1.0], 3)
+    fine = GainSpace.box([0.0, 0.0], [1.0, 1.0], 9)
+    tuner = make_tuner("preference", coarse)
+    assert grid_preference_noise(fine, tuner.kernel) < grid_preference_noise(coarse, tuner.kernel)
+    longer = make_tuner("preference", coarse, lengthscale=1.2)
+    assert longer.preference_likelihood.noise < tuner.preference_likelihood.noise

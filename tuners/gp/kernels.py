@@ -83,6 +83,15 @@ class Kernel(ABC):
             )
         return X / self.lengthscales
 
+    def step_spread(self, steps: Sequence[float] | np.ndarray) -> float:
+        """The prior standard deviation of ``f(x + steps_i e_i) - f(x)``, a move of
+        ``steps_i`` (unit coordinates) along gain ``i`` alone, averaged over the gains
+        (latent units): ``mean_i sqrt(2 variance (1 - g(steps_i^2 / lengthscale_i^2)))``.
+        The bias cancels; the kernel is stationary, so ``x`` does not matter."""
+        steps = np.broadcast_to(np.asarray(steps, dtype=float), (self.dim,))
+        g = self._profile((steps / self.lengthscales) ** 2)
+        return float(np.mean(np.sqrt(np.maximum(2.0 * self.variance * (1.0 - g), 0.0))))
+
     def with_params(
         self, *, lengthscales: Any = None, variance: float | None = None, bias: float | None = None
     ) -> Kernel:
