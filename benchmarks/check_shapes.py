@@ -154,13 +154,13 @@ def _mean_se(x):
     return x.mean(axis=0), se
 
 
-def _curves(spec, results, shapes, space: int) -> dict:
-    """``{shape: {tuner: entry}}``: per seed normalised regret curves and tuner times."""
+def _curves(spec, results, by_problem: dict[str, str]) -> dict:
+    """``{name: {tuner: entry}}``: per seed normalised regret curves and tuner times, each
+    problem under its name in ``by_problem`` (problem -> name, e.g. its shape)."""
     import numpy as np
 
     from gains_gym.problems import make_problem
 
-    by_problem = {problem_name(space, s): s for s in shapes}
     normaliser: dict = {}
     out: dict = {}
     for cell in spec.cells():
@@ -198,13 +198,14 @@ def _pairs(labels: list[str]) -> list[tuple[str, str]]:
     return pairs
 
 
-def _paired(curves: dict, labels: list[str]) -> list[dict]:
-    """Paired final-regret differences ``A - B`` per shape (negative: A better)."""
+def _paired(curves: dict, labels: list[str], pairs=None) -> list[dict]:
+    """Paired final-regret differences ``A - B`` per shape (negative: A better), for
+    ``pairs`` (default: :data:`PAIRS` where both ran, then each tuner against random)."""
     import numpy as np
 
     rows = []
     for shape, by_tuner in curves.items():
-        for a, b in _pairs(labels):
+        for a, b in _pairs(labels) if pairs is None else pairs:
             ea, eb = by_tuner[a], by_tuner[b]
             assert ea["seeds"] == eb["seeds"]
             d = np.array(ea["per_seed"])[:, -1] - np.array(eb["per_seed"])[:, -1]
@@ -363,7 +364,7 @@ def main(argv: list[str] | None = None) -> dict:
     t0 = time.perf_counter()
     results = run_sweep(spec, store, workers=args.workers, callback=progress)
     print(file=sys.stderr)
-    curves = _curves(spec, results, args.shapes, args.space)
+    curves = _curves(spec, results, {problem_name(args.space, s): s for s in args.shapes})
     report = {
         "space": args.space,
         "operator": operator,

@@ -168,6 +168,8 @@ class IterationRecord:
         unsafe: the operator answered "unsafe, stop" (the action is banned).
         notes: the operator's note.
         replaced: the tuner's action when it was banned and replaced by ``gains``.
+        box: where a tuner with a moving search box asks after this iteration,
+            ``{"low": (v,), "high": (v,)}`` (``tuner.search_box``); checked on resume.
     """
 
     iteration: int
@@ -184,10 +186,12 @@ class IterationRecord:
     unsafe: bool = False
     notes: str = ""
     replaced: list[float] | None = None
+    box: dict[str, list[float]] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
-        for key, empty in (("failure", None), ("unsafe", False), ("notes", ""), ("replaced", None)):
+        optional = (("failure", None), ("unsafe", False), ("notes", ""), ("replaced", None))
+        for key, empty in (*optional, ("box", None)):
             if d[key] == empty:  # only what happened: older records and readers unchanged
                 del d[key]
         return d
@@ -511,6 +515,8 @@ class Experiment:
         timings.update(tell=t1 - t0, best=t2 - t1)
         record.best = best.tolist()
         record.best_utility = self.true_utility(best)
+        box = getattr(self.tuner, "search_box", None)
+        record.box = None if box is None else {k: list(v) for k, v in box.items()}
         record.timings = {**record.timings, **timings}
         self.history.records.append(record)
         if record.unsafe:
@@ -567,7 +573,14 @@ class Experiment:
                 continue
             feedback = feedback_from_dict(record.feedback)
             completed = record.best is not None
+            recorded_box = record.box
             self._learn(record, feedback, dict(record.timings))
+            if completed and not _same_box(recorded_box, record.box):
+                raise StoreError(
+                    f"Replaying iteration {record.iteration}: the tuner's search box is "
+                    f"{record.box} but the store recorded {recorded_box}; the store was made "
+                    f"by another tuner configuration or gains-gym version."
+                )
             if self.store is not None and not completed:
                 rewrite.append(record)
         for record in rewrite:
@@ -608,6 +621,16 @@ class Experiment:
             self.store.close()
         if isinstance(self.problem, Problem):
             self.problem.close()
+
+
+def _same_box(a: Mapping[str, Any] | None, b: Mapping[str, Any] | None) -> bool:
+    """Whether two recorded search boxes are the same (``None``: no box)."""
+    if a is None or b is None:
+        return a is b
+    return set(a) == set(b) and all(
+        np.shape(a[k]) == np.shape(b[k]) and np.allclose(a[k], b[k], rtol=1e-9, atol=1e-12)
+        for k in a
+    )
 
 
 def run_experiment(

@@ -195,6 +195,30 @@ class CheckProblemFactory:
         return f"CheckProblemFactory({self.space!r}, {self.shape!r})"
 
 
+def box_check_name(dim: int, where: str) -> str:
+    """``box-<dim>-<where>`` (:mod:`gains_gym.box_checks`)."""
+    return f"box-{dim}-{where}"
+
+
+class BoxCheckFactory:
+    """Builds :class:`~gains_gym.box_checks.BoxCheckProblem` of one size and placement;
+    registered as a problem, it takes ``metric_noise`` (and the seed)."""
+
+    def __init__(self, dim: int, where: str):
+        self.dim, self.where = int(dim), str(where)
+
+    def __call__(self, *, seed: int = 0, metric_noise: float = 0.05) -> Problem:
+        from gains_gym.box_checks import BoxCheckProblem
+
+        return BoxCheckProblem(self.dim, self.where, seed=seed, metric_noise=metric_noise)
+
+    def option_names(self) -> frozenset[str]:
+        return frozenset({"seed", "metric_noise"})
+
+    def __repr__(self) -> str:
+        return f"BoxCheckFactory({self.dim}, {self.where!r})"
+
+
 class EnvProblem(Problem):
     """One episode of a registered gains environment per evaluation.
 
@@ -472,6 +496,10 @@ for _shape in CHECK_SHAPES:
     PROBLEMS.register(check_problem_name(12, _shape), CheckProblemFactory("cassie", _shape))
     PROBLEMS.register(check_problem_name(6, _shape), CheckProblemFactory("amber", _shape))
 del _shape
+for _dim in (6, 12):
+    for _where in ("outside", "inside"):
+        PROBLEMS.register(box_check_name(_dim, _where), BoxCheckFactory(_dim, _where))
+del _dim, _where
 PROBLEMS.register("amber", EnvProblemFactory("gains_gym/AmberGains-v0"))
 PROBLEMS.register("cassie", EnvProblemFactory("gains_gym/CassieGains-v0"))
 PROBLEMS.register("external", "gains_gym.external:ExternalProblem")

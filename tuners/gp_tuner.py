@@ -56,6 +56,7 @@ from gains_core.feedback import Feedback
 from gains_core.spaces import GainSpace
 from tuners.base import Tuner
 from tuners.gp.acquisitions import AcquisitionContext, make_acquisition
+from tuners.gp.box import MOVE_AFTER, SearchBox, box_from_option
 from tuners.gp.hyperparameters import GaussianPrior, fit_map
 from tuners.gp.kernels import make_kernel
 from tuners.gp.laplace import LaplacePosterior, Observations
@@ -75,7 +76,8 @@ class GPTuner(Tuner):
         space: the gain space.
         seed: seed of the tuner's generator.
         kernel: ``"rbf"`` or ``"matern52"``.
-        lengthscale: one lengthscale or one per gain, unit coordinates.
+        lengthscale: one lengthscale or one per gain, unit coordinates (of the initial
+            ``box`` when there is one).
         variance: prior variance of the latent utility.
         bias: prior variance of an unknown constant offset of the utility.
         acquisition: ``"eubo"`` (default), ``"thompson"`` (the paper's rule), ``"ei"`` or
@@ -100,6 +102,11 @@ class GPTuner(Tuner):
         prior_spread: standard deviation of each learned hyperparameter's Gaussian prior,
             in unconstrained units (logarithms; latent units for the first ordinal
             cut-point), centred on the configured value; the search stays within 3 of them.
+        box: ``None`` (ask anywhere in the space) or ``{"low": (v,), "high": (v,)}``, the
+            initial box where the tuner asks (physical gains on the space's grid); the
+            space's bounds are then the hard limits (:mod:`tuners.gp.box`).
+        move_box: let the box grow towards better gains, within the space's bounds
+            (needs ``box``); the moves are replayed from the feedback log.
         **config: subclass options, stored for :meth:`get_state`.
     """
 
@@ -126,12 +133,16 @@ class GPTuner(Tuner):
         learn_after: int = 10,
         learn_every: int = 10,
         prior_spread: float = 0.75,
+        box: Mapping[str, Any] | None = None,
+        move_box: bool = False,
         **config: Any,
     ):
         learn = [str(n) for n in (type(self).default_learn if learn is None else learn)]
         acquisition_options = dict(acquisition_options or {})
         if isinstance(lengthscale, np.ndarray):
             lengthscale = lengthscale.tolist()
+        if isinstance(box, Mapping):
+            box = {k: np.asarray(v, dtype=float).tolist() for k, v in box.items()}
         super().__init__(
             space,
             seed=seed,
@@ -150,6 +161,8 @@ class GPTuner(Tuner):
             learn_after=learn_after,
             learn_every=learn_every,
             prior_spread=prior_spread,
+            box=box,
+            move_box=move_box,
             **config,
         )
         self.kernel = make_kernel(kernel, space.dim, lengthscale, variance, bias)
@@ -180,6 +193,15 @@ class GPTuner(Tuner):
         self.learn_after = int(learn_after)
         self.learn_every = int(learn_every)
         self.prior_spread = float(prior_spread)
+        if not isinstance(move_box, bool):
+            raise InvalidConfiguration(f"move_box must be true or false, got {move_box!r}.")
+        if move_box and box is None:
+            raise InvalidConfiguration(
+                "move_box needs a box: give box={'low': [...], 'high': [...]} inside the "
+                "space, whose bounds are the hard limits the box may move within."
+            )
+        self.box: SearchBox | None = None if box is None else box_from_option(space, box)
+        self.move_box = move_box
         self._prior_center: dict[str, np.ndarray] = {}
         self._index_of: dict[tuple[int, ...], int] = {}
         self._points: list[np.ndarray] = []
@@ -196,6 +218,25 @@ class GPTuner(Tuner):
 
     def _point_of_gains(self, gains: tuple[float, ...]) -> int:
         return self._point(self.space.value_to_index(np.asarray(gains, dtype=float)))
+
+    def _unit(self, index: np.ndarray) -> np.ndarray:
+        """Grid indices ``(..., v)`` -> the GP's unit coordinates (the space's, or the
+        initial box's when there is a box)."""
+        if self.box is None:
+            return self.space.index_to_unit(index)
+        return self.box.index_to_unit(index)
+
+    def _unit_of_gains(self, gains: Any) -> np.ndarray:
+        """Physical ``gains`` ``(v,)`` or ``(n, v)``, validated -> the GP's unit coordinates
+        ``(n, v)``."""
+        unit = self._unit_points(gains)
+        return unit if self.box is None else self.box.from_space_unit(unit)
+
+    @property
+    def search_box(self) -> dict[str, list[float]] | None:
+        """The box where the tuner asks now, ``{"low": (v,), "high": (v,)}`` physical, or
+        ``None`` without a box (the whole space)."""
+        return None if self.box is None else self.box.bounds()
 
     @property
     def visited(self) -> np.ndarray:
@@ -282,6 +323,17 @@ class GPTuner(Tuner):
             self._posterior = self._learn_hyperparameters(self._fit(self._alpha()))
         else:
             self._posterior = self._fit(self._alpha())
+        if self.move_box:
+            self._move_box(self._posterior, told)
+
+    def _move_box(self, posterior: LaplacePosterior, told: int) -> None:
+        """Grow the box towards better gains (:meth:`SearchBox.moved`), from the
+        :data:`~tuners.gp.box.MOVE_AFTER`-th tell on."""
+        if told < MOVE_AFTER:
+            return
+        self.box = self.box.moved(
+            self._best_index(), lambda index: posterior.predict(self._unit(index))
+        )
 
     def _learn_hyperparameters(self, posterior: LaplacePosterior) -> LaplacePosterior:
         """Set ``self.learn`` to their maximum a posteriori (:func:`fit_map`); the prior of
@@ -340,7 +392,7 @@ class GPTuner(Tuner):
         """
         n = len(self._points)
         return LaplacePosterior(
-            self.space.index_to_unit(self.visited),
+            self._unit(self.visited),
             self.kernel,
             self._observations(n),
             prior_mean=self._prior_mean(),
@@ -357,14 +409,16 @@ class GPTuner(Tuner):
     def predict(self, gains: Any) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean and variance of the latent utility at physical ``gains``
         ``(n, v)`` (any in-bounds values, not only grid points), each ``(n,)``."""
-        return self.posterior().predict(self._unit_points(gains))
+        return self.posterior().predict(self._unit_of_gains(gains))
 
     def posterior_mean(self, gains: Any) -> np.ndarray:
         """Posterior mean of the latent utility at physical ``gains`` ``(n, v)``, ``(n,)``."""
-        return self.posterior().mean(self._unit_points(gains))
+        return self.posterior().mean(self._unit_of_gains(gains))
 
     def _best_index(self) -> np.ndarray:
         if not self._points:
+            if self.box is not None:
+                return (self.box.low + self.box.high) // 2
             return (self.space.levels - 1) // 2
         post = self.posterior()
         return self.visited[int(np.argmax(post.mean(post.X)))]
@@ -374,26 +428,39 @@ class GPTuner(Tuner):
         reference = None
         if self.feedback:
             reference = self.space.to_unit(np.asarray(self.feedback[-1].gains))
+            if self.box is not None:
+                reference = self.box.from_space_unit(reference)
         return AcquisitionContext(reference=reference, best_value=self._best_value(posterior))
 
     def _ask_index(self) -> np.ndarray:
+        box = self.box
+        if box is None:
+            return self._ask_in(self.space, self.visited, lambda index: index)
+        visited = self.visited
+        inside = box.to_window(visited[box.contains(visited)])
+        return box.to_space(self._ask_in(box.window, inside, box.to_space))
+
+    def _ask_in(self, grid: GainSpace, visited: np.ndarray, to_space) -> np.ndarray:
+        """The next action as grid indices of ``grid`` (the space, or the box as a space
+        of its own), deciding among ``visited`` (``grid``'s indices) and the subset around
+        the incumbent; ``to_space`` maps ``grid``'s indices to the space's."""
         if not self._points:
-            return self.space.sample_index(self.rng)
+            return grid.sample_index(self.rng)
         post = self.posterior()
         incumbent = self._best_index()
-        candidates = self.subset_rule(self.space, self.visited, incumbent, self.rng)
-        X = self.space.index_to_unit(candidates)
+        if self.box is not None:  # the line's centre: the incumbent, or its nearest in the box
+            incumbent = self.box.to_window(np.clip(incumbent, self.box.low, self.box.high))
+        candidates = self.subset_rule(grid, visited, incumbent, self.rng)
+        X = self._unit(to_space(candidates))
         context = self._context(post)
         acq = self.acquisition
         if acq.joint or self.local_steps == 0:
             return candidates[acq.select(post, X, context, self.rng)]
 
         def score(idx: np.ndarray) -> np.ndarray:
-            return acq.scores(post, self.space.index_to_unit(idx), context)
+            return acq.scores(post, self._unit(to_space(idx)), context)
 
         values = score(candidates)
         top = np.argsort(-values, kind="stable")[:3]
-        best, _ = hill_climb(
-            self.space, score, candidates[top], values[top], max_steps=self.local_steps
-        )
+        best, _ = hill_climb(grid, score, candidates[top], values[top], max_steps=self.local_steps)
         return best
