@@ -22,7 +22,7 @@ seeds where moving's regret is lower/higher). Writes ``moving_bounds.json`` and
     python -m benchmarks.moving_bounds [--space 6|12] [--seeds 40] [--first-seed 0]
                                        [--workers 2] [--out results/moving_bounds]
 
-The moving rule's constants were chosen on seeds 100-123; the reported seeds are 0-39.
+The moving rule's constants were chosen on seeds 100-139; the reported seeds are 0-39.
 """
 
 from __future__ import annotations

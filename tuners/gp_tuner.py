@@ -332,7 +332,8 @@ class GPTuner(Tuner):
         if told < MOVE_AFTER:
             return
         self.box = self.box.moved(
-            self._best_index(), lambda index: posterior.predict(self._unit(index))
+            self._best_index(),
+            lambda index: posterior.predict(self._unit(index), full_cov=True),
         )
 
     def _learn_hyperparameters(self, posterior: LaplacePosterior) -> LaplacePosterior:

@@ -86,7 +86,7 @@ def test_moved_grows_one_step_past_a_face_where_better_lies_beyond():
 
     def better_up(index):  # utility rising along gain 0 only
         index = np.asarray(index, dtype=float)
-        return index[:, 0], np.full(len(index), 1e-4)
+        return index[:, 0], 1e-4 * np.eye(len(index))
 
     grown = box.moved(incumbent, better_up)
     assert grown.high[0] == box.high[0] + 1

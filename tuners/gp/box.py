@@ -11,17 +11,18 @@ may then move:
 * after every tell from the :data:`MOVE_AFTER`-th on, for each gain ``i``: if the best
   guess lies beyond the box along ``i`` (an earlier observation), or on a face of the box
   that is not a hard limit while the posterior says better may lie one grid step beyond
-  that face (``mean + kappa sd`` there above ``mean - kappa sd`` at the best guess,
-  ``kappa`` = :data:`OPTIMISM`), the box **grows** by one grid step past that face (or to
-  the best guess), never past the hard limits; every earlier observation stays in the
-  model, and the region the tuner has left stays askable;
+  that face (the utility there exceeds the best guess's with posterior probability above
+  ``Phi(-z)``, ``z`` = :data:`OPTIMISM`, from their joint posterior), the box **grows**
+  by one grid step past that face (or to the best guess), never past the hard limits;
+  every earlier observation stays in the model, and the region the tuner has left stays
+  askable;
 * the move is a function of the feedback log alone (the posterior is), so a tuner rebuilt
   by re-telling the log (:meth:`~tuners.base.Tuner.from_state`, ``gains-gym resume``)
   moves its box exactly as before.
 
 Growing rather than shifting: on the tuning seeds a shift (the box recentred on the best
-guess, its width kept) reached an optimum outside the box about half as often, because a
-wrong answer near a face then throws the region it leaves out of reach.
+guess, its width kept) closed about half as much of the regret to an optimum outside the
+box, because after a wrong answer near a face the region it left was out of reach.
 
 Coordinates: the GP's unit coordinates are those of the **initial** box (0 and 1 at its
 faces, beyond them below 0 or above 1), so lengthscales keep the meaning they have on the
@@ -42,11 +43,12 @@ from gains_core.spaces import Gain, GainSpace
 __all__ = ["MOVE_AFTER", "OPTIMISM", "SearchBox", "box_from_option"]
 
 #: Tells before the box may first move: the posterior of a handful of answers points
-#: anywhere; moving on it grows the box for noise (chosen on tuning seeds 100-123).
+#: anywhere; moving on it grows the box for noise (chosen on tuning seeds 100-139).
 MOVE_AFTER = 20
-#: ``kappa`` of the moving rule, in posterior standard deviations: the box grows when the
-#: optimistic utility one step beyond a face beats the pessimistic one at the best guess.
-OPTIMISM = 0.25
+#: ``z`` of the moving rule: the box grows past a face when the posterior difference of
+#: the utility one step beyond it and at the best guess exceeds ``-z`` of its standard
+#: deviations, i.e. when better lies beyond with probability above ``Phi(-z)`` (0.31).
+OPTIMISM = 0.5
 
 
 @dataclass(frozen=True)
@@ -135,9 +137,9 @@ class SearchBox:
 
         Args:
             incumbent: the best guess, grid indices ``(v,)``.
-            predict: posterior mean and variance of the utility at grid indices
-                ``(c, v)``, each ``(c,)``.
-            optimism: ``kappa``, in posterior standard deviations.
+            predict: posterior mean ``(c,)`` and covariance ``(c, c)`` of the utility at
+                grid indices ``(c, v)``.
+            optimism: ``z``, in posterior standard deviations of the difference.
 
         Returns:
             The grown box, or ``self`` when nothing moves.
@@ -155,11 +157,11 @@ class SearchBox:
                     probes.append(probe)
                     where.append((i, step))
         if probes:
-            mean, var = predict(np.array([incumbent, *probes], dtype=np.int64))
-            sd = np.sqrt(np.maximum(np.asarray(var, dtype=float), 0.0))
-            here = mean[0] - optimism * sd[0]
-            for (i, step), value in zip(where, mean[1:] + optimism * sd[1:], strict=True):
-                if value > here:
+            mean, cov = predict(np.array([incumbent, *probes], dtype=np.int64))
+            mean, cov = np.asarray(mean, dtype=float), np.asarray(cov, dtype=float)
+            for k, (i, step) in enumerate(where, start=1):
+                spread = np.sqrt(max(cov[k, k] + cov[0, 0] - 2.0 * cov[0, k], 1e-12))
+                if (mean[k] - mean[0]) / spread > -optimism:
                     (up if step > 0 else down)[i] = True
         if not (up.any() or down.any()):
             return self
