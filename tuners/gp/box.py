@@ -47,8 +47,11 @@ __all__ = ["MOVE_AFTER", "OPTIMISM", "SearchBox", "box_from_option"]
 MOVE_AFTER = 20
 #: ``z`` of the moving rule: the box grows past a face when the posterior difference of
 #: the utility one step beyond it and at the best guess exceeds ``-z`` of its standard
-#: deviations, i.e. when better lies beyond with probability above ``Phi(-z)`` (0.31).
-OPTIMISM = 0.5
+#: deviations, i.e. when better lies beyond with probability above ``Phi(-z)`` (0.40).
+#: Chosen on seeds 100-139 of ``benchmarks.moving_bounds``: z = 0, 0.25, 0.5 gave final
+#: regret moving - fixed -0.09, -0.24, -0.27 (optimum outside) and +0.01, +0.01, +0.05
+#: (inside, the last 2.4 standard errors).
+OPTIMISM = 0.25
 
 
 @dataclass(frozen=True)
