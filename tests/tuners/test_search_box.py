@@ -103,13 +103,14 @@ def test_moved_grows_one_step_past_a_face_where_better_lies_beyond():
     assert at_limit.moved(at_limit.high.copy(), better_up) is at_limit
 
 
-def test_a_box_tuner_rebuilt_from_its_log_moves_its_box_exactly():
+@pytest.mark.parametrize("name", ["ordinal", "preference", "metric-bo"])
+def test_every_gp_tuner_moves_its_box_and_replays_it_from_its_log(name):
     problem = BoxCheckProblem(6, "outside", seed=5)
-    tuner = make_tuner("ordinal", problem.space, seed=1, box=problem.initial_box, move_box=True)
+    tuner = make_tuner(name, problem.space, seed=1, box=problem.initial_box, move_box=True)
     operator = SyntheticOperator(
         problem.utility, seed=2, flip_probability=0.1, thresholds=problem.utility.label_thresholds
     )
-    run_experiment(tuner, operator, 40)
+    run_experiment(tuner, operator, 40, evaluate=problem)
     assert tuner.search_box != problem.initial_box  # it moved: the check below means something
     rebuilt = type(tuner).from_state(tuner.get_state())
     assert rebuilt.search_box == tuner.search_box
