@@ -11,7 +11,7 @@ from gains_gym.operators.synthetic import SyntheticOperator
 from gains_gym.problems import make_problem
 from gains_gym.store import ExperimentStore
 from tuners import make_tuner
-from tuners.gp.box import MOVE_AFTER, SearchBox, box_from_option
+from tuners.gp.box import MOVE_AFTER, box_from_option
 
 SPACE = box_check_space(6)
 BOX = initial_box(6)
@@ -99,8 +99,11 @@ def test_moved_grows_one_step_past_a_face_where_better_lies_beyond():
         return -mean, var
 
     assert box.moved(incumbent, worse_up) is box
-    at_limit = SearchBox(box.space, box.low, box.space.levels - 1, box.origin, box.span)
-    assert at_limit.moved(at_limit.high.copy(), better_up) is at_limit
+    top = box.space.levels - 1
+    at_limit = box.moved(top, better_up)  # the best guess at the hard limits: no further
+    assert np.array_equal(at_limit.high, top) and np.array_equal(at_limit.low, box.low)
+    back = at_limit.moved(incumbent, worse_up)  # the best guess back inside: the box follows
+    assert back.bounds() == box.bounds()
 
 
 @pytest.mark.parametrize("name", ["ordinal", "preference", "metric-bo"])

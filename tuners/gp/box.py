@@ -8,21 +8,28 @@ crossed) and its grid; a :class:`SearchBox` is a sub-box of that grid, the **ini
 where the tuner starts asking (the box a user would have given the paper's tuner), which
 may then move:
 
-* after every tell from the :data:`MOVE_AFTER`-th on, for each gain ``i``: if the best
-  guess lies beyond the box along ``i`` (an earlier observation), or on a face of the box
-  that is not a hard limit while the posterior says better may lie one grid step beyond
-  that face (the utility there exceeds the best guess's with posterior probability above
-  ``Phi(-z)``, ``z`` = :data:`OPTIMISM`, from their joint posterior), the box **grows**
-  by one grid step past that face (or to the best guess), never past the hard limits;
-  every earlier observation stays in the model, and the region the tuner has left stays
-  askable;
-* the move is a function of the feedback log alone (the posterior is), so a tuner rebuilt
+* after every tell from the :data:`MOVE_AFTER`-th on, the box **follows the best guess**:
+  it is the initial box, stretched along each gain to hold the best guess, and one grid
+  step further where the best guess is at or beyond an initial face and the posterior
+  says better may lie one step beyond it (the utility there exceeds the best guess's with
+  posterior probability above ``Phi(-z)``, ``z`` = :data:`OPTIMISM`, from their joint
+  posterior); never past the hard limits. So the box grows step by step towards better
+  gains beyond a face and shrinks back when the best guess returns inside: a stretch
+  that the answers do not bear out stops drawing asks. Every earlier observation stays
+  in the model;
+* the box is a function of the feedback log alone (the posterior is), so a tuner rebuilt
   by re-telling the log (:meth:`~tuners.base.Tuner.from_state`, ``gains-gym resume``)
   moves its box exactly as before.
 
-Growing rather than shifting: on the tuning seeds a shift (the box recentred on the best
-guess, its width kept) closed about half as much of the regret to an optimum outside the
-box, because after a wrong answer near a face the region it left was out of reach.
+Chosen on the tuning seeds of ``benchmarks.moving_bounds`` (100-139) against two other
+rules. On 12 gains, final regret moving - fixed was -0.229 +- 0.021 (optimum outside) and
++0.025 +- 0.019 (inside) for this rule, -0.197 +- 0.023 and +0.047 +- 0.019 for a box that
+only grows (one step past a face where the same test passes, never shrinking; on 6 gains
+the two were level). The growing box grew along 7-12 of 12 gains where the optimum sat
+on 1-5 faces (6 tuning seeds), and its asks then went outside the initial box 45-79 times
+in 80; a shift (the box recentred on the
+best guess, its width kept) closed about half as much of the regret to an optimum
+outside, because after a wrong answer near a face the region it left was out of reach.
 
 Coordinates: the GP's unit coordinates are those of the **initial** box (0 and 1 at its
 faces, beyond them below 0 or above 1), so lengthscales keep the meaning they have on the
@@ -48,9 +55,9 @@ MOVE_AFTER = 20
 #: ``z`` of the moving rule: the box grows past a face when the posterior difference of
 #: the utility one step beyond it and at the best guess exceeds ``-z`` of its standard
 #: deviations, i.e. when better lies beyond with probability above ``Phi(-z)`` (0.40).
-#: Chosen on seeds 100-139 of ``benchmarks.moving_bounds``: z = 0, 0.25, 0.5 gave final
-#: regret moving - fixed -0.09, -0.24, -0.27 (optimum outside) and +0.01, +0.01, +0.05
-#: (inside, the last 2.4 standard errors).
+#: Chosen on seeds 100-139 of ``benchmarks.moving_bounds`` (6 gains, with the box that only
+#: grew): z = 0, 0.25, 0.5 gave final regret moving - fixed -0.09, -0.24, -0.27 (optimum
+#: outside) and +0.01, +0.01, +0.05 (inside, the last 2.4 standard errors).
 OPTIMISM = 0.25
 
 
@@ -136,7 +143,7 @@ class SearchBox:
         predict: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
         optimism: float = OPTIMISM,
     ) -> SearchBox:
-        """The box after the rule of the module docstring.
+        """The box that follows the best guess (the rule of the module docstring).
 
         Args:
             incumbent: the best guess, grid indices ``(v,)``.
@@ -145,16 +152,22 @@ class SearchBox:
             optimism: ``z``, in posterior standard deviations of the difference.
 
         Returns:
-            The grown box, or ``self`` when nothing moves.
+            The initial box, stretched to hold ``incumbent`` and one step past it along
+            every gain where it is at or beyond an initial face and better may lie
+            beyond; ``self`` when that is the box already.
         """
         incumbent = np.asarray(incumbent, dtype=np.int64)
+        first_low, first_high = self.origin, self.origin + self.span
         top = self.space.levels - 1
-        up = incumbent > self.high
-        down = incumbent < self.low
+        low = np.minimum(first_low, incumbent)
+        high = np.maximum(first_high, incumbent)
         probes, where = [], []
         for i in range(self.space.dim):
-            for face, step in ((self.high[i], 1), (self.low[i], -1)):
-                if incumbent[i] == face and 0 <= face + step <= top[i]:
+            for step, outward in (
+                (1, incumbent[i] >= first_high[i]),
+                (-1, incumbent[i] <= first_low[i]),
+            ):
+                if outward and 0 <= incumbent[i] + step <= top[i]:
                     probe = incumbent.copy()
                     probe[i] += step
                     probes.append(probe)
@@ -165,11 +178,12 @@ class SearchBox:
             for k, (i, step) in enumerate(where, start=1):
                 spread = np.sqrt(max(cov[k, k] + cov[0, 0] - 2.0 * cov[0, k], 1e-12))
                 if (mean[k] - mean[0]) / spread > -optimism:
-                    (up if step > 0 else down)[i] = True
-        if not (up.any() or down.any()):
+                    if step > 0:
+                        high[i] = incumbent[i] + 1
+                    else:
+                        low[i] = incumbent[i] - 1
+        if np.array_equal(low, self.low) and np.array_equal(high, self.high):
             return self
-        high = np.where(up, np.minimum(np.maximum(incumbent, self.high + 1), top), self.high)
-        low = np.where(down, np.maximum(np.minimum(incumbent, self.low - 1), 0), self.low)
         return SearchBox(self.space, low, high, self.origin, self.span)
 
 
