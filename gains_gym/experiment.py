@@ -394,9 +394,16 @@ class Experiment:
             timings["record"] = time.perf_counter() - t2
         t_respond = time.perf_counter()
         metrics = {} if evaluation is None else dict(evaluation.metrics)
+        previous = self._previous
+        if (
+            previous is not None
+            and getattr(self.tuner, "compare_with", "previous") == "best"
+            and np.array_equal(previous, gains)
+        ):
+            previous = None  # the incumbent asked again: a label, no comparison with itself
         response = self.operator.respond(
             gains,
-            self._previous,
+            previous,
             metrics if evaluation is not None else None,
             iteration=i,
             previous_metrics=self._previous_metrics,
@@ -521,8 +528,24 @@ class Experiment:
         self.history.records.append(record)
         if record.unsafe:
             self._banned.add(np.asarray(record.gains, dtype=float))
-        self._previous = np.asarray(record.gains, dtype=float)
-        self._previous_metrics = dict(record.metrics) if record.metrics else None
+        self._previous, self._previous_metrics = self._comparison_reference(record)
+
+    def _comparison_reference(
+        self, record: IterationRecord
+    ) -> tuple[np.ndarray, dict[str, float] | None]:
+        """What the next action is compared with, and that episode's metrics: the action of
+        ``record`` (the paper's protocol), or the tuner's best guess after it when the tuner
+        compares with the incumbent (``compare_with="best"``; its metrics from its latest
+        episode in the history)."""
+        if getattr(self.tuner, "compare_with", "previous") == "best" and record.best is not None:
+            best = np.asarray(record.best, dtype=float)
+            for earlier in reversed(self.history.records):
+                if earlier.failure is None and np.allclose(earlier.gains, best):
+                    return best, dict(earlier.metrics) if earlier.metrics else None
+            return best, None
+        return np.asarray(record.gains, dtype=float), dict(
+            record.metrics
+        ) if record.metrics else None
 
     def _ask(self) -> None:
         """Fill the queue with the tuner's next action(s)."""

@@ -38,7 +38,19 @@ from gains_core.options import check_options, signature_options
 from gains_core.registry import Registry
 from gains_core.spaces import GainSpace
 
-__all__ = ["Tuner", "TUNERS", "make_tuner", "register_tuner", "list_tuners", "tuner_options"]
+__all__ = [
+    "COMPARISONS",
+    "Tuner",
+    "TUNERS",
+    "make_tuner",
+    "register_tuner",
+    "list_tuners",
+    "tuner_options",
+]
+
+#: What a person compares each new action with: the action before it (the paper's
+#: protocol) or the tuner's best guess after the last answer (the incumbent).
+COMPARISONS = ("previous", "best")
 
 
 class Tuner(ABC):
@@ -66,6 +78,9 @@ class Tuner(ABC):
     #: Whether the tuner takes any keyword option on purpose (not checked by name). The
     #: project's tuners never do; a plug-in whose ``**kwargs`` are free-form may.
     free_options: ClassVar[bool] = False
+    #: What the operator compares each new action with (one of :data:`COMPARISONS`); the
+    #: experiment reads it. Tuners with the option ``compare_with`` set it per instance.
+    compare_with: str = "previous"
 
     def __init__(self, space: GainSpace, *, seed: int | None = None, **config: Any):
         if not isinstance(space, GainSpace):

@@ -54,7 +54,7 @@ import numpy as np
 from gains_core.errors import InvalidConfiguration, UnknownName
 from gains_core.feedback import Feedback
 from gains_core.spaces import GainSpace
-from tuners.base import Tuner
+from tuners.base import COMPARISONS, Tuner
 from tuners.gp.acquisitions import AcquisitionContext, make_acquisition
 from tuners.gp.box import MOVE_AFTER, SearchBox, box_from_option
 from tuners.gp.hyperparameters import GaussianPrior, fit_map
@@ -105,8 +105,11 @@ class GPTuner(Tuner):
         box: ``None`` (ask anywhere in the space) or ``{"low": (v,), "high": (v,)}``, the
             initial box where the tuner asks (physical gains on the space's grid); the
             space's bounds are then the hard limits (:mod:`tuners.gp.box`).
-        move_box: let the box grow towards better gains, within the space's bounds
-            (needs ``box``); the moves are replayed from the feedback log.
+        move_box: let the box follow the best guess, within the space's bounds (needs
+            ``box``); the moves are replayed from the feedback log.
+        compare_with: what the person compares each new action with: ``"previous"`` (the
+            paper's protocol: the action before it) or ``"best"`` (the tuner's best guess
+            after the last answer, the incumbent); the acquisition's reference follows.
         **config: subclass options, stored for :meth:`get_state`.
     """
 
@@ -135,6 +138,7 @@ class GPTuner(Tuner):
         prior_spread: float = 0.75,
         box: Mapping[str, Any] | None = None,
         move_box: bool = False,
+        compare_with: str = "previous",
         **config: Any,
     ):
         learn = [str(n) for n in (type(self).default_learn if learn is None else learn)]
@@ -163,6 +167,7 @@ class GPTuner(Tuner):
             prior_spread=prior_spread,
             box=box,
             move_box=move_box,
+            compare_with=compare_with,
             **config,
         )
         self.kernel = make_kernel(kernel, space.dim, lengthscale, variance, bias)
@@ -200,6 +205,11 @@ class GPTuner(Tuner):
                 "move_box needs a box: give box={'low': [...], 'high': [...]} inside the "
                 "space, whose bounds are the hard limits the box may move within."
             )
+        if compare_with not in COMPARISONS:
+            raise InvalidConfiguration(
+                f"compare_with must be one of {list(COMPARISONS)}, got {compare_with!r}."
+            )
+        self.compare_with = compare_with
         self.box: SearchBox | None = None if box is None else box_from_option(space, box)
         self.move_box = move_box
         self._prior_center: dict[str, np.ndarray] = {}
@@ -428,9 +438,12 @@ class GPTuner(Tuner):
     def _context(self, posterior: LaplacePosterior) -> AcquisitionContext:
         reference = None
         if self.feedback:
-            reference = self.space.to_unit(np.asarray(self.feedback[-1].gains))
-            if self.box is not None:
-                reference = self.box.from_space_unit(reference)
+            if self.compare_with == "best":
+                reference = self._unit(self._best_index())
+            else:
+                reference = self.space.to_unit(np.asarray(self.feedback[-1].gains))
+                if self.box is not None:
+                    reference = self.box.from_space_unit(reference)
         return AcquisitionContext(reference=reference, best_value=self._best_value(posterior))
 
     def _ask_index(self) -> np.ndarray:

@@ -169,7 +169,17 @@ class WebOperator:
         self._latest: tuple[int, dict[str, Any] | None] | None = None
 
     def bind(self, experiment: Any) -> None:
-        """Attach the experiment whose store carries the queries and answers."""
+        """Attach the experiment whose store carries the queries and answers.
+
+        Raises:
+            InvalidConfiguration: the tuner compares with its best guess
+                (``compare_with="best"``): the page shows the previous episode only so far.
+        """
+        if getattr(experiment.tuner, "compare_with", "previous") != "previous":
+            raise InvalidConfiguration(
+                "The web page compares each episode with the previous one only; run the web "
+                "operator with the tuner option compare_with=previous (the default)."
+            )
         self._experiment = experiment
 
     @property
