@@ -337,7 +337,7 @@ class GPTuner(Tuner):
             self._move_box(self._posterior, told)
 
     def _move_box(self, posterior: LaplacePosterior, told: int) -> None:
-        """Grow the box towards better gains (:meth:`SearchBox.moved`), from the
+        """Let the box follow the best guess (:meth:`SearchBox.moved`), from the
         :data:`~tuners.gp.box.MOVE_AFTER`-th tell on."""
         if told < MOVE_AFTER:
             return
