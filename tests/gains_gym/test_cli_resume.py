@@ -10,11 +10,10 @@ import sys
 import time
 
 import numpy as np
+import pytest
 
 from gains_gym.cli import EXIT_ERROR, EXIT_OK, main
 from gains_gym.store import ExperimentStore
-
-ITERATIONS = 200
 
 
 def _recorded(path) -> int:
@@ -31,9 +30,26 @@ def _recorded(path) -> int:
         db.close()
 
 
-def _tune_args(out) -> list[str]:
+#: Runs killed and resumed: the random tuner, and the ordinal tuner with a moving box and
+#: incumbent comparisons (issue 17; killed after its box has begun to move).
+RUNS = {
+    "random": (["--robot", "check-6", "--tuner", "random"], 200, (5, 30)),
+    "ordinal-moving-box-incumbent": (
+        [
+            "--robot", "box-6-outside", "--tuner", "ordinal",
+            "--tuner-option", 'box={"low": [0, 0, 0, 0, 0, 0], "high": [1, 1, 1, 1, 1, 1]}',
+            "--tuner-option", "move_box=true", "--tuner-option", "compare_with=best",
+        ],
+        60,
+        (25, 45),
+    ),
+}  # fmt: skip
+
+
+def _tune_args(out, run="random") -> list[str]:
+    problem, iterations, _ = RUNS[run]
     return [
-        "tune", "--robot", "check-6", "--tuner", "random", "--iterations", str(ITERATIONS),
+        "tune", *problem, "--iterations", str(iterations),
         "--seed", "7", "--operator-option", "flip_probability=0.2", "--quiet", "--no-plots",
         "--out", str(out),
     ]  # fmt: skip
@@ -42,18 +58,20 @@ def _tune_args(out) -> list[str]:
 def _comparable(path):
     with ExperimentStore.open(path) as store:
         return [
-            (r["iteration"], r["gains"], r["feedback"], r["best"], r["best_utility"])
+            (r["iteration"], r["gains"], r["feedback"], r["best"], r["best_utility"], r.get("box"))
             for r in store.records()
         ]
 
 
-def test_sigkill_during_tune_then_resume_matches_an_uninterrupted_run(tmp_path):
-    kill_after = int(np.random.default_rng(20240611).integers(5, 30))
+@pytest.mark.parametrize("run", list(RUNS))
+def test_sigkill_during_tune_then_resume_matches_an_uninterrupted_run(tmp_path, run):
+    _, iterations, (first, last) = RUNS[run]
+    kill_after = int(np.random.default_rng(20240611).integers(first, last))
     # On a loaded machine the watcher can be descheduled while the whole run is written;
     # such an attempt killed nothing mid-run and is repeated in a fresh folder.
     for attempt in range(5):
         killed = tmp_path / f"killed{attempt}"
-        command = [sys.executable, "-m", "gains_gym.cli", *_tune_args(killed)]
+        command = [sys.executable, "-m", "gains_gym.cli", *_tune_args(killed, run)]
         proc = subprocess.Popen(command, env=os.environ)
         store = killed / "experiment.sqlite"
         deadline = time.monotonic() + 120
@@ -62,23 +80,27 @@ def test_sigkill_during_tune_then_resume_matches_an_uninterrupted_run(tmp_path):
         proc.send_signal(signal.SIGKILL)
         returncode = proc.wait(timeout=30)
         done = _recorded(store)
-        if returncode == -signal.SIGKILL and done < ITERATIONS:
+        if returncode == -signal.SIGKILL and done < iterations:
             break
     assert returncode == -signal.SIGKILL, "tune finished before it could be killed"
-    assert kill_after <= done < ITERATIONS
+    assert kill_after <= done < iterations
 
     assert main(["resume", str(killed), "--quiet"]) == EXIT_OK
     uninterrupted = tmp_path / "uninterrupted"
-    assert main(_tune_args(uninterrupted)) == EXIT_OK
+    assert main(_tune_args(uninterrupted, run)) == EXIT_OK
 
     a = json.loads((killed / "summary.json").read_text())
     b = json.loads((uninterrupted / "summary.json").read_text())
-    assert a["iterations"] == b["iterations"] == ITERATIONS
+    assert a["iterations"] == b["iterations"] == iterations
     assert a["final_best"] == b["final_best"]
     assert a["best_utility_curve"] == b["best_utility_curve"]
     final = [(d / "final_gains.json").read_text() for d in (killed, uninterrupted)]
     assert final[0] == final[1]
-    assert _comparable(store) == _comparable(uninterrupted / "experiment.sqlite")
+    records = _comparable(store)
+    assert records == _comparable(uninterrupted / "experiment.sqlite")
+    if run != "random":  # the box moved before the kill, and the replay moved it the same
+        boxes = [r[-1] for r in records[:done]]
+        assert boxes[0] == {"low": [0.0] * 6, "high": [1.0] * 6} != boxes[-1]
 
 
 # ---------------------------------------------------------------------- the lock (issue 15)
