@@ -4,8 +4,8 @@ terminal``).
 For each episode it prints the gains (each in its unit, with its change since the last
 episode), the metrics the robot returned, then asks
 
-1. ``Compared with the last episode: [m]ore, [l]ess or [n]o preference?`` (not on the
-   first episode);
+1. ``Compared with the last episode: [m]ore, [l]ess or [n]o preference?`` ("the best
+   episode so far" with the tuner option ``compare_with=best``; not on the first episode);
 2. ``How was it? 1 (very bad) .. n (very good)``;
 3. ``Note (optional, Enter for none)``.
 
@@ -75,10 +75,14 @@ class TerminalOperator:
         self.stdin = stdin
         self.stdout = stdout
         self.space: Any = None
+        self.reference = "the last episode"
 
     def bind(self, experiment: Any) -> None:
-        """Learn the gains' names and units from the experiment's space."""
+        """Learn the gains' names and units from the experiment's space, and what each
+        episode is compared with (the tuner's ``compare_with``)."""
         self.space = getattr(experiment.tuner, "space", None)
+        if getattr(experiment.tuner, "compare_with", "previous") == "best":
+            self.reference = "the best episode so far (the tuner's best guess)"
 
     # ------------------------------------------------------------------ io
     def _out(self) -> TextIO:
@@ -145,7 +149,7 @@ class TerminalOperator:
         if prev is not None:
             while True:
                 raw = self._ask(
-                    "Compared with the last episode: [m]ore, [l]ess or [n]o preference? "
+                    f"Compared with {self.reference}: [m]ore, [l]ess or [n]o preference? "
                     "([u] unsafe, stop) "
                 ).lower()
                 if raw in _UNSAFE:

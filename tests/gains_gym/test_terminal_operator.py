@@ -60,3 +60,18 @@ def test_eof_raises():
     op, _ = _operator("m\n")
     with pytest.raises(OperatorClosed):
         op.respond(A, B, iteration=1)
+
+
+def test_the_question_names_what_the_episode_is_compared_with():
+    op, out = _operator("m\n3\n\n")
+    op.respond(A, B, iteration=1)
+    assert "Compared with the last episode:" in out.getvalue()
+
+    class _IncumbentExperiment:
+        class tuner(_Experiment.tuner):  # noqa: N801
+            compare_with = "best"
+
+    op, out = _operator("m\n3\n\n")
+    op.bind(_IncumbentExperiment())
+    op.respond(A, B, iteration=1)
+    assert "Compared with the best episode so far" in out.getvalue()
