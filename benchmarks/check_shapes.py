@@ -209,21 +209,24 @@ def _paired(curves: dict, labels: list[str], pairs=None) -> list[dict]:
             ea, eb = by_tuner[a], by_tuner[b]
             assert ea["seeds"] == eb["seeds"]
             d = np.array(ea["per_seed"])[:, -1] - np.array(eb["per_seed"])[:, -1]
-            se = float(d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else 0.0
-            rows.append(
-                {
-                    "shape": shape,
-                    "tuner": a,
-                    "versus": b,
-                    "mean_difference": float(d.mean()),
-                    "se": se,
-                    "wins": int(np.sum(d < 0)),
-                    "losses": int(np.sum(d > 0)),
-                    "ties": int(np.sum(d == 0)),
-                    "seeds": len(d),
-                }
-            )
+            rows.append({"shape": shape, "tuner": a, "versus": b, **_paired_stats(d)})
     return rows
+
+
+def _paired_stats(d) -> dict:
+    """Mean, standard error (0 for one seed), wins (``d < 0``), losses, ties and seeds of
+    paired differences ``d`` ``(seeds,)``."""
+    import numpy as np
+
+    d = np.asarray(d, dtype=float)
+    return {
+        "mean_difference": float(d.mean()),
+        "se": float(d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else 0.0,
+        "wins": int(np.sum(d < 0)),
+        "losses": int(np.sum(d > 0)),
+        "ties": int(np.sum(d == 0)),
+        "seeds": len(d),
+    }
 
 
 def _time_ratio(curves: dict, a: str = "botorch", b: str = "ordinal") -> dict | None:

@@ -56,6 +56,8 @@ def _summary(entries: dict) -> dict:
     """Checkpoints, area under the curve and paired differences ``best - previous``."""
     import numpy as np
 
+    from benchmarks.check_shapes import _paired_stats
+
     curves = {label: np.array(e["per_seed"]) for label, e in entries.items()}
     n = curves["previous"].shape[1]
     at = [max(1, n // 4), n // 2, n]
@@ -75,13 +77,7 @@ def _summary(entries: dict) -> dict:
         ("final", lambda c: c[:, -1]),
         ("mean_over_iterations", lambda c: c.mean(1)),
     ):
-        d = values(curves["best"]) - values(curves["previous"])
-        out["paired"][what] = {
-            "mean_difference": float(d.mean()),
-            "se": float(d.std(ddof=1) / len(d) ** 0.5),
-            "wins": int(np.sum(d < 0)),
-            "losses": int(np.sum(d > 0)),
-        }
+        out["paired"][what] = _paired_stats(values(curves["best"]) - values(curves["previous"]))
     return out
 
 

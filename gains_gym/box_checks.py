@@ -34,7 +34,7 @@ import numpy as np
 from gains_core.errors import InvalidConfiguration, UnknownName
 from gains_core.spaces import GainSpace
 from gains_gym.operators.synthetic import DEFAULT_THRESHOLDS
-from gains_gym.problems import Evaluation, Problem, box_check_name
+from gains_gym.problems import Evaluation, Problem, box_check_name, distance_evaluation
 
 __all__ = [
     "BOX_LEVELS",
@@ -148,11 +148,7 @@ class BoxCheckProblem(Problem):
         self.initial_box = initial_box(dim)
 
     def evaluate(self, gains: np.ndarray, *, iteration: int | None = None) -> Evaluation:
-        distance = -self.utility(gains)
-        if iteration is not None and self.metric_noise > 0:
-            rng = np.random.default_rng([self.seed, 0x0EA1, int(iteration)])
-            distance = abs(distance + self.metric_noise * rng.standard_normal())
-        return Evaluation(metrics={"distance": float(distance)}, score=-float(distance))
+        return distance_evaluation(self.utility, gains, self.seed, self.metric_noise, iteration)
 
     def describe(self) -> dict[str, Any]:
         """The problem with its optimum, normaliser, thresholds and initial box."""

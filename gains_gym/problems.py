@@ -149,11 +149,7 @@ class CheckProblem(Problem):
             self.regret_normaliser = 1.0
 
     def evaluate(self, gains: np.ndarray, *, iteration: int | None = None) -> Evaluation:
-        distance = -self.utility(gains)
-        if iteration is not None and self.metric_noise > 0:
-            rng = np.random.default_rng([self.seed, 0x0EA1, int(iteration)])
-            distance = abs(distance + self.metric_noise * rng.standard_normal())
-        return Evaluation(metrics={"distance": float(distance)}, score=-float(distance))
+        return distance_evaluation(self.utility, gains, self.seed, self.metric_noise, iteration)
 
     def describe(self) -> dict[str, Any]:
         """The problem, with ``shape``, ``regret_normaliser``, the synthetic operator's
@@ -168,6 +164,23 @@ class CheckProblem(Problem):
             "label_thresholds": list(thresholds),
             "check_shape": self.check_shape.describe(),
         }
+
+
+def distance_evaluation(
+    utility: Utility,
+    gains: np.ndarray,
+    seed: int,
+    metric_noise: float,
+    iteration: int | None,
+) -> Evaluation:
+    """The episode of a check problem: the measured ``distance = -utility(gains)``, with
+    ``N(0, metric_noise^2)`` noise (folded to >= 0) seeded by ``seed`` and ``iteration``
+    when an iteration is given (a reference episode is noise-free); score ``-distance``."""
+    distance = -utility(gains)
+    if iteration is not None and metric_noise > 0:
+        rng = np.random.default_rng([seed, 0x0EA1, int(iteration)])
+        distance = abs(distance + metric_noise * rng.standard_normal())
+    return Evaluation(metrics={"distance": float(distance)}, score=-float(distance))
 
 
 def check_problem_name(dim: int, shape: str) -> str:
