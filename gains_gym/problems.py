@@ -213,23 +213,30 @@ def box_check_name(dim: int, where: str) -> str:
     return f"box-{dim}-{where}"
 
 
-class BoxCheckFactory:
-    """Builds :class:`~gains_gym.box_checks.BoxCheckProblem` of one size and placement;
-    registered as a problem, it takes ``metric_noise`` (and the seed)."""
+def metric_check_name(dim: int, kind: str) -> str:
+    """``metric-<dim>-<kind>`` (:mod:`gains_gym.metric_checks`)."""
+    return f"metric-{dim}-{kind}"
 
-    def __init__(self, dim: int, where: str):
-        self.dim, self.where = int(dim), str(where)
+
+class SizedCheckFactory:
+    """Builds a check problem class of one size and variant, ``target(dim, variant, seed=,
+    metric_noise=)`` (``target`` a ``"module:Class"`` string, imported when first built:
+    :class:`~gains_gym.box_checks.BoxCheckProblem`,
+    :class:`~gains_gym.metric_checks.MetricCheckProblem`); registered as a problem, it
+    takes ``metric_noise`` (and the seed)."""
+
+    def __init__(self, target: str, dim: int, variant: str):
+        self.target, self.dim, self.variant = str(target), int(dim), str(variant)
 
     def __call__(self, *, seed: int = 0, metric_noise: float = 0.05) -> Problem:
-        from gains_gym.box_checks import BoxCheckProblem
-
-        return BoxCheckProblem(self.dim, self.where, seed=seed, metric_noise=metric_noise)
+        cls = load_target(self.target)
+        return cls(self.dim, self.variant, seed=seed, metric_noise=metric_noise)
 
     def option_names(self) -> frozenset[str]:
         return frozenset({"seed", "metric_noise"})
 
     def __repr__(self) -> str:
-        return f"BoxCheckFactory({self.dim}, {self.where!r})"
+        return f"SizedCheckFactory({self.target!r}, {self.dim}, {self.variant!r})"
 
 
 class EnvProblem(Problem):
@@ -511,8 +518,16 @@ for _shape in CHECK_SHAPES:
 del _shape
 for _dim in (6, 12):
     for _where in ("outside", "inside"):
-        PROBLEMS.register(box_check_name(_dim, _where), BoxCheckFactory(_dim, _where))
-del _dim, _where
+        PROBLEMS.register(
+            box_check_name(_dim, _where),
+            SizedCheckFactory("gains_gym.box_checks:BoxCheckProblem", _dim, _where),
+        )
+    for _kind in ("blind", "misleading"):
+        PROBLEMS.register(
+            metric_check_name(_dim, _kind),
+            SizedCheckFactory("gains_gym.metric_checks:MetricCheckProblem", _dim, _kind),
+        )
+del _dim, _where, _kind
 PROBLEMS.register("amber", EnvProblemFactory("gains_gym/AmberGains-v0"))
 PROBLEMS.register("cassie", EnvProblemFactory("gains_gym/CassieGains-v0"))
 PROBLEMS.register("external", "gains_gym.external:ExternalProblem")

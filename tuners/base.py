@@ -259,6 +259,7 @@ TUNERS.register("random", "tuners.random_search:RandomTuner")
 TUNERS.register("preference", "tuners.preference:PreferenceTuner")
 TUNERS.register("ordinal", "tuners.ordinal:OrdinalTuner")
 TUNERS.register("metric-bo", "tuners.metric_bo:MetricBOTuner")
+TUNERS.register("hybrid", "tuners.hybrid:HybridTuner")
 TUNERS.register("sb3", "tuners.sb3:SB3Tuner")
 TUNERS.register("botorch", "tuners.botorch_pairwise:BoTorchTuner")
 

@@ -29,6 +29,14 @@ VARIANTS = {
         },
     ),
     "ordinal-thompson-lapse": ("ordinal", {"acquisition": "thompson", "preference_lapse": 0.1}),
+    "hybrid-learn-everything": (
+        "hybrid",
+        {
+            "learn": ["metric_weight", "metric_noise", "metric_discrepancy", "lengthscales"],
+            "learn_after": 3,
+            "learn_every": 2,
+        },
+    ),
     "metric-bo-ucb": (
         "metric-bo",
         {"acquisition": "ucb", "learn": ["noise_variance"], "learn_after": 4},

@@ -106,7 +106,7 @@ def test_moved_grows_one_step_past_a_face_where_better_lies_beyond():
     assert back.bounds() == box.bounds()
 
 
-@pytest.mark.parametrize("name", ["ordinal", "preference", "metric-bo"])
+@pytest.mark.parametrize("name", ["ordinal", "preference", "metric-bo", "hybrid"])
 def test_every_gp_tuner_moves_its_box_and_replays_it_from_its_log(name):
     problem = BoxCheckProblem(6, "outside", seed=5)
     tuner = make_tuner(name, problem.space, seed=1, box=problem.initial_box, move_box=True)
