@@ -39,9 +39,9 @@ __all__ = [
 LEVEL_NAMES = {1: "very bad", 2: "neutral", 3: "very good"}
 
 
-def _iteration_entry(record: Any) -> dict[str, Any]:
+def _iteration_entry(record: Any, best_metrics: Mapping[str, float] | None) -> dict[str, Any]:
     """One :class:`~gains_gym.experiment.IterationRecord` as the JSON of this benchmark
-    (``iteration`` 1-based)."""
+    (``iteration`` 1-based); ``best_metrics``: those of the best guess's reference episode."""
     from gains_gym.envs.amber import amber_outcome
 
     feedback = record.feedback
@@ -57,6 +57,7 @@ def _iteration_entry(record: Any) -> dict[str, Any]:
         "utility": float(record.utility),
         "best": [float(g) for g in record.best],
         "best_utility": float(record.best_utility),
+        "best_outcome": amber_outcome(best_metrics) if best_metrics else None,
         "seconds": {k: float(v) for k, v in record.timings.items()},
     }
 
@@ -70,7 +71,8 @@ def run_tuning_cell(config: Mapping[str, Any]) -> dict[str, Any]:
         fall), ``metrics``, ``label`` (1 very bad, 2 neutral, 3 very good), ``preference``
         (+1: this action preferred to the previous one, -1: the previous, 0: none; ``None``
         on the first), ``utility`` (the operator's hidden utility), ``best`` (the tuner's
-        best guess after it), ``best_utility`` (its utility on the reference episode) and
+        best guess after it), ``best_utility`` (its utility on the reference episode),
+        ``best_outcome`` (that episode's outcome) and
         ``seconds`` (ask, evaluate, respond, tell, best).
     """
     from gains_gym.experiment import Experiment, ExperimentConfig
@@ -79,12 +81,16 @@ def run_tuning_cell(config: Mapping[str, Any]) -> dict[str, Any]:
     experiment = Experiment.from_config(ExperimentConfig.from_dict(config))
     try:
         history = experiment.run()
+        iterations = [
+            _iteration_entry(r, None if r.best is None else experiment.reference_metrics(r.best))
+            for r in history.records
+        ]
     finally:
         experiment.close()
     return {
         "seed": int(config["seed"]),
         "tuner": str(config["tuner"]),
-        "iterations": [_iteration_entry(r) for r in history.records],
+        "iterations": iterations,
         "wall_seconds": time.perf_counter() - t0,
     }
 

@@ -355,14 +355,22 @@ class Experiment:
             return math.nan
         metrics = None
         if getattr(utility, "needs_metrics", False):
-            if not getattr(self.problem, "reference_episodes", True):
+            metrics = self.reference_metrics(gains)
+            if metrics is None:
                 return math.nan  # e.g. a real robot: no episode is run just to score
-            key = tuple(float(g) for g in gains)
-            if key not in self._reference:
-                evaluation = self._evaluate(np.asarray(gains), None)
-                self._reference[key] = {} if evaluation is None else dict(evaluation.metrics)
-            metrics = self._reference[key]
         return float(utility(np.asarray(gains, dtype=float), metrics))
+
+    def reference_metrics(self, gains: np.ndarray) -> dict[str, float] | None:
+        """The metrics of the reference episode of ``gains`` ``(v,)`` (run once, then kept),
+        on which a best guess is scored; ``None`` when the problem runs no reference
+        episodes (a real robot)."""
+        if not getattr(self.problem, "reference_episodes", True):
+            return None
+        key = tuple(float(g) for g in gains)
+        if key not in self._reference:
+            evaluation = self._evaluate(np.asarray(gains), None)
+            self._reference[key] = {} if evaluation is None else dict(evaluation.metrics)
+        return self._reference[key]
 
     # ------------------------------------------------------------------ the loop
     @property

@@ -1,0 +1,274 @@
+"""The hybrid tuner (answers and the episode's score together) against answers alone and
+the score alone.
+
+Tuners: ``hybrid`` (:mod:`tuners.hybrid`), ``ordinal`` (preferences and labels, the
+default), ``preference`` (preferences only) and ``metric-bo`` (the score only), each with its
+defaults, against the synthetic operator "correct with probability 0.9" (10 % of preferences
+and labels flipped).
+
+* ``checks``: 50 iterations on AMBER's 6-gain grid, ``--check-seeds`` seeds, three problems:
+  ``check-6`` (the paper's check: the score is the person's utility plus noise),
+  ``metric-6-blind`` (the score sees only half of the gains the person cares about) and
+  ``metric-6-misleading`` (the score's optimum is elsewhere; :mod:`gains_gym.metric_checks`).
+  Prints the normalised regret of the best guess at iterations 10, 25 and 50 and its mean
+  over the run, and paired differences ``hybrid - other`` (negative: hybrid better).
+* ``amber``: the paper's AMBER experiment (``amber`` problem, ``lab`` hardware, 10 s
+  episodes, 50 iterations), ``--amber-seeds`` seeds, the operator's utility over the
+  episode's metrics (``DEFAULT_UTILITY_WEIGHTS``). For every iteration the best guess's
+  reference episode is classed by :func:`gains_gym.envs.amber.amber_outcome`; reported per
+  tuner: the first iteration whose best guess walks (``first walk``), the iteration from
+  which every best guess walks to the end (``walks from``; a run that never gets there counts
+  as ``iterations + 1``), how many runs end walking, the final utility, and paired
+  differences ``hybrid - other`` of both iteration counts.
+
+Writes ``hybrid_tuning.json`` into ``--out``; finished check cells are kept in
+``sweep_hybrid-checks.sqlite`` and AMBER runs in ``cells/`` there (an interrupted run
+resumes). Run::
+
+    python -m benchmarks.hybrid_tuning [--part checks amber] [--check-seeds 40]
+                                       [--amber-seeds 10] [--first-seed 0] [--workers 2]
+                                       [--out results/hybrid]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+TUNERS = ("hybrid", "ordinal", "preference", "metric-bo")
+CHECKS = ("check-6", "metric-6-blind", "metric-6-misleading")
+ITERATIONS = 50
+OPERATOR = {"flip_probability": 0.1}
+AMBER_OPTIONS = {"duration": 10.0, "hardware": "lab"}
+
+
+def _check_spec(seeds, iterations: int):
+    from gains_gym.sweep import SweepSpec, Variant
+
+    return SweepSpec(
+        problems=list(CHECKS),
+        tuners=[Variant(t, t, {}) for t in TUNERS],
+        operators=[Variant("synthetic", "90%-correct", OPERATOR)],
+        seeds=list(seeds),
+        iterations=iterations,
+    )
+
+
+def _amber_spec(seeds, iterations: int, duration: float):
+    from gains_gym.sweep import SweepSpec, Variant
+
+    return SweepSpec(
+        problems=["amber"],
+        tuners=[Variant(t, t, {}) for t in TUNERS],
+        operators=[Variant("synthetic", "synthetic", OPERATOR)],
+        seeds=list(seeds),
+        iterations=iterations,
+        problem_options={**AMBER_OPTIONS, "duration": duration},
+    )
+
+
+def _paired_against(values: dict, tuner: str = "hybrid") -> dict:
+    """``{other: paired stats of values[tuner] - values[other]}`` (arrays by seed)."""
+    from benchmarks.check_shapes import _paired_stats
+
+    return {o: _paired_stats(values[tuner] - values[o]) for o in values if o != tuner}
+
+
+def run_checks(seeds, iterations: int, workers: int, out: Path) -> dict:
+    """The check part: ``{problem: {"tuners": {...}, "paired_final": ..., "paired_mean": ...}}``."""
+    import numpy as np
+
+    from benchmarks.check_shapes import _curves
+    from gains_gym.sweep import run_sweep
+
+    spec = _check_spec(seeds, iterations)
+    total, done = len(spec.cells()), [0]
+
+    def progress(cell, result):
+        done[0] += 1
+        print(f"\r{done[0]}/{total} check cells".ljust(24), end="", file=sys.stderr, flush=True)
+
+    results = run_sweep(
+        spec, out / "sweep_hybrid-checks.sqlite", workers=workers, callback=progress
+    )
+    print(file=sys.stderr)
+    curves = _curves(spec, results, {p: p for p in CHECKS})
+    report: dict = {}
+    for problem, by_tuner in curves.items():
+        c = {t: np.array(e["per_seed"]) for t, e in by_tuner.items()}
+        k = len(next(iter(c.values())))
+        entry: dict = {"tuners": {}}
+        for t, a in c.items():
+            entry["tuners"][t] = {
+                "regret_at": {
+                    str(i): [float(a[:, i - 1].mean()), float(a[:, i - 1].std(ddof=1) / k**0.5)]
+                    for i in sorted({min(10, iterations), max(1, iterations // 2), iterations})
+                },
+                "mean_over_iterations": [
+                    float(a.mean(1).mean()),
+                    float(a.mean(1).std(ddof=1) / k**0.5),
+                ],
+                "median_ms_per_iteration": by_tuner[t]["median_ms_per_iteration"],
+            }
+        entry["paired_final"] = _paired_against({t: a[:, -1] for t, a in c.items()})
+        entry["paired_mean"] = _paired_against({t: a.mean(1) for t, a in c.items()})
+        report[problem] = entry
+    return report
+
+
+def walk_iterations(run: dict, iterations: int) -> tuple[int, int]:
+    """``(first walk, walks from)``: the first 1-based iteration whose best guess walks, and
+    the one from which every best guess walks to the end (``iterations + 1``: never)."""
+    walks = [e.get("best_outcome") == "walk" for e in run["iterations"]]
+    first = next((i + 1 for i, w in enumerate(walks) if w), iterations + 1)
+    since = iterations + 1
+    for i in range(len(walks) - 1, -1, -1):
+        if not walks[i]:
+            break
+        since = i + 1
+    return first, since
+
+
+def run_amber(seeds, iterations: int, duration: float, workers: int, out: Path) -> dict:
+    """The AMBER part: per tuner the iteration counts and the paired differences."""
+    import numpy as np
+
+    from benchmarks.amber_experiment import _run_cells
+
+    spec = _amber_spec(seeds, iterations, duration)
+    args = argparse.Namespace(preset=AMBER_OPTIONS["hardware"], fresh=False, workers=workers)
+    runs = _run_cells(spec, args, out)
+    report: dict = {"tuners": {}}
+    first, since = {}, {}
+    for tuner, by_seed in runs.items():
+        counts = np.array([walk_iterations(r, iterations) for r in by_seed])
+        first[tuner], since[tuner] = counts[:, 0], counts[:, 1]
+        final = np.array([r["iterations"][-1]["best_utility"] for r in by_seed])
+        k = len(by_seed)
+        report["tuners"][tuner] = {
+            "seeds": [r["seed"] for r in by_seed],
+            "first_walk": counts[:, 0].tolist(),
+            "walks_from": counts[:, 1].tolist(),
+            "first_walk_mean": [
+                float(counts[:, 0].mean()),
+                float(counts[:, 0].std(ddof=1) / k**0.5),
+            ],
+            "walks_from_mean": [
+                float(counts[:, 1].mean()),
+                float(counts[:, 1].std(ddof=1) / k**0.5),
+            ],
+            "ends_walking": int(np.sum(counts[:, 1] <= iterations)),
+            "final_utility": [float(final.mean()), float(final.std(ddof=1) / k**0.5)],
+            "wall_seconds": [float(r["wall_seconds"]) for r in by_seed],
+        }
+    report["paired_first_walk"] = _paired_against(first)
+    report["paired_walks_from"] = _paired_against(since)
+    return report
+
+
+def format_report(report: dict) -> str:
+    n = report["iterations"]
+    lines = [f"hybrid tuning, 90%-correct operator, {n} iterations"]
+    if "checks" in report:
+        lines.append(
+            f"\nchecks ({len(report['check_seeds'])} seeds): normalised regret of the best guess "
+            "(mean ± standard error)"
+        )
+        for problem, entry in report["checks"].items():
+            lines.append(f"\n{problem}")
+            at = next(iter(entry["tuners"].values()))["regret_at"]
+            lines.append(
+                f"  {'tuner':<12}"
+                + "".join(f"{'at ' + i:>16}" for i in at)
+                + f"{'mean over run':>18}"
+            )
+            for t, e in entry["tuners"].items():
+                row = "".join(f"{m:>9.3f} ± {se:.3f}" for m, se in e["regret_at"].values())
+                m, se = e["mean_over_iterations"]
+                lines.append(f"  {t:<12}{row}{m:>11.3f} ± {se:.3f}")
+            for what in ("final", "mean"):
+                for other, p in entry[f"paired_{what}"].items():
+                    lines.append(
+                        f"  hybrid - {other:<11}{what:<6}{p['mean_difference']:>+8.3f} ± "
+                        f"{p['se']:.3f}   wins/losses {p['wins']}/{p['losses']}"
+                    )
+    if "amber" in report:
+        a = report["amber"]
+        lines.append(
+            f"\nAMBER ({len(report['amber_seeds'])} seeds, lab, "
+            f"{report['amber_options']['duration']:g} s): iterations until the best guess "
+            f"walks ({n + 1} = never)"
+        )
+        lines.append(
+            f"  {'tuner':<12}{'first walk':>16}{'walks from':>16}{'ends walking':>14}"
+            f"{'final utility':>20}"
+        )
+        for t, e in a["tuners"].items():
+            (fm, fse), (sm, sse) = e["first_walk_mean"], e["walks_from_mean"]
+            um, use = e["final_utility"]
+            lines.append(
+                f"  {t:<12}{fm:>9.1f} ± {fse:<4.1f}{sm:>11.1f} ± {sse:<4.1f}"
+                f"{e['ends_walking']:>8}/{len(e['seeds'])}{um:>13.3f} ± {use:.3f}"
+            )
+        for what in ("first_walk", "walks_from"):
+            for other, p in a[f"paired_{what}"].items():
+                lines.append(
+                    f"  hybrid - {other:<11}{what:<12}{p['mean_difference']:>+7.1f} ± "
+                    f"{p['se']:.1f}   wins/losses {p['wins']}/{p['losses']}"
+                )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--part", nargs="+", default=["checks", "amber"], choices=["checks", "amber"]
+    )
+    parser.add_argument("--check-seeds", type=int, default=40)
+    parser.add_argument("--amber-seeds", type=int, default=10)
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--iterations", type=int, default=ITERATIONS)
+    parser.add_argument(
+        "--duration", type=float, default=AMBER_OPTIONS["duration"], help="AMBER episode length [s]"
+    )
+    parser.add_argument("--workers", type=int, default=2, choices=(1, 2))
+    parser.add_argument("--out", default="results/hybrid")
+    args = parser.parse_args(argv)
+    if args.check_seeds < 2 or args.amber_seeds < 2:
+        parser.error("--check-seeds and --amber-seeds must be >= 2 (paired standard errors)")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    if args.iterations < 1 or not args.duration > 0:
+        parser.error("--iterations must be >= 1 and --duration > 0")
+    report: dict = {
+        "tuners": list(TUNERS),
+        "operator_options": OPERATOR,
+        "iterations": args.iterations,
+    }
+    if "checks" in args.part:
+        seeds = range(args.first_seed, args.first_seed + args.check_seeds)
+        report["check_seeds"] = list(seeds)
+        report["checks"] = run_checks(seeds, args.iterations, args.workers, out)
+    if "amber" in args.part:
+        seeds = range(args.first_seed, args.first_seed + args.amber_seeds)
+        report["amber_seeds"] = list(seeds)
+        report["amber_options"] = {**AMBER_OPTIONS, "duration": args.duration}
+        report["amber"] = run_amber(seeds, args.iterations, args.duration, args.workers, out)
+    report["wall_seconds"] = time.perf_counter() - t0
+    (out / "hybrid_tuning.json").write_text(json.dumps(report, indent=1))
+    print(format_report(report))
+    print(f"\nwrote {out / 'hybrid_tuning.json'}; {report['wall_seconds']:.0f} s")
+    return report
+
+
+if __name__ == "__main__":
+    main()
