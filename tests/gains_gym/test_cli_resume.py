@@ -30,8 +30,9 @@ def _recorded(path) -> int:
         db.close()
 
 
-#: Runs killed and resumed: the random tuner, and the ordinal tuner with a moving box and
-#: incumbent comparisons (issue 17; killed after its box has begun to move).
+#: Runs killed and resumed: the random tuner, the ordinal tuner with a moving box and
+#: incumbent comparisons (issue 17; killed after its box has begun to move), and the hybrid
+#: tuner on a misleading score (killed after its score model was first learned).
 RUNS = {
     "random": (["--robot", "check-6", "--tuner", "random"], 200, (5, 30)),
     "ordinal-moving-box-incumbent": (
@@ -42,6 +43,9 @@ RUNS = {
         ],
         60,
         (25, 45),
+    ),
+    "hybrid-misleading-score": (
+        ["--robot", "metric-6-misleading", "--tuner", "hybrid"], 40, (12, 30),
     ),
 }  # fmt: skip
 
@@ -98,7 +102,7 @@ def test_sigkill_during_tune_then_resume_matches_an_uninterrupted_run(tmp_path, 
     assert final[0] == final[1]
     records = _comparable(store)
     assert records == _comparable(uninterrupted / "experiment.sqlite")
-    if run != "random":  # the box moved before the kill, and the replay moved it the same
+    if "moving-box" in run:  # the box moved before the kill, and the replay moved it the same
         boxes = [r[-1] for r in records[:done]]
         assert boxes[0] == {"low": [0.0] * 6, "high": [1.0] * 6} != boxes[-1]
 
