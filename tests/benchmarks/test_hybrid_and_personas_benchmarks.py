@@ -1,0 +1,41 @@
+"""`python -m benchmarks.hybrid_tuning` and `python -m benchmarks.personas`: tiny real runs."""
+
+import json
+
+from benchmarks import hybrid_tuning, personas
+
+
+def test_walk_iterations_reads_the_best_guess_outcomes():
+    def run(outcomes):
+        return {"iterations": [{"best_outcome": o} for o in outcomes]}
+
+    assert hybrid_tuning.walk_iterations(run(["fall", "walk", "chatter", "walk", "walk"]), 5) == (
+        2,
+        4,
+    )
+    assert hybrid_tuning.walk_iterations(run(["walk"] * 3), 3) == (1, 1)
+    assert hybrid_tuning.walk_iterations(run(["fall", "walk", "fall"]), 3) == (2, 4)  # never kept
+    assert hybrid_tuning.walk_iterations(run(["fall"] * 3), 3) == (4, 4)
+
+
+def test_a_tiny_hybrid_check_run_reports_every_tuner_and_problem(tmp_path):
+    report = hybrid_tuning.main(
+        ["--part", "checks", "--check-seeds", "2", "--iterations", "6", "--out", str(tmp_path)]
+    )
+    saved = json.loads((tmp_path / "hybrid_tuning.json").read_text())
+    assert saved["check_seeds"] == [0, 1]
+    assert set(report["checks"]) == set(hybrid_tuning.CHECKS)
+    for entry in report["checks"].values():
+        assert set(entry["tuners"]) == set(hybrid_tuning.TUNERS)
+        assert set(entry["paired_final"]) == {"ordinal", "preference", "metric-bo"}
+
+
+def test_a_tiny_persona_run_ranks_every_tuner_per_persona(tmp_path):
+    report = personas.main(
+        ["--seeds", "2", "--iterations", "2", "--duration", "0.3", "--tuners", "ordinal",
+         "random", "--workers", "1", "--out", str(tmp_path)]
+    )  # fmt: skip
+    assert set(report["personas"]) == {"expert", "naive"}
+    for summary in report["personas"].values():
+        assert sorted(e["rank"] for e in summary["tuners"].values()) == [1, 2]
+    assert json.loads((tmp_path / "personas.json").read_text())["seeds"] == [0, 1]
