@@ -297,6 +297,18 @@ class GainSpace:
         except (KeyError, TypeError) as exc:
             raise InvalidConfiguration(f"Not a GainSpace configuration: {config!r}") from exc
 
+    def refined(self, factor: int) -> GainSpace:
+        """The same bounds on a grid ``factor`` times finer: ``(d_i - 1) * factor + 1``
+        levels per gain, so every level of this grid is one of the new grid's (every
+        ``factor``-th); named ``"<name>-x<factor>"``."""
+        if isinstance(factor, bool) or int(factor) != factor or factor < 1:
+            raise InvalidConfiguration(f"factor must be an integer >= 1, got {factor!r}.")
+        gains = tuple(
+            Gain(g.name, g.low, g.high, (int(g.levels) - 1) * int(factor) + 1, g.unit)
+            for g in self.gains
+        )
+        return GainSpace(gains, name=f"{self.name}-x{int(factor)}")
+
     @classmethod
     def box(
         cls,

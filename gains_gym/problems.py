@@ -213,6 +213,40 @@ def box_check_name(dim: int, where: str) -> str:
     return f"box-{dim}-{where}"
 
 
+#: How many times finer the grid of the ``fine-6`` checks is than AMBER's.
+FINE_FACTOR = 4
+
+
+class FineCheckFactory:
+    """Builds a :class:`CheckProblem` of one shape on AMBER's grid made
+    :data:`FINE_FACTOR` times finer (``amber_space().refined(4)``: 13-17 levels per gain),
+    whose optimum is a fine grid action, most often between the levels of AMBER's grid:
+    for adaptive granularity (``coarse_step=4, refine=True``) against the fixed coarse
+    grid (``coarse_step=4``) and the fixed fine one. Registered as ``fine-6`` (the paper's
+    distance) and ``fine-6-<shape>``; it takes ``metric_noise`` (and the seed)."""
+
+    def __init__(self, shape: str = "distance"):
+        if shape not in CHECK_SHAPES:
+            raise UnknownName("check shape", str(shape), CHECK_SHAPES)
+        self.shape = shape
+
+    @property
+    def name(self) -> str:
+        return "fine-6" if self.shape == "distance" else f"fine-6-{self.shape}"
+
+    def __call__(self, *, seed: int = 0, metric_noise: float = 0.05) -> CheckProblem:
+        space = make_space("amber").refined(FINE_FACTOR)
+        problem = CheckProblem(space, seed=seed, metric_noise=metric_noise, shape=self.shape)
+        problem.name = self.name
+        return problem
+
+    def option_names(self) -> frozenset[str]:
+        return frozenset({"seed", "metric_noise"})
+
+    def __repr__(self) -> str:
+        return f"FineCheckFactory({self.shape!r})"
+
+
 def metric_check_name(dim: int, kind: str) -> str:
     """``metric-<dim>-<kind>`` (:mod:`gains_gym.metric_checks`)."""
     return f"metric-{dim}-{kind}"
@@ -528,6 +562,9 @@ for _dim in (6, 12):
             SizedCheckFactory("gains_gym.metric_checks:MetricCheckProblem", _dim, _kind),
         )
 del _dim, _where, _kind
+for _shape in ("distance", "narrow"):
+    PROBLEMS.register(FineCheckFactory(_shape).name, FineCheckFactory(_shape))
+del _shape
 PROBLEMS.register("amber", EnvProblemFactory("gains_gym/AmberGains-v0"))
 PROBLEMS.register("cassie", EnvProblemFactory("gains_gym/CassieGains-v0"))
 PROBLEMS.register("external", "gains_gym.external:ExternalProblem")

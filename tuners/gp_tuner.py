@@ -60,8 +60,9 @@ from tuners.gp.box import MOVE_AFTER, SearchBox, box_from_option
 from tuners.gp.hyperparameters import GaussianPrior, fit_map
 from tuners.gp.kernels import make_kernel
 from tuners.gp.laplace import LaplacePosterior, Observations
+from tuners.gp.lattice import REFINE_AFTER, Lattice, coarse_lattice, refined_focus
 from tuners.gp.search import hill_climb
-from tuners.gp.subsets import SubsetRule
+from tuners.gp.subsets import SubsetRule, unique_rows
 
 __all__ = ["GPTuner"]
 
@@ -110,6 +111,12 @@ class GPTuner(Tuner):
         compare_with: what the person compares each new action with: ``"previous"`` (the
             paper's protocol: the action before it) or ``"best"`` (the tuner's best guess
             after the last answer, the incumbent); the acquisition's reference follows.
+        coarse_step: ask only on every ``coarse_step``-th level of every gain (a coarse
+            grid inside the space's, which must then divide ``levels - 1``: build it with
+            ``space.refined(coarse_step)``); 1: the space's grid.
+        refine: let the grid refine where the posterior is confident the optimum lies
+            (:mod:`tuners.gp.lattice`; needs ``coarse_step >= 2``, not with ``box``); the
+            refinements are replayed from the feedback log.
         **config: subclass options, stored for :meth:`get_state`.
     """
 
@@ -139,6 +146,8 @@ class GPTuner(Tuner):
         box: Mapping[str, Any] | None = None,
         move_box: bool = False,
         compare_with: str = "previous",
+        coarse_step: int = 1,
+        refine: bool = False,
         **config: Any,
     ):
         learn = [str(n) for n in (type(self).default_learn if learn is None else learn)]
@@ -168,6 +177,8 @@ class GPTuner(Tuner):
             box=box,
             move_box=move_box,
             compare_with=compare_with,
+            coarse_step=coarse_step,
+            refine=refine,
             **config,
         )
         self.kernel = make_kernel(kernel, space.dim, lengthscale, variance, bias)
@@ -212,6 +223,22 @@ class GPTuner(Tuner):
         self.compare_with = compare_with
         self.box: SearchBox | None = None if box is None else box_from_option(space, box)
         self.move_box = move_box
+        if not isinstance(refine, bool):
+            raise InvalidConfiguration(f"refine must be true or false, got {refine!r}.")
+        self.coarse: Lattice | None = None
+        if isinstance(coarse_step, bool) or coarse_step != 1:
+            if box is not None:
+                raise InvalidConfiguration(
+                    "coarse_step (and refine) cannot be combined with box: give one of them."
+                )
+            self.coarse = coarse_lattice(space, coarse_step)
+        if refine and self.coarse is None:
+            raise InvalidConfiguration(
+                "refine needs coarse_step >= 2: the coarse grid the tuner starts on (the "
+                "space's grid is the finest it may refine to)."
+            )
+        self.refine = refine
+        self.focus: Lattice | None = None
         self._prior_center: dict[str, np.ndarray] = {}
         self._index_of: dict[tuple[int, ...], int] = {}
         self._points: list[np.ndarray] = []
@@ -244,9 +271,13 @@ class GPTuner(Tuner):
 
     @property
     def search_box(self) -> dict[str, list[float]] | None:
-        """The box where the tuner asks now, ``{"low": (v,), "high": (v,)}`` physical, or
-        ``None`` without a box (the whole space)."""
-        return None if self.box is None else self.box.bounds()
+        """The box where the tuner asks now, ``{"low": (v,), "high": (v,)}`` physical; with
+        ``refine``, the focus where it asks on a finer grid, ``{"low", "high", "step"}``
+        (:meth:`~tuners.gp.lattice.Lattice.bounds`); ``None`` without either (the whole
+        space, on its grid or the coarse one)."""
+        if self.box is not None:
+            return self.box.bounds()
+        return None if self.focus is None else self.focus.bounds()
 
     @property
     def visited(self) -> np.ndarray:
@@ -335,6 +366,14 @@ class GPTuner(Tuner):
             self._posterior = self._fit(self._alpha())
         if self.move_box:
             self._move_box(self._posterior, told)
+        if self.refine and told >= REFINE_AFTER:
+            posterior = self._posterior
+            self.focus = refined_focus(
+                self.space,
+                int(self.coarse.step[0]),
+                self._best_index(),
+                lambda index: posterior.predict(self._unit(index), full_cov=True),
+            )
 
     def _move_box(self, posterior: LaplacePosterior, told: int) -> None:
         """Let the box follow the best guess (:meth:`SearchBox.moved`), from the
@@ -447,6 +486,9 @@ class GPTuner(Tuner):
         return AcquisitionContext(reference=reference, best_value=self._best_value(posterior))
 
     def _ask_index(self) -> np.ndarray:
+        if self.coarse is not None:
+            lattices = [self.coarse] if self.focus is None else [self.coarse, self.focus]
+            return self._ask_on_lattices(lattices)
         box = self.box
         if box is None:
             return self._ask_in(self.space, self.visited, lambda index: index)
@@ -477,4 +519,44 @@ class GPTuner(Tuner):
         values = score(candidates)
         top = np.argsort(-values, kind="stable")[:3]
         best, _ = hill_climb(grid, score, candidates[top], values[top], max_steps=self.local_steps)
+        return best
+
+    def _ask_on_lattices(self, lattices: list[Lattice]) -> np.ndarray:
+        """The next action (the space's grid indices) among every visited action and the
+        subset of each lattice around the incumbent (:mod:`tuners.gp.lattice`); pointwise
+        acquisitions then climb on the finest lattice that holds each of the top starts."""
+        coarse = lattices[0]
+        if not self._points:
+            return coarse.to_space(coarse.grid.sample_index(self.rng))
+        post = self.posterior()
+        incumbent = self._best_index()
+        visited = self.visited
+        blocks = [visited]
+        for lattice in lattices:
+            on = lattice.from_space(visited[lattice.contains(visited)])
+            subset = self.subset_rule(lattice.grid, on, lattice.nearest(incumbent), self.rng)
+            blocks.append(lattice.to_space(subset))
+        candidates = unique_rows(blocks, self.space.dim)
+        context = self._context(post)
+        acq = self.acquisition
+        if acq.joint or self.local_steps == 0:
+            return candidates[acq.select(post, self._unit(candidates), context, self.rng)]
+        values = acq.scores(post, self._unit(candidates), context)
+        top = np.argsort(-values, kind="stable")[:3]
+        best, best_value = candidates[top[0]], float(values[top[0]])
+        for lattice in reversed(lattices):  # finest first: each start climbs once
+            held = [k for k in top if lattice.contains(candidates[k])]
+            top = [k for k in top if k not in held]
+            if not held:
+                continue
+
+            def score(k: np.ndarray, lattice: Lattice = lattice) -> np.ndarray:
+                return acq.scores(post, self._unit(lattice.to_space(k)), context)
+
+            starts = lattice.from_space(candidates[held])
+            found, value = hill_climb(
+                lattice.grid, score, starts, values[held], max_steps=self.local_steps
+            )
+            if value > best_value:
+                best, best_value = lattice.to_space(found), value
         return best

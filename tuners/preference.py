@@ -73,7 +73,7 @@ class PreferenceTuner(GPTuner):
         seed: seed of the tuner's generator.
         preference_noise: ``c_p > 0`` of the logistic preference likelihood (latent units);
             ``None``: scaled to the grid, :func:`grid_preference_noise` (0.2 on a 12-gain
-            grid of 8 levels, 0.4 on AMBER's).
+            grid of 8 levels, 0.4 on AMBER's; with ``coarse_step``, the coarse grid's).
         preference_lapse: probability ``eps`` of an answer that is wrong whatever the
             utilities (:class:`~tuners.gp.likelihoods.PreferenceLikelihood`).
         **options: the GP options of :class:`~tuners.gp_tuner.GPTuner` (kernel, lengthscale,
@@ -100,7 +100,9 @@ class PreferenceTuner(GPTuner):
             **options,
         )
         if preference_noise is None:
-            preference_noise = grid_preference_noise(space, self.kernel)
+            # the grid the person's comparisons start on: the coarse one when there is one
+            grid = space if self.coarse is None else self.coarse.grid
+            preference_noise = grid_preference_noise(grid, self.kernel)
         self.preference_likelihood = PreferenceLikelihood(preference_noise, preference_lapse)
         self._pairs: list[tuple[int, int, int]] = []  # (first, second, outcome)
 

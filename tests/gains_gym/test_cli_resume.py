@@ -32,7 +32,8 @@ def _recorded(path) -> int:
 
 #: Runs killed and resumed: the random tuner, the ordinal tuner with a moving box and
 #: incumbent comparisons (issue 17; killed after its box has begun to move), and the hybrid
-#: tuner on a misleading score (killed after its score model was first learned).
+#: tuner on a misleading score (killed after its score model was first learned), and the
+#: ordinal tuner with adaptive granularity (killed once it may have refined).
 RUNS = {
     "random": (["--robot", "check-6", "--tuner", "random"], 200, (5, 30)),
     "ordinal-moving-box-incumbent": (
@@ -43,6 +44,12 @@ RUNS = {
         ],
         60,
         (25, 45),
+    ),
+    "ordinal-adaptive-grid": (
+        ["--robot", "fine-6", "--tuner", "ordinal", "--tuner-option", "coarse_step=4",
+         "--tuner-option", "refine=true"],
+        45,
+        (20, 35),
     ),
     "hybrid-misleading-score": (
         ["--robot", "metric-6-misleading", "--tuner", "hybrid"], 40, (12, 30),
@@ -102,9 +109,11 @@ def test_sigkill_during_tune_then_resume_matches_an_uninterrupted_run(tmp_path, 
     assert final[0] == final[1]
     records = _comparable(store)
     assert records == _comparable(uninterrupted / "experiment.sqlite")
+    boxes = [r[-1] for r in records[:done]]
     if "moving-box" in run:  # the box moved before the kill, and the replay moved it the same
-        boxes = [r[-1] for r in records[:done]]
         assert boxes[0] == {"low": [0.0] * 6, "high": [1.0] * 6} != boxes[-1]
+    if "adaptive-grid" in run:  # the grid refined before the kill
+        assert any(b is not None and "step" in b for b in boxes)
 
 
 # ---------------------------------------------------------------------- the lock (issue 15)

@@ -1,4 +1,4 @@
-"""`python -m benchmarks.hybrid_tuning` and `python -m benchmarks.personas`: tiny real runs."""
+"""The issue-17 benchmarks (hybrid tuning, personas, granularity): tiny real runs."""
 
 import json
 
@@ -39,3 +39,14 @@ def test_a_tiny_persona_run_ranks_every_tuner_per_persona(tmp_path):
     for summary in report["personas"].values():
         assert sorted(e["rank"] for e in summary["tuners"].values()) == [1, 2]
     assert json.loads((tmp_path / "personas.json").read_text())["seeds"] == [0, 1]
+
+
+def test_a_tiny_granularity_run_compares_the_three_grids(tmp_path):
+    from benchmarks import granularity
+
+    report = granularity.main(["--seeds", "2", "--iterations", "5", "--out", str(tmp_path)])
+    assert set(report["problems"]) == set(granularity.PROBLEMS)
+    for summary in report["problems"].values():
+        assert set(summary["tuners"]) == {"adaptive", "coarse", "fine"}
+        assert set(summary["paired_final"]) == {"coarse", "fine"}
+    assert (tmp_path / "granularity.png").stat().st_size > 0
