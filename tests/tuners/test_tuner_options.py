@@ -20,9 +20,9 @@ from tuners.preference import PreferenceTuner
 from tuners.random_search import RandomTuner
 
 PREFERENCE_OPTIONS = (
-    "acquisition, acquisition_options, bias, box, compare_with, jitter, kernel, learn, "
-    "learn_after, learn_every, lengthscale, lines, local_steps, move_box, n_random, "
-    "neighbour_radius, preference_lapse, preference_noise, prior_spread, variance"
+    "acquisition, acquisition_options, bias, box, coarse_step, compare_with, jitter, kernel, "
+    "learn, learn_after, learn_every, lengthscale, lines, local_steps, move_box, n_random, "
+    "neighbour_radius, preference_lapse, preference_noise, prior_spread, refine, variance"
 )
 
 
