@@ -27,6 +27,7 @@ resumes). Run::
 
     python -m benchmarks.hybrid_tuning [--part checks amber] [--check-seeds 40]
                                        [--amber-seeds 10] [--first-seed 0] [--workers 2]
+                                       [--tuners hybrid ordinal preference metric-bo]
                                        [--out results/hybrid]
 """
 
@@ -50,24 +51,24 @@ OPERATOR = {"flip_probability": 0.1}
 AMBER_OPTIONS = {"duration": 10.0, "hardware": "lab"}
 
 
-def _check_spec(seeds, iterations: int):
+def _check_spec(seeds, iterations: int, tuners=TUNERS):
     from gains_gym.sweep import SweepSpec, Variant
 
     return SweepSpec(
         problems=list(CHECKS),
-        tuners=[Variant(t, t, {}) for t in TUNERS],
+        tuners=[Variant(t, t, {}) for t in tuners],
         operators=[Variant("synthetic", "90%-correct", OPERATOR)],
         seeds=list(seeds),
         iterations=iterations,
     )
 
 
-def _amber_spec(seeds, iterations: int, duration: float):
+def _amber_spec(seeds, iterations: int, duration: float, tuners=TUNERS):
     from gains_gym.sweep import SweepSpec, Variant
 
     return SweepSpec(
         problems=["amber"],
-        tuners=[Variant(t, t, {}) for t in TUNERS],
+        tuners=[Variant(t, t, {}) for t in tuners],
         operators=[Variant("synthetic", "synthetic", OPERATOR)],
         seeds=list(seeds),
         iterations=iterations,
@@ -82,14 +83,14 @@ def _paired_against(values: dict, tuner: str = "hybrid") -> dict:
     return {o: _paired_stats(values[tuner] - values[o]) for o in values if o != tuner}
 
 
-def run_checks(seeds, iterations: int, workers: int, out: Path) -> dict:
+def run_checks(seeds, iterations: int, workers: int, out: Path, tuners=TUNERS) -> dict:
     """The check part: ``{problem: {"tuners": {...}, "paired_final": ..., "paired_mean": ...}}``."""
     import numpy as np
 
     from benchmarks.check_shapes import _curves
     from gains_gym.sweep import run_sweep
 
-    spec = _check_spec(seeds, iterations)
+    spec = _check_spec(seeds, iterations, tuners)
     total, done = len(spec.cells()), [0]
 
     def progress(cell, result):
@@ -137,13 +138,15 @@ def walk_iterations(run: dict, iterations: int) -> tuple[int, int]:
     return first, since
 
 
-def run_amber(seeds, iterations: int, duration: float, workers: int, out: Path) -> dict:
+def run_amber(
+    seeds, iterations: int, duration: float, workers: int, out: Path, tuners=TUNERS
+) -> dict:
     """The AMBER part: per tuner the iteration counts and the paired differences."""
     import numpy as np
 
     from benchmarks.amber_experiment import _run_cells
 
-    spec = _amber_spec(seeds, iterations, duration)
+    spec = _amber_spec(seeds, iterations, duration, tuners)
     args = argparse.Namespace(preset=AMBER_OPTIONS["hardware"], fresh=False, workers=workers)
     runs = _run_cells(spec, args, out)
     report: dict = {"tuners": {}}
@@ -235,6 +238,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--check-seeds", type=int, default=40)
     parser.add_argument("--amber-seeds", type=int, default=10)
     parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument(
+        "--tuners", nargs="+", default=list(TUNERS), choices=TUNERS, help="hybrid and others"
+    )
     parser.add_argument("--iterations", type=int, default=ITERATIONS)
     parser.add_argument(
         "--duration", type=float, default=AMBER_OPTIONS["duration"], help="AMBER episode length [s]"
@@ -249,6 +255,8 @@ def main(argv: list[str] | None = None) -> dict:
     t0 = time.perf_counter()
     if args.iterations < 1 or not args.duration > 0:
         parser.error("--iterations must be >= 1 and --duration > 0")
+    if "hybrid" not in args.tuners or len(set(args.tuners)) < 2:
+        parser.error("--tuners must name hybrid and at least one other")
     report: dict = {
         "tuners": list(TUNERS),
         "operator_options": OPERATOR,
@@ -257,12 +265,14 @@ def main(argv: list[str] | None = None) -> dict:
     if "checks" in args.part:
         seeds = range(args.first_seed, args.first_seed + args.check_seeds)
         report["check_seeds"] = list(seeds)
-        report["checks"] = run_checks(seeds, args.iterations, args.workers, out)
+        report["checks"] = run_checks(seeds, args.iterations, args.workers, out, args.tuners)
     if "amber" in args.part:
         seeds = range(args.first_seed, args.first_seed + args.amber_seeds)
         report["amber_seeds"] = list(seeds)
         report["amber_options"] = {**AMBER_OPTIONS, "duration": args.duration}
-        report["amber"] = run_amber(seeds, args.iterations, args.duration, args.workers, out)
+        report["amber"] = run_amber(
+            seeds, args.iterations, args.duration, args.workers, out, args.tuners
+        )
     report["wall_seconds"] = time.perf_counter() - t0
     (out / "hybrid_tuning.json").write_text(json.dumps(report, indent=1))
     print(format_report(report))
