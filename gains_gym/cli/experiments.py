@@ -152,6 +152,18 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from gains_gym.experiment import Experiment, ExperimentConfig
 
     problem_options = _parse_options(args.problem_option)
+    operator_options = _parse_options(args.operator_option)
+    if getattr(args, "persona", None) is not None:
+        if args.operator != "synthetic":
+            raise InvalidConfiguration(
+                f"--persona is a synthetic operator; it cannot be used with --operator "
+                f"{args.operator}."
+            )
+        from gains_gym.personas import persona_options
+
+        persona_problem, persona_operator = persona_options(args.persona, args.robot)
+        problem_options = {**persona_problem, **problem_options}
+        operator_options = {**persona_operator, **operator_options}
     if args.duration is not None:
         problem_options["duration"] = args.duration
     if getattr(args, "space", None) is not None:
@@ -167,7 +179,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         batch_size=args.batch_size,
         problem_options=problem_options,
         tuner_options=_parse_options(args.tuner_option),
-        operator_options=_parse_options(args.operator_option),
+        operator_options=operator_options,
     )
     # Names and option names first: a typo is refused before anything is built or written.
     config.check_options()

@@ -94,6 +94,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="who answers: synthetic (a simulated person with a hidden utility; default), web "
         "(you, on the operator's page) or terminal (you, at prompts on this terminal)",
     )
+    tune.add_argument(
+        "--persona",
+        help="the synthetic operator as a persona of gains_gym.personas: expert, naive or "
+        "default (its own utility over the robot's metrics and its own answer noise; "
+        "--problem-option/--operator-option given as well override it)",
+    )
     tune.add_argument("--iterations", type=int, default=50, help="episodes to run (default: 50)")
     tune.add_argument("--seed", type=int, default=0, help="seed of everything random (default: 0)")
     tune.add_argument(

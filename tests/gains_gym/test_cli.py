@@ -371,3 +371,23 @@ def test_play_with_a_non_numeric_gain_is_a_usage_error(capsys, value):
     assert main(["play", "--robot", "check-6", "--gains", gains]) == 2
     err = capsys.readouterr().err
     assert "epsilon must be a number" in err and err.count("\n") == 1, err
+
+
+def test_a_persona_sets_the_operator_and_options_given_as_well_override_it(tmp_path, capsys):
+    from gains_gym.store import ExperimentStore
+
+    out = tmp_path / "naive"
+    common = ["--tuner", "random", "--iterations", "3", "--quiet", "--no-plots"]
+    args = ["tune", "--robot", "check-6", "--persona", "naive", *common, "--out", str(out)]
+    assert main([*args, "--operator-option", "flip_probability=0.3"]) == EXIT_OK
+    with ExperimentStore.open(out / "experiment.sqlite") as store:
+        options = store.config["experiment"]["operator_options"]
+    assert options["flip_probability"] == 0.3  # given on the command line: it wins
+    assert options["tie_margin"] == pytest.approx(0.018)  # the persona's, on a 0.6 label band
+    bad = ["tune", "--robot", "check-6", "--persona", "expret", *common]
+    assert main([*bad, "--out", str(tmp_path / "a")]) in (EXIT_USAGE, EXIT_ERROR)
+    assert "expert" in capsys.readouterr().err
+    web = ["tune", "--robot", "check-6", "--persona", "naive", "--operator", "web", *common]
+    assert main([*web, "--out", str(tmp_path / "b")]) in (EXIT_USAGE, EXIT_ERROR)
+    assert "synthetic operator" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
