@@ -105,3 +105,44 @@ def test_on_a_misleading_score_the_hybrid_ends_where_the_person_wants():
         history = run_experiment(tuner, operator, 50, evaluate=problem)
         finals[name] = -history.records[-1].best_utility / problem.regret_normaliser
     assert finals["hybrid"] < 0.3 < finals["metric-bo"]
+
+
+def test_the_evidence_gradient_holds_for_the_score_model_whose_design_moves():
+    """The score block's design and targets move with its weight, noise and discrepancy;
+    the evidence gradient follows them (against central differences of refits)."""
+    from tuners.gp.evidence import log_evidence_gradient
+
+    problem = make_problem("metric-6-misleading", seed=7)
+    operator = SyntheticOperator(problem.utility, seed=1, flip_probability=0.1)
+    tuner = make_tuner("hybrid", problem.space, seed=2, learn=[])
+    run_experiment(tuner, operator, 20, evaluate=problem)
+    names = ("metric_weight", "metric_noise", "metric_discrepancy")
+    theta0 = np.concatenate([tuner._get_unconstrained(n) for n in names])
+
+    def set_all(theta):
+        for k, name in enumerate(names):
+            tuner._set_unconstrained(name, theta[k : k + 1])
+
+    def evidence(theta):
+        set_all(theta)
+        return tuner._fit(None).log_evidence
+
+    set_all(theta0)
+    post = tuner._fit(None)
+    n = len(tuner.visited)
+
+    def perturbed(i, delta):
+        moved = theta0.copy()
+        moved[i] += delta
+        set_all(moved)
+        blocks = tuner._observations(n)
+        set_all(theta0)
+        return None, blocks
+
+    grad = log_evidence_gradient(post, perturbed, theta0.size)
+    h = 1e-4
+    numeric = [
+        (evidence(theta0 + h * e) - evidence(theta0 - h * e)) / (2 * h) for e in np.eye(3)
+    ]
+    np.testing.assert_allclose(grad, numeric, rtol=2e-3, atol=1e-4)
+    assert np.max(np.abs(grad)) > 0.1  # a gradient that is not flat: the check means something

@@ -21,12 +21,14 @@ generalised here to non-diagonal ``W = A' diag(w) A`` and to likelihood paramete
 ``Psi`` has no implicit part: its gradient in ``f`` vanishes at the mode.
 
 The caller says how ``K`` and the likelihoods move with each hyperparameter by a function
-``perturbed(i, delta)`` that returns the kernel and the observation blocks (same designs
-and targets) with ``theta_i`` shifted by ``delta`` (``None`` for the one it leaves alone).
-The partial derivatives ``dK``, ``dlogp``, ``dg`` and ``dinfo`` at the fixed mode are taken
-by central differences of these explicit quantities (no refits), ``info'(z)`` by central
-differences in ``z``, and ``W`` is the likelihoods' exact curvature; the rest is the
-closed form above. The mode must have converged for the formula to hold.
+``perturbed(i, delta)`` that returns the kernel and the observation blocks with ``theta_i``
+shifted by ``delta`` (``None`` for the one it leaves alone). The partial derivatives
+``dK``, ``dlogp``, ``dg`` and ``dinfo`` at the fixed mode are taken by central differences
+of these explicit quantities (no refits), ``info'(z)`` by central differences in ``z``, and
+``W`` is the likelihoods' exact curvature; the rest is the closed form above. Blocks whose
+designs (and targets) move with a hyperparameter too (the hybrid tuner's whitened scores,
+:mod:`tuners.hybrid`) take ``d log|B|`` and ``d (A' g)`` by central differences of those
+quantities themselves. The mode must have converged for the formula to hold.
 """
 
 from __future__ import annotations
@@ -59,6 +61,19 @@ def _stack(blocks: Sequence[Observations], f: np.ndarray) -> tuple[np.ndarray, .
         for out, value in zip(parts, (logp, g, w, info), strict=True):
             out.append(np.asarray(value, dtype=float))
     return tuple(np.concatenate(p) if p else np.zeros(0) for p in parts)
+
+
+def _design(blocks: Sequence[Observations], n: int) -> np.ndarray:
+    """The designs of the non-empty blocks stacked, ``(m, n)``."""
+    parts = [o.design for o in blocks if o.size > 0]
+    return np.vstack(parts) if parts else np.zeros((0, n))
+
+
+def _log_det_b(A: np.ndarray, info: np.ndarray, K: np.ndarray) -> float:
+    """``log |I + S A K A' S|`` with ``S = diag(sqrt(info))``."""
+    SA = np.sqrt(np.maximum(info, 0.0))[:, None] * A
+    sign, logdet = np.linalg.slogdet(np.eye(A.shape[0]) + SA @ K @ SA.T)
+    return float(logdet)
 
 
 def _slopes(blocks: Sequence[Observations], f: np.ndarray, h: float) -> tuple[np.ndarray, ...]:
@@ -129,11 +144,17 @@ def log_evidence_gradient(
         if b_hi is not None:
             lp_hi, g_hi, _, in_hi = _stack(b_hi, f)
             lp_lo, g_lo, _, in_lo = _stack(b_lo, f)
-            dg = (g_hi - g_lo) / (2.0 * step)
-            explicit += float(np.sum(lp_hi - lp_lo)) / (2.0 * step) - 0.5 * float(
-                s @ (in_hi - in_lo)
-            ) / (2.0 * step)
-            v += K @ (A.T @ dg)
+            explicit += float(np.sum(lp_hi - lp_lo)) / (2.0 * step)
+            A_hi, A_lo = _design(b_hi, n), _design(b_lo, n)
+            if A_hi.shape == A.shape and np.array_equal(A_hi, A) and np.array_equal(A_lo, A):
+                dg = (g_hi - g_lo) / (2.0 * step)
+                explicit -= 0.5 * float(s @ (in_hi - in_lo)) / (2.0 * step)
+                v += K @ (A.T @ dg)
+            else:  # the designs move with it too: B and A' g by differences of their own
+                explicit -= 0.5 * (
+                    _log_det_b(A_hi, in_hi, K) - _log_det_b(A_lo, in_lo, K)
+                ) / (2.0 * step)
+                v += K @ ((A_hi.T @ g_hi - A_lo.T @ g_lo) / (2.0 * step))
         df = lu_solve(shift, v)
         implicit = -0.5 * float(s @ (slope * (A @ df)))
         grad[i] = explicit + implicit
