@@ -141,8 +141,6 @@ def test_the_evidence_gradient_holds_for_the_score_model_whose_design_moves():
 
     grad = log_evidence_gradient(post, perturbed, theta0.size)
     h = 1e-4
-    numeric = [
-        (evidence(theta0 + h * e) - evidence(theta0 - h * e)) / (2 * h) for e in np.eye(3)
-    ]
+    numeric = [(evidence(theta0 + h * e) - evidence(theta0 - h * e)) / (2 * h) for e in np.eye(3)]
     np.testing.assert_allclose(grad, numeric, rtol=2e-3, atol=1e-4)
     assert np.max(np.abs(grad)) > 0.1  # a gradient that is not flat: the check means something

@@ -151,9 +151,9 @@ def log_evidence_gradient(
                 explicit -= 0.5 * float(s @ (in_hi - in_lo)) / (2.0 * step)
                 v += K @ (A.T @ dg)
             else:  # the designs move with it too: B and A' g by differences of their own
-                explicit -= 0.5 * (
-                    _log_det_b(A_hi, in_hi, K) - _log_det_b(A_lo, in_lo, K)
-                ) / (2.0 * step)
+                explicit -= (
+                    0.5 * (_log_det_b(A_hi, in_hi, K) - _log_det_b(A_lo, in_lo, K)) / (2.0 * step)
+                )
                 v += K @ ((A_hi.T @ g_hi - A_lo.T @ g_lo) / (2.0 * step))
         df = lu_solve(shift, v)
         implicit = -0.5 * float(s @ (slope * (A @ df)))
