@@ -144,15 +144,17 @@ def log_evidence_gradient(
         if b_hi is not None:
             lp_hi, g_hi, _, in_hi = _stack(b_hi, f)
             lp_lo, g_lo, _, in_lo = _stack(b_lo, f)
-            explicit += float(np.sum(lp_hi - lp_lo)) / (2.0 * step)
             A_hi, A_lo = _design(b_hi, n), _design(b_lo, n)
             if A_hi.shape == A.shape and np.array_equal(A_hi, A) and np.array_equal(A_lo, A):
                 dg = (g_hi - g_lo) / (2.0 * step)
-                explicit -= 0.5 * float(s @ (in_hi - in_lo)) / (2.0 * step)
+                explicit += float(np.sum(lp_hi - lp_lo)) / (2.0 * step) - 0.5 * float(
+                    s @ (in_hi - in_lo)
+                ) / (2.0 * step)
                 v += K @ (A.T @ dg)
             else:  # the designs move with it too: B and A' g by differences of their own
-                explicit -= (
-                    0.5 * (_log_det_b(A_hi, in_hi, K) - _log_det_b(A_lo, in_lo, K)) / (2.0 * step)
+                d_log_det = _log_det_b(A_hi, in_hi, K) - _log_det_b(A_lo, in_lo, K)
+                explicit += float(np.sum(lp_hi - lp_lo)) / (2.0 * step) - 0.5 * d_log_det / (
+                    2.0 * step
                 )
                 v += K @ ((A_hi.T @ g_hi - A_lo.T @ g_lo) / (2.0 * step))
         df = lu_solve(shift, v)
