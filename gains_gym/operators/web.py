@@ -12,10 +12,14 @@ The server (``gains_gym.web.server``) may run in the same process (``gains-gym t
 
 An answer, as committed by the server, is ``{"gains": [...], "preference": "more" | "less" |
 "none" | None, "level": 1..n_levels, "n_levels": n, "notes": "...", "unsafe": false}``:
-"more" means the person prefers the current episode to the previous one (the paper's
-``a_i`` over ``a_{i-1}``). "Unsafe, stop" is ``{"gains": [...], "unsafe": true, "notes":
-"...", "n_levels": n}`` (no preference or level): it is told to the tuner as the lowest
-level (very bad) and, when there is a previous episode, a preference for the previous one;
+"more" means the person prefers the current episode to the one it is compared with: the
+previous one (the paper's ``a_i`` over ``a_{i-1}``) or, when the tuner compares with its
+best guess (``compare_with="best"``), the episode of the best guess so far; the query
+names which (``compared_with``) and the iteration of that episode
+(``reference_iteration``), so that the page shows and names the right one. "Unsafe, stop"
+is ``{"gains": [...], "unsafe": true, "notes": "...", "n_levels": n}`` (no preference or
+level): it is told to the tuner as the lowest level (very bad) and, when there is a
+previous episode, a preference for the previous one;
 :meth:`WebOperator.respond` returns it with ``unsafe=True`` so that the experiment stops
 sending these gains.
 """
@@ -169,18 +173,22 @@ class WebOperator:
         self._latest: tuple[int, dict[str, Any] | None] | None = None
 
     def bind(self, experiment: Any) -> None:
-        """Attach the experiment whose store carries the queries and answers.
-
-        Raises:
-            InvalidConfiguration: the tuner compares with its best guess
-                (``compare_with="best"``): the page shows the previous episode only so far.
-        """
-        if getattr(experiment.tuner, "compare_with", "previous") != "previous":
-            raise InvalidConfiguration(
-                "The web page compares each episode with the previous one only; run the web "
-                "operator with the tuner option compare_with=previous (the default)."
-            )
+        """Attach the experiment whose store carries the queries and answers."""
         self._experiment = experiment
+
+    def _reference_iteration(self, iteration: int, previous: np.ndarray | None) -> int | None:
+        """The iteration whose episode the current one is compared with: the latest earlier
+        one that ran ``previous`` (the experiment's comparison reference), or ``None``."""
+        if previous is None:
+            return None
+        for record in reversed(self._experiment.history.records):
+            if (
+                record.iteration < iteration
+                and record.failure is None
+                and np.allclose(record.gains, previous)
+            ):
+                return int(record.iteration)
+        return None
 
     @property
     def level_names(self) -> list[str]:
@@ -217,6 +225,8 @@ class WebOperator:
             "total": None if config is None else int(config.iterations),
             "gains": np.asarray(gains, dtype=float).tolist(),
             "previous": None if previous is None else np.asarray(previous, dtype=float).tolist(),
+            "compared_with": getattr(experiment.tuner, "compare_with", "previous"),
+            "reference_iteration": self._reference_iteration(iteration, previous),
             "metrics": _shown_metrics(metrics),
             "previous_metrics": _shown_metrics(previous_metrics),
             "asks_preference": previous is not None,

@@ -123,12 +123,26 @@ function metricRow(key, label, unit, how, metrics, pm, hasPrevious) {
     el("td", {class: "v diff", text: change})]);
 }
 
-// This and the previous episode's metrics side by side: the key ones first, all in a fold.
+// What this episode is compared with: the previous one (the paper's protocol), or the best
+// guess's episode when the tuner compares with its incumbent (compare_with=best).
+function reference(q) {
+  const best = q.compared_with === "best";
+  const known = q.reference_iteration !== null && q.reference_iteration !== undefined;
+  return {
+    name: best ? "best so far" : "previous",
+    title: best ? "Best episode so far" : "Previous episode",
+    question: best ? "the best so far" : "the last",
+    episode: best ? "best so far" : "last episode",
+    number: (known ? q.reference_iteration : q.iteration - 1) + 1,
+  };
+}
+
+// This episode's metrics beside the reference's: the key ones first, all in a fold.
 function showComparison(q) {
-  const i = q.iteration, has = !!q.previous;
+  const i = q.iteration, has = !!q.previous, ref = reference(q);
   const metrics = q.metrics || {}, pm = q.previous_metrics || {};
   for (const th of document.querySelectorAll("#compare th.cur")) th.textContent = `this episode (${i + 1})`;
-  for (const th of document.querySelectorAll("#compare th.prev")) th.textContent = has ? `previous (${i})` : "previous";
+  for (const th of document.querySelectorAll("#compare th.prev")) th.textContent = has ? `${ref.name} (${ref.number})` : ref.name;
   const body = $("#episode-metrics tbody");
   body.replaceChildren();
   const known = KEY_METRICS.filter(([k]) => k in metrics);
@@ -163,7 +177,9 @@ function showEpisodes(q) {
   const i = q.iteration;
   $("#current .num").textContent = `(${i + 1})`;
   media($("#current .media"), q.video, null, "no video");
-  $("#previous .num").textContent = q.previous ? `(${i})` : "";
+  const ref = reference(q);
+  $("#previous .title").textContent = ref.title;
+  $("#previous .num").textContent = q.previous ? `(${ref.number})` : "";
   media($("#previous .media"), q.previous_video, null, "This is the first episode.");
   if (window.GainsViewer) {  // the recorded poses first, the MP4 when it is ready
     if (q.poses) GainsViewer.show(q, $("#current .media"), $("#previous .media"));
@@ -205,8 +221,12 @@ function showRobot(q) {
       now, change,
       el("td", {class: "unit", text: unit[k] || ""})]));
   });
+  const ref = reference(q);
+  for (const th of document.querySelectorAll("#robot th.ref")) th.textContent = ref.episode;
   $("#changed-summary").textContent = prev
-    ? `${changed} of ${gains.length} gains changed since the last episode (highlighted: last \u2192 this).`
+    ? (q.compared_with === "best"
+      ? `${changed} of ${gains.length} gains differ from the best so far, episode ${ref.number} (highlighted: best \u2192 this).`
+      : `${changed} of ${gains.length} gains changed since the last episode (highlighted: last \u2192 this).`)
     : "First episode: nothing to compare with yet.";
   const metrics = q.metrics || {}, pm = q.previous_metrics || {};
   const keys = Object.keys(metrics);
@@ -268,6 +288,7 @@ function resetForm(q) {
   form.dataset.iteration = q.iteration;
   const asks = !!q.asks_preference;
   $("#q-preference").hidden = !asks;
+  $("#pref-reference").textContent = reference(q).question;
   $("#first-note").hidden = asks;
   const levels = $("#levels");
   levels.replaceChildren();

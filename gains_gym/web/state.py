@@ -70,9 +70,9 @@ def experiment_state(store: ExperimentStore, *, base: str = "/") -> dict[str, An
         ``experiment`` (problem, tuner, operator, iterations, seed), ``space`` (gain names,
         bounds, units) or ``None``, ``completed`` (recorded iterations), ``finished``,
         ``running`` (a live process runs it), ``query`` (the pending query with the URLs of
-        this and the previous episode's videos, or ``None``), ``history`` (per iteration:
-        gains, best guess, label, preference, utilities, ``failure`` when the gains were
-        refused or the robot failed, ``unsafe``), ``posterior`` (the tuner's
+        this episode's video and of the one it is compared with, or ``None``), ``history``
+        (per iteration: gains, best guess, label, preference, utilities, ``failure`` when
+        the gains were refused or the robot failed, ``unsafe``), ``posterior`` (the tuner's
         posterior mean along each gain after the latest answer, with ``answers``, when the
         tuner has one), ``expected_seconds``,
         ``now`` (the server's clock, epoch seconds: the page's timer since the gains were
@@ -88,12 +88,15 @@ def experiment_state(store: ExperimentStore, *, base: str = "/") -> dict[str, An
     if pending is not None:
         query = dict(pending)
         i = int(pending["iteration"])
-        for key, it in (("video", i), ("previous_video", i - 1)):
+        # the episode compared with: the previous one, or the best guess's (compare_with)
+        ref = pending.get("reference_iteration")
+        ref = i - 1 if ref is None else int(ref)
+        for key, it in (("video", i), ("previous_video", ref)):
             path = store.artifact_path(it, "video") if it >= 0 else None
             query[key] = (
                 artifact_url(it, "video", base) if path is not None and path.is_file() else None
             )
-        for key, it in (("poses", i), ("previous_poses", i - 1)):  # viewer.js
+        for key, it in (("poses", i), ("previous_poses", ref)):  # viewer.js
             path = store.artifact_path(it, "poses") if it >= 0 else None
             ok = path is not None and path.is_file()
             query[key] = artifact_url(it, "poses", base) if ok else None

@@ -262,7 +262,9 @@
     viewer = {q, root, t: 0, playing: true, speed: 1, last: null, raf: null, episodes: []};
     const specs = [
       {name: "current", box: currentBox, poses: artifact(q, "poses", i, "poses"), video: q.video},
-      {name: "previous", box: previousBox, poses: i > 0 ? artifact(q, "previous_poses", i - 1, "poses") : null,
+      // the episode compared with: the previous one, or the best guess's (compare_with=best)
+      {name: "previous", box: previousBox,
+       poses: i > 0 ? artifact(q, "previous_poses", q.reference_iteration ?? i - 1, "poses") : null,
        video: q.previous_video},
     ];
     const mine = viewer;

@@ -409,3 +409,47 @@ def test_a_second_server_answers_an_experiment_run_by_another_process(tmp_path):
     answers, records = _store_contents(store_path(out))
     assert [r["feedback"]["ordinal"]["level"] for r in records] == [3, 3]
     assert records[1]["feedback"]["preference"]["outcome"] == PREFER_SECOND
+
+
+def test_the_page_compares_with_the_best_guess_when_the_tuner_does(tmp_path, browser):
+    """compare_with=best: the page names the episode compared with ("best so far", its
+    number), and each recorded preference is against the best guess after the answer before."""
+    out = tmp_path / "run"
+    args = (
+        "tune --robot check-6 --tuner ordinal --tuner-option compare_with=best --operator web "
+        "--iterations 4 --seed 3"
+    )
+    served = ServingProcess([*args.split(), "--port", "0", "--linger", "3", "--out", str(out)])
+    page = browser.new_page()
+    try:
+        page.goto(served.url)
+        for i, (preference, level) in enumerate(ANSWERS[:4]):
+            page.locator(f'form#questions[data-iteration="{i}"]').wait_for(
+                state="visible", timeout=30_000
+            )
+            query = get_json(served.url + "api/state")["query"]
+            assert query["compared_with"] == "best"
+            if i:
+                ref = query["reference_iteration"]
+                assert 0 <= ref < i
+                legend = page.locator("#q-preference legend").inner_text()
+                assert "than the best so far?" in legend
+                summary = page.locator("#changed-summary").inner_text()
+                assert f"best so far, episode {ref + 1}" in summary
+                head = page.locator("#robot-metrics thead").inner_text()
+                assert "best so far" in head
+                page.locator(f"#pref-{preference}").check()
+            page.locator(f"#level-{level}").check()
+            page.locator("#submit").click()
+        page.locator("#notice", has_text="finished").wait_for(timeout=30_000)
+    except BaseException:
+        served.kill()
+        raise
+    finally:
+        page.close()
+    assert served.wait(timeout=60) == 0, "".join(served.lines)
+    _, records = _store_contents(store_path(out))
+    for before, record in zip(records, records[1:], strict=False):
+        pref = record["feedback"].get("preference")
+        if pref is not None:  # a label alone when the incumbent itself was asked again
+            assert np.allclose(pref["second"], before["best"])

@@ -6,7 +6,6 @@ import pytest
 from gains_core.errors import InvalidConfiguration
 from gains_gym.experiment import Experiment
 from gains_gym.operators.synthetic import SyntheticOperator
-from gains_gym.operators.web import WebOperator
 from gains_gym.problems import make_problem
 from gains_gym.store import ExperimentStore
 from tuners import make_tuner
@@ -49,12 +48,3 @@ def test_the_paper_protocol_compares_with_the_previous_action():
     records = _experiment(problem).run(10).records
     for before, record in zip(records, records[1:], strict=False):
         assert np.allclose(record.feedback["preference"]["second"], before.gains)
-
-
-def test_the_web_page_refuses_incumbent_comparisons(tmp_path):
-    problem = make_problem("check-6", seed=1)
-    tuner = make_tuner("ordinal", problem.space, seed=0, compare_with="best")
-    store = ExperimentStore.create(tmp_path / "run.sqlite", {})
-    with pytest.raises(InvalidConfiguration, match="compare_with=previous"):
-        Experiment(tuner, WebOperator(), problem=problem, store=store)
-    store.close()
