@@ -154,6 +154,22 @@ def _mean_se(x):
     return x.mean(axis=0), se
 
 
+def _at_checkpoints(per_seed, at) -> list[list[float]]:
+    """``[[mean, standard error], ...]`` over seeds of curves ``(seeds, n)`` at the
+    1-based iterations ``at``."""
+    mean, se = _mean_se(per_seed)
+    return [[float(mean[i - 1]), float(se[i - 1])] for i in at]
+
+
+def _mean_over_run(per_seed) -> list[float]:
+    """``[mean, standard error]`` over seeds of each curve's mean over its iterations (the
+    area under the learning curve), from curves ``(seeds, n)``."""
+    import numpy as np
+
+    mean, se = _mean_se(np.asarray(per_seed, dtype=float).mean(axis=1))
+    return [float(mean), float(se)]
+
+
 def _curves(spec, results, by_problem: dict[str, str]) -> dict:
     """``{name: {tuner: entry}}``: per seed normalised regret curves and tuner times, each
     problem under its name in ``by_problem`` (problem -> name, e.g. its shape)."""

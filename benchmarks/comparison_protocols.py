@@ -56,22 +56,16 @@ def _summary(entries: dict) -> dict:
     """Checkpoints, area under the curve and paired differences ``best - previous``."""
     import numpy as np
 
-    from benchmarks.check_shapes import _paired_stats
+    from benchmarks.check_shapes import _at_checkpoints, _mean_over_run, _paired_stats
 
     curves = {label: np.array(e["per_seed"]) for label, e in entries.items()}
     n = curves["previous"].shape[1]
     at = [max(1, n // 4), n // 2, n]
     out: dict = {"checkpoints": at, "tuners": {}, "paired": {}}
     for label, c in curves.items():
-        k = len(c)
         out["tuners"][label] = {
-            "regret_at": [
-                [float(c[:, i - 1].mean()), float(c[:, i - 1].std(ddof=1) / k**0.5)] for i in at
-            ],
-            "mean_over_iterations": [
-                float(c.mean(1).mean()),
-                float(c.mean(1).std(ddof=1) / k**0.5),
-            ],
+            "regret_at": _at_checkpoints(c, at),
+            "mean_over_iterations": _mean_over_run(c),
         }
     for what, values in (
         ("final", lambda c: c[:, -1]),

@@ -61,17 +61,14 @@ def _spec(seeds, iterations: int):
 def _summary(entries: dict, iterations: int) -> dict:
     import numpy as np
 
-    from benchmarks.check_shapes import _paired_stats
+    from benchmarks.check_shapes import _at_checkpoints, _paired_stats
 
     curves = {label: np.array(e["per_seed"]) for label, e in entries.items()}
     at = sorted({max(1, (iterations * 3) // 10), (iterations * 3) // 5 or 1, iterations})
     out: dict = {"checkpoints": at, "tuners": {}, "paired_final": {}}
     for label, c in curves.items():
-        k = len(c)
         out["tuners"][label] = {
-            "regret_at": [
-                [float(c[:, i - 1].mean()), float(c[:, i - 1].std(ddof=1) / k**0.5)] for i in at
-            ],
+            "regret_at": _at_checkpoints(c, at),
             "near_fraction": float(np.mean(c[:, -1] <= NEAR)),
             "median_ms_per_iteration": entries[label]["median_ms_per_iteration"],
         }

@@ -87,7 +87,7 @@ def run_checks(seeds, iterations: int, workers: int, out: Path, tuners=TUNERS) -
     """The check part: ``{problem: {"tuners": {...}, "paired_final": ..., "paired_mean": ...}}``."""
     import numpy as np
 
-    from benchmarks.check_shapes import _curves
+    from benchmarks.check_shapes import _at_checkpoints, _curves, _mean_over_run
     from gains_gym.sweep import run_sweep
 
     spec = _check_spec(seeds, iterations, tuners)
@@ -105,18 +105,12 @@ def run_checks(seeds, iterations: int, workers: int, out: Path, tuners=TUNERS) -
     report: dict = {}
     for problem, by_tuner in curves.items():
         c = {t: np.array(e["per_seed"]) for t, e in by_tuner.items()}
-        k = len(next(iter(c.values())))
+        at = sorted({min(10, iterations), max(1, iterations // 2), iterations})
         entry: dict = {"tuners": {}}
         for t, a in c.items():
             entry["tuners"][t] = {
-                "regret_at": {
-                    str(i): [float(a[:, i - 1].mean()), float(a[:, i - 1].std(ddof=1) / k**0.5)]
-                    for i in sorted({min(10, iterations), max(1, iterations // 2), iterations})
-                },
-                "mean_over_iterations": [
-                    float(a.mean(1).mean()),
-                    float(a.mean(1).std(ddof=1) / k**0.5),
-                ],
+                "regret_at": dict(zip(map(str, at), _at_checkpoints(a, at), strict=True)),
+                "mean_over_iterations": _mean_over_run(a),
                 "median_ms_per_iteration": by_tuner[t]["median_ms_per_iteration"],
             }
         entry["paired_final"] = _paired_against({t: a[:, -1] for t, a in c.items()})

@@ -84,17 +84,16 @@ def _persona_summary(runs: dict, iterations: int) -> dict:
 
 def minus_random(tuner, random) -> dict:
     """Paired ``tuner - random`` of final utilities by seed (higher is better): mean,
-    standard error, wins (the tuner higher) and losses."""
+    standard error, wins (the tuner higher), losses and ties
+    (:func:`benchmarks.check_shapes._paired_stats` of ``random - tuner``, whose wins are
+    the seeds where that is negative)."""
     import numpy as np
 
-    d = np.asarray(tuner, dtype=float) - np.asarray(random, dtype=float)
-    return {
-        "mean_difference": float(d.mean()),
-        "se": float(d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else 0.0,
-        "wins": int(np.sum(d > 0)),
-        "losses": int(np.sum(d < 0)),
-        "seeds": len(d),
-    }
+    from benchmarks.check_shapes import _paired_stats
+
+    stats = _paired_stats(np.asarray(random, dtype=float) - np.asarray(tuner, dtype=float))
+    stats["mean_difference"] = -stats["mean_difference"]
+    return stats
 
 
 def format_report(report: dict) -> str:

@@ -547,13 +547,27 @@ class Experiment:
         episode in the history)."""
         if getattr(self.tuner, "compare_with", "previous") == "best" and record.best is not None:
             best = np.asarray(record.best, dtype=float)
-            for earlier in reversed(self.history.records):
-                if earlier.failure is None and np.allclose(earlier.gains, best):
-                    return best, dict(earlier.metrics) if earlier.metrics else None
-            return best, None
+            earlier = self.latest_episode(best)
+            metrics = None if earlier is None else earlier.metrics
+            return best, dict(metrics) if metrics else None
         return np.asarray(record.gains, dtype=float), dict(
             record.metrics
         ) if record.metrics else None
+
+    def latest_episode(
+        self, gains: np.ndarray, before: int | None = None
+    ) -> IterationRecord | None:
+        """The latest recorded iteration (before iteration ``before``, if given) whose
+        episode ran ``gains`` ``(v,)``, or ``None``: the episode a comparison with those
+        gains refers to."""
+        for record in reversed(self.history.records):
+            if (
+                (before is None or record.iteration < before)
+                and record.failure is None
+                and np.allclose(record.gains, gains)
+            ):
+                return record
+        return None
 
     def _ask(self) -> None:
         """Fill the queue with the tuner's next action(s)."""

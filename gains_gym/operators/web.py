@@ -181,14 +181,8 @@ class WebOperator:
         one that ran ``previous`` (the experiment's comparison reference), or ``None``."""
         if previous is None:
             return None
-        for record in reversed(self._experiment.history.records):
-            if (
-                record.iteration < iteration
-                and record.failure is None
-                and np.allclose(record.gains, previous)
-            ):
-                return int(record.iteration)
-        return None
+        record = self._experiment.latest_episode(previous, before=iteration)
+        return None if record is None else int(record.iteration)
 
     @property
     def level_names(self) -> list[str]:
