@@ -17,6 +17,7 @@ from gains_core.errors import InvalidFeedback
 
 __all__ = [
     "Preference",
+    "Choice",
     "OrdinalLabel",
     "MetricReport",
     "Feedback",
@@ -82,6 +83,65 @@ class Preference:
     @property
     def loser(self) -> tuple[float, ...] | None:
         return {1: self.second, -1: self.first}.get(self.outcome)
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The best of several actions shown together (a k-way question).
+
+    Attributes:
+        options: gains of the ``k >= 2`` distinct actions shown, the current action first
+            (the one the feedback is about), then the episodes it was shown with.
+        chosen: position in ``options`` of the action picked as the best, or ``None`` for
+            "no preference" (none stands out).
+    """
+
+    options: tuple[tuple[float, ...], ...]
+    chosen: int | None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.options, (str, bytes)) or not isinstance(self.options, Sequence):
+            raise InvalidFeedback(
+                f"Choice.options must be a sequence of gain vectors, got {self.options!r}."
+            )
+        options = tuple(
+            _gains_tuple(o, f"Choice.options[{k}]") for k, o in enumerate(self.options)
+        )
+        if len(options) < 2:
+            raise InvalidFeedback(
+                f"Choice.options needs at least 2 actions, got {len(options)}."
+            )
+        if len({len(o) for o in options}) != 1:
+            raise InvalidFeedback("Choice.options must all have the same length.")
+        if len(set(options)) != len(options):
+            raise InvalidFeedback(
+                "Choice.options must be distinct actions (show each episode once)."
+            )
+        object.__setattr__(self, "options", options)
+        chosen = self.chosen
+        if chosen is not None and (
+            isinstance(chosen, bool)
+            or not isinstance(chosen, (int, np.integer))
+            or not 0 <= chosen < len(options)
+        ):
+            raise InvalidFeedback(
+                f"Choice.chosen must be a position 0..{len(options) - 1} in options, or None "
+                f"for no preference; got {chosen!r}."
+            )
+        object.__setattr__(self, "chosen", None if chosen is None else int(chosen))
+
+    @property
+    def size(self) -> int:
+        """``k``, the number of actions shown."""
+        return len(self.options)
+
+    @property
+    def is_tie(self) -> bool:
+        return self.chosen is None
+
+    @property
+    def winner(self) -> tuple[float, ...] | None:
+        return None if self.chosen is None else self.options[self.chosen]
 
 
 @dataclass(frozen=True)
@@ -160,6 +220,8 @@ class Feedback:
     Attributes:
         gains: the action this feedback is about (the paper's ``a_i``).
         preference: ``a_i`` compared with the previous action (absent on the first episode).
+        choice: the best of ``a_i`` and the episodes shown with it (a k-way question; in
+            place of ``preference``).
         ordinal: the ordinal label of ``a_i``.
         metrics: the episode's numeric metrics and score.
     """
@@ -168,6 +230,7 @@ class Feedback:
     preference: Preference | None = None
     ordinal: OrdinalLabel | None = None
     metrics: MetricReport | None = None
+    choice: Choice | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gains", _gains_tuple(self.gains, "Feedback.gains"))
@@ -179,10 +242,25 @@ class Feedback:
                 )
         if self.preference is not None and len(self.preference.first) != len(self.gains):
             raise InvalidFeedback("Preference gains have a different length than Feedback.gains.")
+        if self.choice is not None:
+            if self.preference is not None:
+                raise InvalidFeedback(
+                    "A feedback holds a pairwise preference or a k-way choice, not both."
+                )
+            if not np.allclose(self.choice.options[0], self.gains):
+                raise InvalidFeedback(
+                    f"Choice.options[0] {self.choice.options[0]} must be the current action "
+                    f"Feedback.gains {self.gains}."
+                )
 
     @property
     def is_empty(self) -> bool:
-        return self.preference is None and self.ordinal is None and self.metrics is None
+        return (
+            self.preference is None
+            and self.ordinal is None
+            and self.metrics is None
+            and self.choice is None
+        )
 
 
 def feedback_to_dict(fb: Feedback) -> dict[str, Any]:
@@ -191,6 +269,9 @@ def feedback_to_dict(fb: Feedback) -> dict[str, Any]:
     if fb.preference is not None:
         p = fb.preference
         out["preference"] = {"first": list(p.first), "second": list(p.second), "outcome": p.outcome}
+    if fb.choice is not None:
+        c = fb.choice
+        out["choice"] = {"options": [list(o) for o in c.options], "chosen": c.chosen}
     if fb.ordinal is not None:
         o = fb.ordinal
         out["ordinal"] = {"level": o.level, "n_levels": o.n_levels}
@@ -207,6 +288,7 @@ def feedback_from_dict(data: Mapping[str, Any]) -> Feedback:
         pref = data.get("preference")
         ordl = data.get("ordinal")
         met = data.get("metrics")
+        cho = data.get("choice")
         return Feedback(
             gains=tuple(gains),
             preference=None
@@ -218,6 +300,12 @@ def feedback_from_dict(data: Mapping[str, Any]) -> Feedback:
             metrics=None
             if met is None
             else MetricReport(tuple(gains), met.get("metrics", {}), float(met["score"])),
+            choice=None
+            if cho is None
+            else Choice(
+                tuple(tuple(o) for o in cho["options"]),
+                None if cho["chosen"] is None else int(cho["chosen"]),
+            ),
         )
-    except (KeyError, TypeError, AttributeError) as exc:
+    except (KeyError, TypeError, AttributeError, ValueError) as exc:
         raise InvalidFeedback(f"Not a feedback record: {data!r}") from exc

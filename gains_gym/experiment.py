@@ -56,7 +56,9 @@ from gains_core.errors import (
     UnsafeGains,
 )
 from gains_core.feedback import Feedback, MetricReport, feedback_from_dict, feedback_to_dict
+from gains_core.questions import QuestionRule
 from gains_gym.banned_actions import BannedActions
+from gains_gym.operators.base import Shown
 from gains_gym.problems import Evaluation, Problem, make_problem
 from gains_gym.store import ExperimentStore
 
@@ -276,6 +278,19 @@ class Experiment:
         self._failures_in_a_row = 0
         if max_failures is not None:
             self.max_failures = int(max_failures)
+        self._rule: QuestionRule = getattr(tuner, "question_rule", QuestionRule())
+        if self._rule.is_choice:
+            if self.batch_size != 1:
+                raise InvalidConfiguration(
+                    "k-way questions (question_size > 2 or question_rounds) are asked one "
+                    f"episode at a time: use batch_size 1, not {self.batch_size}."
+                )
+            if not getattr(operator, "answers_choices", False):
+                raise InvalidConfiguration(
+                    f"The {type(operator).__name__} cannot answer k-way questions "
+                    "(question_size > 2 or question_rounds); use the synthetic, terminal or "
+                    "web operator, or question_size=2."
+                )
         if store is not None:
             self._replay(store.records())
         bind = getattr(operator, "bind", None)
@@ -402,20 +417,29 @@ class Experiment:
             timings["record"] = time.perf_counter() - t2
         t_respond = time.perf_counter()
         metrics = {} if evaluation is None else dict(evaluation.metrics)
-        previous = self._previous
-        if (
-            previous is not None
-            and getattr(self.tuner, "compare_with", "previous") == "best"
-            and np.array_equal(previous, gains)
-        ):
-            previous = None  # the incumbent asked again: a label, no comparison with itself
-        response = self.operator.respond(
-            gains,
-            previous,
-            metrics if evaluation is not None else None,
-            iteration=i,
-            previous_metrics=self._previous_metrics,
-        )
+        if self._rule.is_choice:
+            response = self.operator.respond(
+                gains,
+                None,
+                metrics if evaluation is not None else None,
+                iteration=i,
+                shown=self._shown_with(gains),
+            )
+        else:
+            previous = self._previous
+            if (
+                previous is not None
+                and getattr(self.tuner, "compare_with", "previous") == "best"
+                and np.array_equal(previous, gains)
+            ):
+                previous = None  # the incumbent asked again: a label, no comparison with itself
+            response = self.operator.respond(
+                gains,
+                previous,
+                metrics if evaluation is not None else None,
+                iteration=i,
+                previous_metrics=self._previous_metrics,
+            )
         t3 = time.perf_counter()
         unsafe = bool(getattr(response, "unsafe", False))
         safe_error: BaseException | None = None
@@ -433,6 +457,7 @@ class Experiment:
                 preference=feedback.preference,
                 ordinal=feedback.ordinal,
                 metrics=MetricReport(feedback.gains, metrics, evaluation.score),
+                choice=feedback.choice,
             )
         timings.update(ask=t1 - t0, evaluate=t2 - t1, respond=t3 - t_respond)
         record = IterationRecord(
@@ -553,6 +578,27 @@ class Experiment:
         return np.asarray(record.gains, dtype=float), dict(
             record.metrics
         ) if record.metrics else None
+
+    def _shown_with(self, gains: np.ndarray) -> list[Shown] | None:
+        """The earlier episodes a k-way question shows with ``gains`` (``None`` when no
+        question is due after this episode), from the rule and the tuner's feedback log."""
+        last = next((r for r in reversed(self.history.records) if r.best is not None), None)
+        best = None if last is None else last.best
+        references, due = self._rule.shown_with(self.tuner.feedback, best)
+        shown = []
+        for ref in references:
+            ref = np.asarray(ref, dtype=float)
+            if np.allclose(ref, gains):
+                continue  # never compared with itself
+            episode = self.latest_episode(ref)
+            shown.append(
+                Shown(
+                    ref,
+                    None if episode is None or not episode.metrics else dict(episode.metrics),
+                    None if episode is None else episode.iteration,
+                )
+            )
+        return shown if due and shown else None
 
     def latest_episode(
         self, gains: np.ndarray, before: int | None = None

@@ -35,6 +35,7 @@ import numpy as np
 from gains_core.errors import InvalidFeedback, InvalidGains, TunerStateError
 from gains_core.feedback import Feedback, feedback_from_dict, feedback_to_dict
 from gains_core.options import check_options, signature_options
+from gains_core.questions import COMPARISONS, QuestionRule
 from gains_core.registry import Registry
 from gains_core.spaces import GainSpace
 
@@ -48,9 +49,6 @@ __all__ = [
     "tuner_options",
 ]
 
-#: What a person compares each new action with: the action before it (the paper's
-#: protocol) or the tuner's best guess after the last answer (the incumbent).
-COMPARISONS = ("previous", "best")
 
 
 class Tuner(ABC):
@@ -81,6 +79,11 @@ class Tuner(ABC):
     #: What the operator compares each new action with (one of :data:`COMPARISONS`); the
     #: experiment reads it. Tuners with the option ``compare_with`` set it per instance.
     compare_with: str = "previous"
+    #: How many episodes each comparison question shows, and whether they come in rounds
+    #: (:class:`~gains_core.questions.QuestionRule`); tuners with the options
+    #: ``question_size`` and ``question_rounds`` set them per instance.
+    question_size: int = 2
+    question_rounds: bool = False
 
     def __init__(self, space: GainSpace, *, seed: int | None = None, **config: Any):
         if not isinstance(space, GainSpace):
@@ -102,6 +105,11 @@ class Tuner(ABC):
         too, and so on up to :class:`Tuner`. Subclasses may override this with a fixed set.
         """
         return None if cls.free_options else _constructor_options(cls)
+
+    @property
+    def question_rule(self) -> QuestionRule:
+        """What each comparison question shows (the experiment and the acquisition read it)."""
+        return QuestionRule(self.question_size, self.question_rounds, self.compare_with)
 
     # ------------------------------------------------------------------ subclass hooks
     @abstractmethod
@@ -166,6 +174,9 @@ class Tuner(ABC):
             if feedback.preference is not None:
                 for side in (feedback.preference.first, feedback.preference.second):
                     self.space.validate(side, on_grid=True)
+            if feedback.choice is not None:
+                for option in feedback.choice.options:
+                    self.space.validate(option, on_grid=True)
         except InvalidGains as exc:
             raise InvalidFeedback(f"Feedback about gains outside this tuner's grid: {exc}") from exc
         self._observe(feedback, index)

@@ -23,6 +23,10 @@ reference implementation:
 * **best guess** -- the visited action with the highest posterior mean (the centre of
   the grid before any comparison).
 
+A k-way choice (:class:`~gains_core.feedback.Choice`) is broken into ``k - 1`` pairwise
+comparisons, the pick against each other action shown (``PairwiseGP`` takes only pairs);
+"no preference" among ``k`` as every pair both ways, as for a pairwise tie.
+
 "No preference" answers (outcome 0): ``PairwiseGP`` has no tie likelihood, and the
 tutorial's data have no ties. By default (``ties="both"``) a tie is told to the model as
 one comparison each way, ``a > b`` and ``b > a``: the product of the two probit terms
@@ -312,6 +316,14 @@ class BoTorchTuner(Tuner):
             second = point(self.space.value_to_index(np.asarray(pref.second)))
             if self.ties == "both" and first != second:
                 comparisons += [(first, second), (second, first)]
+        choice = feedback.choice
+        if choice is not None:  # rank breaking: the pick beat each other action shown
+            shown = [point(self.space.value_to_index(np.asarray(o))) for o in choice.options]
+            if choice.chosen is not None:
+                winner = shown[choice.chosen]
+                comparisons += [(winner, other) for other in shown if other != winner]
+            elif self.ties == "both":
+                comparisons += [(a, b) for a in shown for b in shown if a != b]
         point(index)
         posterior = self._posterior
         if len(comparisons) != len(self._comparisons):

@@ -54,7 +54,8 @@ import numpy as np
 from gains_core.errors import InvalidConfiguration, UnknownName
 from gains_core.feedback import Feedback
 from gains_core.spaces import GainSpace
-from tuners.base import COMPARISONS, Tuner
+from gains_core.questions import QuestionRule
+from tuners.base import Tuner
 from tuners.gp.acquisitions import AcquisitionContext, make_acquisition
 from tuners.gp.box import MOVE_AFTER, SearchBox, box_from_option
 from tuners.gp.hyperparameters import GaussianPrior, fit_map
@@ -111,6 +112,14 @@ class GPTuner(Tuner):
         compare_with: what the person compares each new action with: ``"previous"`` (the
             paper's protocol: the action before it) or ``"best"`` (the tuner's best guess
             after the last answer, the incumbent); the acquisition's reference follows.
+        question_size: ``k``, the episodes each comparison question shows (2: the paper's
+            pair; more: the person picks the best of ``k``, a
+            :class:`~gains_core.feedback.Choice`, :mod:`gains_core.questions`); the EUBO
+            acquisition then expects the best of the next action and the ``k - 1`` it
+            will be shown with.
+        question_rounds: ask once per round of ``question_size`` new episodes (qEUBO's
+            protocol; each action of a round is chosen given those before it in the
+            round, greedy sequential qEUBO) instead of after every episode.
         coarse_step: ask only on every ``coarse_step``-th level of every gain (a coarse
             grid inside the space's, which must then divide ``levels - 1``: build it with
             ``space.refined(coarse_step)``); 1: the space's grid.
@@ -146,6 +155,8 @@ class GPTuner(Tuner):
         box: Mapping[str, Any] | None = None,
         move_box: bool = False,
         compare_with: str = "previous",
+        question_size: int = 2,
+        question_rounds: bool = False,
         coarse_step: int = 1,
         refine: bool = False,
         **config: Any,
@@ -177,6 +188,8 @@ class GPTuner(Tuner):
             box=box,
             move_box=move_box,
             compare_with=compare_with,
+            question_size=question_size,
+            question_rounds=question_rounds,
             coarse_step=coarse_step,
             refine=refine,
             **config,
@@ -216,11 +229,10 @@ class GPTuner(Tuner):
                 "move_box needs a box: give box={'low': [...], 'high': [...]} inside the "
                 "space, whose bounds are the hard limits the box may move within."
             )
-        if compare_with not in COMPARISONS:
-            raise InvalidConfiguration(
-                f"compare_with must be one of {list(COMPARISONS)}, got {compare_with!r}."
-            )
-        self.compare_with = compare_with
+        rule = QuestionRule(question_size, question_rounds, compare_with)  # validates
+        self.compare_with = rule.compare_with
+        self.question_size = rule.size
+        self.question_rounds = rule.rounds
         self.box: SearchBox | None = None if box is None else box_from_option(space, box)
         self.move_box = move_box
         if not isinstance(refine, bool):
@@ -475,6 +487,16 @@ class GPTuner(Tuner):
 
     # ------------------------------------------------------------------ decision
     def _context(self, posterior: LaplacePosterior) -> AcquisitionContext:
+        rule = self.question_rule
+        if rule.is_choice:  # the k - 1 the next action will be shown with
+            best = self.space.index_to_value(self._best_index()) if self.feedback else None
+            shown, _ = rule.shown_with(self.feedback, best)
+            references = self._unit_of_gains(np.array(shown)) if shown else None
+            return AcquisitionContext(
+                reference=None if references is None else references[0],
+                references=references,
+                best_value=self._best_value(posterior),
+            )
         reference = None
         if self.feedback:
             if self.compare_with == "best":

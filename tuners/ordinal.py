@@ -145,6 +145,7 @@ class OrdinalTuner(PreferenceTuner):
             super()._set_hyperparameter(name, value)
 
     def _record(self, feedback: Feedback, index: np.ndarray) -> None:
+        self._check_choice(feedback)
         label = feedback.ordinal
         if label is not None:
             lik = self.ordinal_likelihood

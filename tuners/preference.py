@@ -3,7 +3,10 @@
 Latent utility ``f`` over the grid actions (unit coordinates) with a GP prior; each
 preference ``a_i`` vs ``a_{i-1}`` is modelled by ``P(a_i > a_{i-1}) = sigmoid((f(a_i) -
 f(a_{i-1})) / c_p)``, a "no preference" answer as half a win for each side
-(:class:`~tuners.gp.likelihoods.PreferenceLikelihood`); the posterior is the Laplace
+(:class:`~tuners.gp.likelihoods.PreferenceLikelihood`); the best of ``k`` episodes shown
+together (a k-way :class:`~gains_core.feedback.Choice`, option ``question_size``) by the
+multinomial logit with the same ``c_p``, which is this model for ``k = 2``
+(:class:`~tuners.gp.likelihoods.ChoiceLikelihood`); the posterior is the Laplace
 approximation over the visited actions; the next action is chosen on LineCoSpar's subset
 (visited actions plus a random line through the current best) by Thompson sampling, or by
 another acquisition (``acquisition="eubo"`` is the strong alternative, see
@@ -32,11 +35,12 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from gains_core.errors import InvalidConfiguration, InvalidFeedback
 from gains_core.feedback import Feedback
 from gains_core.spaces import GainSpace
 from tuners.gp.kernels import Kernel
-from tuners.gp.laplace import Observations, pair_design
-from tuners.gp.likelihoods import PreferenceLikelihood
+from tuners.gp.laplace import Observations, choice_design, pair_design
+from tuners.gp.likelihoods import ChoiceLikelihood, PreferenceLikelihood
 from tuners.gp_tuner import GPTuner
 
 __all__ = ["PreferenceTuner", "grid_preference_noise", "PREFERENCE_NOISE_PER_STEP"]
@@ -104,7 +108,14 @@ class PreferenceTuner(GPTuner):
             grid = space if self.coarse is None else self.coarse.grid
             preference_noise = grid_preference_noise(grid, self.kernel)
         self.preference_likelihood = PreferenceLikelihood(preference_noise, preference_lapse)
+        if preference_lapse and self.question_rule.is_choice:
+            raise InvalidConfiguration(
+                "k-way questions (question_size > 2 or question_rounds) have no lapse model: "
+                "use preference_lapse=0."
+            )
         self._pairs: list[tuple[int, int, int]] = []  # (first, second, outcome)
+        # k -> [(data-point positions of the k actions shown, picked position or -1)]
+        self._choices: dict[int, list[tuple[tuple[int, ...], int]]] = {}
 
     def _learnable(self) -> tuple[str, ...]:
         return (*super()._learnable(), "preference_noise")
@@ -122,7 +133,21 @@ class PreferenceTuner(GPTuner):
         else:
             super()._set_hyperparameter(name, value)
 
+    def _check_choice(self, feedback: Feedback) -> None:
+        """Refuse a k-way choice this model cannot take (before anything changes)."""
+        if feedback.choice is not None and self.preference_likelihood.lapse > 0:
+            raise InvalidFeedback(
+                "A k-way choice needs preference_lapse=0 (the choice model has no lapse); "
+                f"this tuner has preference_lapse={self.preference_likelihood.lapse:g}."
+            )
+
     def _record(self, feedback: Feedback, index: np.ndarray) -> None:
+        self._check_choice(feedback)
+        choice = feedback.choice
+        if choice is not None:
+            positions = tuple(self._point_of_gains(o) for o in choice.options)
+            picked = -1 if choice.chosen is None else choice.chosen
+            self._choices.setdefault(choice.size, []).append((positions, picked))
         pref = feedback.preference
         if pref is not None:
             first = self._point_of_gains(pref.first)
@@ -131,7 +156,20 @@ class PreferenceTuner(GPTuner):
                 self._pairs.append((first, second, pref.outcome))
 
     def _observations(self, n: int) -> list[Observations]:
-        if not self._pairs:
-            return []
-        first, second, outcome = (np.array(c) for c in zip(*self._pairs, strict=True))
-        return [Observations(self.preference_likelihood, pair_design(first, second, n), outcome)]
+        blocks = []
+        if self._pairs:
+            first, second, outcome = (np.array(c) for c in zip(*self._pairs, strict=True))
+            blocks.append(
+                Observations(self.preference_likelihood, pair_design(first, second, n), outcome)
+            )
+        for k in sorted(self._choices):
+            positions, picked = zip(*self._choices[k], strict=True)
+            rows = k * (k - 1) // 2
+            blocks.append(
+                Observations(
+                    ChoiceLikelihood(self.preference_likelihood.noise, k),
+                    choice_design(positions, n),
+                    np.repeat(np.array(picked), rows),
+                )
+            )
+        return blocks

@@ -44,6 +44,14 @@ class RandomTuner(Tuner):
             lose = tuple(int(i) for i in self.space.value_to_index(np.array(pref.loser)))
             self._score.setdefault(win, [0.0, 0.0, -np.inf])[1] += 1.0
             self._score.setdefault(lose, [0.0, 0.0, -np.inf])[1] -= 1.0
+        choice = feedback.choice
+        if choice is not None and not choice.is_tie:
+            for k, option in enumerate(choice.options):
+                shown = tuple(int(i) for i in self.space.value_to_index(np.array(option)))
+                won = k == choice.chosen
+                self._score.setdefault(shown, [0.0, 0.0, -np.inf])[1] += (
+                    choice.size - 1 if won else -1.0
+                )
         if key in self._order:
             self._order.remove(key)
         self._order.append(key)

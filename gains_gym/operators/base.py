@@ -8,7 +8,7 @@ raises :class:`~gains_core.errors.UnknownOption` with the valid names.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -17,7 +17,14 @@ import numpy as np
 from gains_core.feedback import Feedback
 from gains_core.registry import Registry
 
-__all__ = ["Operator", "Response", "OPERATORS", "make_operator", "operator_options"]
+__all__ = [
+    "Operator",
+    "Response",
+    "Shown",
+    "OPERATORS",
+    "make_operator",
+    "operator_options",
+]
 
 
 @dataclass(frozen=True)
@@ -42,8 +49,30 @@ class Response:
     notes: str = ""
 
 
+@dataclass(frozen=True)
+class Shown:
+    """An earlier episode shown beside the current one in a k-way question.
+
+    Attributes:
+        gains: its action ``(v,)``.
+        metrics: its episode's metrics (``None`` when there are none).
+        iteration: the iteration that ran it, or ``None``.
+    """
+
+    gains: np.ndarray
+    metrics: Mapping[str, float] | None = None
+    iteration: int | None = None
+
+
 class Operator(Protocol):
-    """Answers, for the current action, a preference against the previous one and a label."""
+    """Answers, for the current action, a preference against the previous one and a label.
+
+    In a k-way question (:mod:`gains_core.questions`) the experiment passes ``shown``, the
+    episodes shown with the current one (``previous`` is then ``None``), and the feedback
+    carries a :class:`~gains_core.feedback.Choice` whose options are the current action and
+    then ``shown``, in that order. Operators that can answer such questions set
+    ``answers_choices = True``; the experiment refuses a k-way rule with any other.
+    """
 
     def respond(
         self,
@@ -53,6 +82,7 @@ class Operator(Protocol):
         *,
         iteration: int | None = None,
         previous_metrics: Mapping[str, float] | None = None,
+        shown: Sequence[Shown] | None = None,
     ) -> Response: ...
 
 

@@ -8,6 +8,12 @@ and labels ``a``:
   (logistic noise with scale ``c_p``; deterministic when ``preference_noise == 0``); then the
   answer is flipped with probability ``flip_probability`` (the paper's "correct with
   probability 0.9" is ``flip_probability = 0.1``).
+* **k-way choice** (the episode shown with ``shown``, earlier ones): each utility gets
+  Gumbel noise of scale ``preference_noise`` and the largest is picked (so that
+  ``P(pick j) = softmax(f / c_p)_j``, the pairwise rule for ``k = 2``); no preference when
+  the two largest utilities differ by at most ``tie_margin``; then, with probability
+  ``flip_probability``, another of the ``k`` is picked, uniformly (for ``k = 2``: the
+  flipped answer).
 * **ordinal label** -- category ``1 + #{thresholds below f(a)}`` with thresholds jittered per
   answer by ``N(0, threshold_noise^2)``; then, with probability ``ordinal_flip_probability``,
   moved to an adjacent category.
@@ -15,7 +21,8 @@ and labels ``a``:
 Randomness: with ``iteration`` given, each answer draws from its own generator seeded by
 ``(seed, iteration)``, so answers are reproducible, do not depend on earlier calls (a
 resumed experiment answers the same), and two tuners run with one seed see the same noise.
-Every answer draws the same random numbers whatever the settings.
+Every answer draws the same random numbers whatever the settings (a choice among ``k``
+draws ``k + 2`` more, after the others).
 """
 
 from __future__ import annotations
@@ -27,13 +34,14 @@ import numpy as np
 from gains_core.errors import InvalidConfiguration
 from gains_core.feedback import (
     NO_PREFERENCE,
+    Choice,
     PREFER_FIRST,
     PREFER_SECOND,
     Feedback,
     OrdinalLabel,
     Preference,
 )
-from gains_gym.operators.base import Response
+from gains_gym.operators.base import Response, Shown
 from gains_gym.utilities import Utility
 
 __all__ = ["SyntheticOperator", "DEFAULT_THRESHOLDS"]
@@ -45,6 +53,9 @@ DEFAULT_THRESHOLDS = (-1.2, -0.6)
 
 class SyntheticOperator:
     """A simulated person with a hidden utility.
+
+    ``previous_utility`` of a k-way answer is the best utility among the episodes shown
+    with the current one.
 
     Args:
         utility: ``utility(gains, metrics) -> float``.
@@ -116,6 +127,7 @@ class SyntheticOperator:
         self.ordinal_flip_probability = float(ofp)
         self.n_levels = int(n_levels)
         self.ordinal = bool(ordinal)
+        self.answers_choices = True
         self._rng = np.random.default_rng(seed)
         # Root of the per-iteration generators; from the OS when no seed is given.
         self._root = int(seed) if seed is not None else int(np.random.SeedSequence().entropy)
@@ -138,6 +150,24 @@ class SyntheticOperator:
             first = not first
         return PREFER_FIRST if first else PREFER_SECOND
 
+    def choice_outcome(self, utilities: np.ndarray, draws: np.ndarray) -> int | None:
+        """The picked position among ``utilities (k,)`` (``None``: no preference), given
+        ``k + 2`` uniform draws."""
+        f = np.asarray(utilities, dtype=float)
+        k = f.size
+        top = np.sort(f)[::-1]
+        if top[0] - top[1] <= self.tie_margin:
+            return None
+        if self.preference_noise > 0:
+            u = np.clip(draws[:k], 1e-300, 1.0 - 1e-16)
+            picked = int(np.argmax(f - self.preference_noise * np.log(-np.log(u))))
+        else:
+            picked = int(np.argmax(f))
+        if draws[k] < self.flip_probability:
+            others = [j for j in range(k) if j != picked]
+            picked = others[min(int(draws[k + 1] * (k - 1)), k - 2)]
+        return picked
+
     def ordinal_level(self, utility: float, jitter: np.ndarray, draws: np.ndarray) -> int:
         """Category ``1..n_levels`` of ``utility`` given threshold jitter and two uniform draws."""
         thr = np.sort(self.thresholds + self.threshold_noise * jitter)
@@ -159,8 +189,10 @@ class SyntheticOperator:
         *,
         iteration: int | None = None,
         previous_metrics: Mapping[str, float] | None = None,
+        shown: Sequence[Shown] | None = None,
     ) -> Response:
-        """Answer for the current action ``gains`` against ``previous``.
+        """Answer for the current action ``gains`` against ``previous``, or pick the best
+        of ``gains`` and the episodes ``shown`` with it (a k-way question).
 
         Args:
             gains: current action ``(v,)``.
@@ -168,6 +200,7 @@ class SyntheticOperator:
             metrics: metrics of the current episode (for utilities over metrics).
             iteration: seeds this answer's noise (see the module docstring).
             previous_metrics: metrics of the previous episode (for utilities over metrics).
+            shown: earlier episodes shown with this one (``previous`` must be ``None``).
         """
         rng = self._generator(iteration)
         pref_draws = rng.random(2)
@@ -182,11 +215,20 @@ class SyntheticOperator:
             f_b = float(self.utility(previous, previous_metrics))
             outcome = self.preference_outcome(f_a - f_b, pref_draws)
             preference = Preference(tuple(gains), tuple(previous), outcome)
+        choice = None
+        if shown:
+            if previous is not None:
+                raise InvalidConfiguration("respond() takes previous or shown, not both.")
+            others = [np.asarray(s.gains, dtype=float) for s in shown]
+            f_shown = [float(self.utility(g, s.metrics)) for g, s in zip(others, shown)]
+            picked = self.choice_outcome(np.array([f_a, *f_shown]), rng.random(len(others) + 3))
+            choice = Choice((tuple(gains), *(tuple(g) for g in others)), picked)
+            f_b = max(f_shown)
         label = None
         if self.ordinal:
             level = self.ordinal_level(f_a, jitter, ord_draws)
             label = OrdinalLabel(tuple(gains), level, self.n_levels)
-        feedback = Feedback(tuple(gains), preference=preference, ordinal=label)
+        feedback = Feedback(tuple(gains), preference=preference, ordinal=label, choice=choice)
         return Response(feedback=feedback, utility=f_a, previous_utility=f_b)
 
     def config(self) -> dict:

@@ -22,7 +22,8 @@ from tuners.random_search import RandomTuner
 PREFERENCE_OPTIONS = (
     "acquisition, acquisition_options, bias, box, coarse_step, compare_with, jitter, kernel, "
     "learn, learn_after, learn_every, lengthscale, lines, local_steps, move_box, n_random, "
-    "neighbour_radius, preference_lapse, preference_noise, prior_spread, refine, variance"
+    "neighbour_radius, preference_lapse, preference_noise, prior_spread, question_rounds, "
+    "question_size, refine, variance"
 )
 
 

@@ -13,18 +13,26 @@ By name through :func:`make_acquisition`:
   ``E[max(f(a), f(r))]``, where ``r`` is the action ``a`` will be compared with (the
   previous one). It has the closed form ``mu_r + m Phi(m/s) + s phi(m/s)`` with ``m, s^2``
   the posterior mean and variance of ``f(a) - f(r)`` (covariance included); one-step
-  Bayes-optimal for the best-guess reward (Lin et al. 2022; Astudillo et al. 2023).
+  Bayes-optimal for the best-guess reward (Lin et al. 2022; Astudillo et al. 2023). For a
+  k-way question, ``E[max(f(a), f(r_1), .., f(r_(k-1)))]`` over the ``k - 1`` actions ``a``
+  will be shown with (``context.references``): the maximum over the references is drawn
+  (:data:`EUBO_DRAWS` fixed standard-normal draws, the same for every candidate, so the
+  score is smooth and uses none of the tuner's random numbers) and ``f(a)`` given them is
+  integrated in closed form. Asking each action of a round given those before it is
+  greedy sequential qEUBO.
 * ``"ei"`` -- expected improvement over the best value so far, ``E[(f(a) - y*)^+]``.
 * ``"ucb"`` -- upper confidence bound ``mu + beta sigma``.
 """
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
+from scipy.linalg import cho_solve, cholesky
 from scipy.special import ndtr
 
 from gains_core.errors import InvalidConfiguration, UnknownName
@@ -70,10 +78,13 @@ class AcquisitionContext:
         reference: ``(v,)`` unit coordinates of the action the next one will be compared
             with (the previous action), or ``None``.
         best_value: the best value so far (for EI), or ``None``.
+        references: ``(m, v)`` unit coordinates of every action the next one will be shown
+            with in a k-way question (``reference`` is the first), or ``None``.
     """
 
     reference: np.ndarray | None = None
     best_value: float | None = None
+    references: np.ndarray | None = None
 
 
 def _normal_pdf(x: np.ndarray) -> np.ndarray:
@@ -138,14 +149,30 @@ class ThompsonSampling(Acquisition):
         return int(np.argmax(draw))
 
 
+#: Draws of the references' utilities in the k-way EUBO (:class:`ExpectedBestOfPair`).
+EUBO_DRAWS = 256
+
+
+@functools.cache
+def _standard_draws(m: int) -> np.ndarray:
+    """Fixed ``(EUBO_DRAWS, m)`` standard-normal draws (their own generator, seed 0)."""
+    draws = np.random.default_rng(0).standard_normal((EUBO_DRAWS, m))
+    draws.flags.writeable = False
+    return draws
+
+
 class ExpectedBestOfPair(PointwiseAcquisition):
     """``E[max(f(a), f(r))]`` with ``r = context.reference`` (EUBO with the previous action
-    as the fixed second option). Without a reference (nothing compared yet) it falls back
-    to the upper confidence bound ``mu + sigma``."""
+    as the fixed second option); with several ``context.references`` (a k-way question),
+    ``E[max(f(a), max_j f(r_j))]`` (see the module docstring). Without a reference (nothing
+    compared yet) it falls back to the upper confidence bound ``mu + sigma``."""
 
     name = "eubo"
 
     def scores(self, posterior, X, context):
+        refs = context.references
+        if refs is not None and len(refs) > 1:
+            return self._best_of_many(posterior, X, np.asarray(refs, dtype=float))
         if context.reference is None:
             mean, var = posterior.predict(X)
             return mean + np.sqrt(var)
@@ -154,6 +181,22 @@ class ExpectedBestOfPair(PointwiseAcquisition):
         m = mean - mean_r[0]
         s = np.sqrt(np.maximum(var + cov_rr[0, 0] - 2.0 * cov_xr[:, 0], 0.0))
         return mean_r[0] + _expected_positive_part(m, s)
+
+    @staticmethod
+    def _best_of_many(posterior, X: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """``E[max(f(x), max_j f(R_j))]`` for every row of ``X (c, v)``, ``(c,)``: the
+        references' joint drawn, ``f(x)`` given them in closed form."""
+        mean_x, var_x, mean_r, cov_rr, cov_xr = posterior.joint_predict(X, R)
+        m = R.shape[0]
+        scale = max(float(np.max(np.diag(cov_rr))), 1e-12)
+        L = cholesky(cov_rr + 1e-9 * scale * np.eye(m), lower=True)
+        f_r = mean_r[None, :] + _standard_draws(m) @ L.T  # (S, m)
+        top = np.max(f_r, axis=1)  # (S,)
+        gain = cho_solve((L, True), cov_xr.T)  # (m, c): Sigma_rr^-1 Sigma_rx
+        cond_mean = mean_x[None, :] + (f_r - mean_r[None, :]) @ gain  # (S, c)
+        cond_sd = np.sqrt(np.maximum(var_x - np.sum(cov_xr * gain.T, axis=1), 0.0))
+        best = top[:, None] + _expected_positive_part(cond_mean - top[:, None], cond_sd[None, :])
+        return np.mean(best, axis=0)
 
 
 class ExpectedImprovement(PointwiseAcquisition):

@@ -76,22 +76,47 @@ def _log_det_b(A: np.ndarray, info: np.ndarray, K: np.ndarray) -> float:
     return float(logdet)
 
 
-def _slopes(blocks: Sequence[Observations], f: np.ndarray, h: float) -> tuple[np.ndarray, ...]:
+def _slopes(
+    blocks: Sequence[Observations], f: np.ndarray, h: float
+) -> tuple[np.ndarray, np.ndarray, list[tuple[int, Observations, np.ndarray]]]:
     """``d info / d z`` (by central differences) and the exact curvature ``-d g / d z``
     (:meth:`~tuners.gp.likelihoods.Likelihood.curvature`, not clipped at 0 like Newton's
-    ``w``) at the mode's projections, ``(m,)`` each."""
-    info_slope, curvature = [], []
+    ``w``) at the mode's projections, ``(m,)`` each. Rows of grouped likelihoods (whose
+    information depends on the whole group's projections) get slope 0 here and are
+    listed as ``(first row, block, z)``: :func:`_grouped_change` differentiates them
+    along the mode's change."""
+    info_slope, curvature, grouped = [], [], []
+    row = 0
     for o in blocks:
         if o.size == 0:
             continue
         z = o.design @ f
-        hi = o.likelihood.information(z + h, o.targets)
-        lo = o.likelihood.information(z - h, o.targets)
-        info_slope.append((hi - lo) / (2.0 * h))
+        if o.likelihood.grouped:
+            info_slope.append(np.zeros(o.size))
+            grouped.append((row, o, z))
+        else:
+            hi = o.likelihood.information(z + h, o.targets)
+            lo = o.likelihood.information(z - h, o.targets)
+            info_slope.append((hi - lo) / (2.0 * h))
         curvature.append(o.likelihood.curvature(z, o.targets))
+        row += o.size
     if not info_slope:
-        return np.zeros(0), np.zeros(0)
-    return np.concatenate(info_slope), np.concatenate(curvature)
+        return np.zeros(0), np.zeros(0), []
+    return np.concatenate(info_slope), np.concatenate(curvature), grouped
+
+
+def _grouped_change(
+    grouped: list[tuple[int, Observations, np.ndarray]], s: np.ndarray, dz: np.ndarray, h: float
+) -> float:
+    """``sum_k s_k d info_k`` over the rows of grouped likelihoods when the projections
+    move by ``dz (m,)``: central differences along ``dz``."""
+    total = 0.0
+    for start, o, z in grouped:
+        step = dz[start : start + o.size]
+        hi = o.likelihood.information(z + h * step, o.targets)
+        lo = o.likelihood.information(z - h * step, o.targets)
+        total += float(s[start : start + o.size] @ ((hi - lo) / (2.0 * h)))
+    return total
 
 
 def log_evidence_gradient(
@@ -125,7 +150,7 @@ def log_evidence_gradient(
     s = M_diag - np.sum((C @ A.T) ** 2, axis=0)  # diag(A Sigma A')
     G = solve_triangular(L, SA, lower=True)  # L^-1 S A, so R = G' G
     R = G.T @ G
-    slope, curvature = _slopes(posterior.blocks, f, step)
+    slope, curvature, grouped = _slopes(posterior.blocks, f, step)
     # The mode's derivative solves (I + K A' W A) df = v with the exact curvature W (which
     # may be negative where a lapse-robust likelihood is not log-concave): an LU solve.
     shift = lu_factor(np.eye(n) + K @ (A.T @ (curvature[:, None] * A)))
@@ -158,6 +183,9 @@ def log_evidence_gradient(
                 )
                 v += K @ ((A_hi.T @ g_hi - A_lo.T @ g_lo) / (2.0 * step))
         df = lu_solve(shift, v)
-        implicit = -0.5 * float(s @ (slope * (A @ df)))
+        dz = A @ df
+        implicit = -0.5 * float(s @ (slope * dz))
+        if grouped:
+            implicit -= 0.5 * _grouped_change(grouped, s, dz, step)
         grad[i] = explicit + implicit
     return grad

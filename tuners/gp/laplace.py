@@ -39,9 +39,16 @@ from scipy.linalg import cho_factor, cho_solve, cholesky, solve_triangular
 
 from gains_core.errors import InvalidConfiguration
 from tuners.gp.kernels import Kernel
-from tuners.gp.likelihoods import Likelihood
+from tuners.gp.likelihoods import Likelihood, choice_pairs
 
-__all__ = ["Observations", "LaplacePosterior", "LaplaceObjective", "pair_design", "point_design"]
+__all__ = [
+    "Observations",
+    "LaplacePosterior",
+    "LaplaceObjective",
+    "pair_design",
+    "point_design",
+    "choice_design",
+]
 
 
 @dataclass(frozen=True)
@@ -83,6 +90,20 @@ def pair_design(first: Sequence[int], second: Sequence[int], n: int) -> np.ndarr
     A[rows, first] += 1.0
     A[rows, second] -= 1.0
     return A
+
+
+def choice_design(options: Sequence[Sequence[int]], n: int) -> np.ndarray:
+    """Design rows of ``k``-way choices: for each choice (the data-point positions of the
+    ``k`` actions shown, in their shown order) the ``k (k - 1) / 2`` rows ``e_(options[i])
+    - e_(options[l])`` of :func:`~tuners.gp.likelihoods.choice_pairs`, shape
+    ``(m k (k - 1) / 2, n)`` for ``m`` choices."""
+    options = np.asarray(options, dtype=np.int64)
+    if options.ndim != 2 or options.shape[1] < 2:
+        raise InvalidConfiguration(f"choice_design needs (m, k >= 2) positions, got {options.shape}.")
+    pairs = np.array(choice_pairs(options.shape[1]))
+    return pair_design(
+        options[:, pairs[:, 0]].reshape(-1), options[:, pairs[:, 1]].reshape(-1), n
+    )
 
 
 def point_design(points: Sequence[int], n: int) -> np.ndarray:

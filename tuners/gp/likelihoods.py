@@ -20,17 +20,20 @@ unclipped value (for Newton steps near the mode and the evidence gradient,
 
 from __future__ import annotations
 
+import itertools
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.special import expit, log_expit
+from scipy.special import expit, log_expit, logsumexp
 
 from gains_core.errors import InvalidConfiguration, UnknownName
 
 __all__ = [
     "Likelihood",
     "PreferenceLikelihood",
+    "ChoiceLikelihood",
+    "choice_pairs",
     "OrdinalLikelihood",
     "GaussianLikelihood",
     "log_sigmoid_diff",
@@ -64,6 +67,12 @@ def log_sigmoid_diff(upper: np.ndarray, lower: np.ndarray) -> np.ndarray:
 
 class Likelihood(ABC):
     """Independent observations ``y_k`` of scalar projections ``z_k`` of the latent utility."""
+
+    #: Whether an observation spans several consecutive rows whose ``log p``, ``g`` and
+    #: ``w`` depend on all of the group's projections (:class:`ChoiceLikelihood`), so that
+    #: a derivative in one ``z_k`` alone is not defined (:mod:`tuners.gp.evidence` then
+    #: takes directional derivatives).
+    grouped: bool = False
 
     @abstractmethod
     def derivatives(
@@ -168,6 +177,82 @@ class PreferenceLikelihood(Likelihood):
     def __repr__(self) -> str:
         lapse = f", lapse={self.lapse:g}" if self.lapse else ""
         return f"PreferenceLikelihood(noise={self.noise:g}{lapse})"
+
+
+def choice_pairs(k: int) -> list[tuple[int, int]]:
+    """The design rows of one ``k``-way choice: every pair ``(i, l)``, ``i < l``, of the
+    positions shown, in :func:`itertools.combinations` order (``(0, 1) .. (0, k-1)``
+    first), ``k (k - 1) / 2`` of them; the row of ``(i, l)`` is ``e_i - e_l``."""
+    return list(itertools.combinations(range(int(k)), 2))
+
+
+class ChoiceLikelihood(Likelihood):
+    """The best of ``k`` actions shown together, under the multinomial logit model
+    (Luce's choice axiom; top-1 Plackett-Luce)::
+
+        P(position j picked) = p_j = exp(f_j / c_p) / sum_i exp(f_i / c_p),
+
+    the same ``c_p`` as :class:`PreferenceLikelihood`, which it equals for ``k = 2``
+    (``p_0 = sigmoid((f_0 - f_1) / c_p)``). It is what a person does who adds Gumbel
+    noise of scale ``c_p`` to each utility and picks the largest (the synthetic operator,
+    :mod:`gains_gym.operators.synthetic`). "No preference" is the soft target ``1/k`` on
+    every position, ``log p = sum_i log p_i / k`` (half a win each for ``k = 2``, as a
+    pairwise tie).
+
+    **Rows.** One choice spans the ``k (k - 1) / 2`` consecutive design rows of
+    :func:`choice_pairs` (``z_(i,l) = f_i - f_l``), so the exact Hessian fits the
+    framework's ``W = A' diag(w) A`` with no approximation:
+    ``diag(p) - p p' = sum_(i<l) p_i p_l (e_i - e_l)(e_i - e_l)'``, i.e. ``w_(i,l) =
+    p_i p_l / c_p^2``; and the gradient ``(t - p) / c_p`` (``t``: the target) is ``A' g``
+    with ``g_(i,l) = (t_i p_l - t_l p_i) / c_p``. The group's ``log p`` is spread evenly
+    over its rows (only its sum counts). The log-likelihood is concave; no lapse.
+
+    Targets ``y``: the picked position ``j`` (``0 .. k-1``) on every row of its choice, or
+    ``-1`` for no preference.
+
+    Args:
+        noise: ``c_p > 0`` (latent units).
+        k: the number of actions shown in each choice (``>= 2``).
+    """
+
+    grouped = True
+
+    def __init__(self, noise: float, k: int):
+        if not np.isfinite(noise) or noise <= 0:
+            raise InvalidConfiguration(f"Choice noise c_p must be positive, got {noise!r}.")
+        if isinstance(k, bool) or int(k) != k or k < 2:
+            raise InvalidConfiguration(f"A choice shows k >= 2 actions, got k={k!r}.")
+        self.noise = float(noise)
+        self.k = int(k)
+        pairs = np.array(choice_pairs(self.k))
+        self._first, self._second = pairs[:, 0], pairs[:, 1]
+
+    def _groups(self, z: np.ndarray, y: np.ndarray):
+        """Choice probabilities ``p (G, k)`` and targets ``t (G, k)`` of the ``G`` groups."""
+        rows = len(self._first)
+        z = np.asarray(z, dtype=float).reshape(-1, rows)
+        picked = np.asarray(y, dtype=float).reshape(-1, rows)[:, 0].astype(np.int64)
+        u = np.zeros((z.shape[0], self.k))
+        u[:, 1:] = -z[:, : self.k - 1] / self.noise  # (f_l - f_0) / c_p from rows (0, l)
+        logp = u - logsumexp(u, axis=1, keepdims=True)
+        t = np.full_like(u, 1.0 / self.k)
+        chosen = picked >= 0
+        t[chosen] = 0.0
+        t[np.flatnonzero(chosen), picked[chosen]] = 1.0
+        return logp, t
+
+    def derivatives(self, z, y):
+        logp, t = self._groups(z, y)
+        p = np.exp(logp)
+        rows = len(self._first)
+        i, l = self._first, self._second
+        group_logp = np.sum(t * logp, axis=1)
+        g = (t[:, i] * p[:, l] - t[:, l] * p[:, i]) / self.noise
+        w = p[:, i] * p[:, l] / self.noise**2
+        return np.repeat(group_logp / rows, rows), g.reshape(-1), w.reshape(-1)
+
+    def __repr__(self) -> str:
+        return f"ChoiceLikelihood(noise={self.noise:g}, k={self.k})"
 
 
 def default_thresholds(n_levels: int, low: float = -1.0, high: float = 1.0) -> np.ndarray:
