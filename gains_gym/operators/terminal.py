@@ -9,6 +9,12 @@ episode), the metrics the robot returned, then asks
 2. ``How was it? 1 (very bad) .. n (very good)``;
 3. ``Note (optional, Enter for none)``.
 
+In a k-way question (tuner option ``question_size``, :mod:`gains_core.questions`) it lists
+the earlier episodes shown with this one (their numbers and the gains that differ) and asks
+``Which of these k episodes was best? [1] this one (episode i), [2] episode j, ..., [n]o
+preference`` in place of the first prompt; "unsafe, stop" there picks the most recent other
+episode shown.
+
 At the first two prompts ``u`` (or ``unsafe``, ``stop``) answers "unsafe, stop": the
 lowest level and, when there is a previous episode, a preference for it; the experiment
 then sends the safe gains and never asks for this action again. A bad answer is said so and
@@ -20,7 +26,7 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any, TextIO
 
 import numpy as np
@@ -29,12 +35,13 @@ from gains_core.errors import InvalidConfiguration, OperatorClosed
 from gains_core.feedback import (
     NO_PREFERENCE,
     PREFER_FIRST,
+    Choice,
     PREFER_SECOND,
     Feedback,
     OrdinalLabel,
     Preference,
 )
-from gains_gym.operators.base import Response
+from gains_gym.operators.base import Response, Shown
 
 __all__ = ["TerminalOperator"]
 
@@ -76,6 +83,7 @@ class TerminalOperator:
         self.stdout = stdout
         self.space: Any = None
         self.reference = "the last episode"
+        self.answers_choices = True
 
     def bind(self, experiment: Any) -> None:
         """Learn the gains' names and units from the experiment's space, and what each
@@ -140,13 +148,19 @@ class TerminalOperator:
         *,
         iteration: int | None = None,
         previous_metrics: Mapping[str, float] | None = None,
+        shown: Sequence[Shown] | None = None,
     ) -> Response:
         gains = np.asarray(gains, dtype=float)
         prev = None if previous is None else np.asarray(previous, dtype=float)
+        if shown:
+            prev = np.asarray(shown[0].gains, dtype=float)  # changes since the latest shown
         self.show(gains, prev, metrics, iteration)
         unsafe = False
         outcome = None
-        if prev is not None:
+        picked: int | None = None
+        if shown:
+            unsafe, picked = self._choose(iteration, shown)
+        elif prev is not None:
             while True:
                 raw = self._ask(
                     f"Compared with {self.reference}: [m]ore, [l]ess or [n]o preference? "
@@ -175,14 +189,46 @@ class TerminalOperator:
         if unsafe:
             level = 1
             outcome = None if prev is None else PREFER_SECOND
+            picked = 1 if shown else None
             self._say("  Unsafe, stop: the safe starting gains are sent now.")
         notes = self._ask("Note (optional, Enter for none): ")
-        preference = None
-        if prev is not None and outcome is not None:
+        preference = choice = None
+        if shown:
+            options = (tuple(gains), *(tuple(np.asarray(s.gains, dtype=float)) for s in shown))
+            choice = Choice(options, picked)
+        elif prev is not None and outcome is not None:
             preference = Preference(tuple(gains), tuple(prev), outcome)
         feedback = Feedback(
             tuple(gains),
             preference=preference,
             ordinal=OrdinalLabel(tuple(gains), level, self.n_levels),
+            choice=choice,
         )
         return Response(feedback=feedback, unsafe=unsafe, notes=notes)
+
+    def _choose(self, iteration: int | None, shown: Sequence[Shown]) -> tuple[bool, int | None]:
+        """Ask which of this episode and ``shown`` was best: ``(unsafe, position or None)``."""
+        names = [f"this one (episode {iteration})" if iteration is not None else "this one"]
+        names += [
+            "an earlier episode" if s.iteration is None else f"episode {s.iteration}"
+            for s in shown
+        ]
+        self._say("Shown together:")
+        for k, name in enumerate(names[1:], start=1):
+            self._say(f"  [{k + 1}] {name}")
+            if s_metrics := shown[k - 1].metrics:
+                text = ", ".join(f"{key} {value:g}" for key, value in s_metrics.items())
+                self._say(f"      {text}")
+        listed = ", ".join(f"[{k + 1}] {name}" for k, name in enumerate(names))
+        while True:
+            raw = self._ask(
+                f"Which of these {len(names)} episodes was best? {listed}, [n]o preference "
+                "([u] unsafe, stop) "
+            ).lower()
+            if raw in _UNSAFE:
+                return True, None
+            if raw in ("n", "none"):
+                return False, None
+            if raw.isdigit() and 1 <= int(raw) <= len(names):
+                return False, int(raw) - 1
+            self._say(f"  Please answer 1..{len(names)}, n or u (got {raw!r}).")
