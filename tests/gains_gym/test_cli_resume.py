@@ -33,7 +33,8 @@ def _recorded(path) -> int:
 #: Runs killed and resumed: the random tuner, the ordinal tuner with a moving box and
 #: incumbent comparisons (issue 17; killed after its box has begun to move), and the hybrid
 #: tuner on a misleading score (killed after its score model was first learned), and the
-#: ordinal tuner with adaptive granularity (killed once it may have refined).
+#: ordinal tuner with adaptive granularity (killed once it may have refined), and k-way
+#: questions in rounds of 3 (killed at a random point of a round).
 RUNS = {
     "random": (["--robot", "check-6", "--tuner", "random"], 200, (5, 30)),
     "ordinal-moving-box-incumbent": (
@@ -53,6 +54,12 @@ RUNS = {
     ),
     "hybrid-misleading-score": (
         ["--robot", "metric-6-misleading", "--tuner", "hybrid"], 40, (12, 30),
+    ),
+    "ordinal-3-way-rounds": (
+        ["--robot", "check-6", "--tuner", "ordinal", "--tuner-option", "question_size=3",
+         "--tuner-option", "question_rounds=true"],
+        40,
+        (10, 30),
     ),
 }  # fmt: skip
 
@@ -114,6 +121,11 @@ def test_sigkill_during_tune_then_resume_matches_an_uninterrupted_run(tmp_path, 
         assert boxes[0] == {"low": [0.0] * 6, "high": [1.0] * 6} != boxes[-1]
     if "adaptive-grid" in run:  # the grid refined before the kill
         assert any(b is not None and "step" in b for b in boxes)
+    if "3-way" in run:  # one best-of-3 answer per round, the current episode first
+        choices = [(r[0], r[2].get("choice")) for r in records]
+        assert [i for i, c in choices if c] == list(range(2, iterations, 3))
+        assert all(len(c["options"]) == 3 and c["options"][0] == r[1] for r, (_, c) in
+                   zip(records, choices) if c)  # fmt: skip
 
 
 # ---------------------------------------------------------------------- the lock (issue 15)

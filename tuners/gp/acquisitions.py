@@ -16,7 +16,7 @@ By name through :func:`make_acquisition`:
   Bayes-optimal for the best-guess reward (Lin et al. 2022; Astudillo et al. 2023). For a
   k-way question, ``E[max(f(a), f(r_1), .., f(r_(k-1)))]`` over the ``k - 1`` actions ``a``
   will be shown with (``context.references``): the maximum over the references is drawn
-  (:data:`EUBO_DRAWS` fixed standard-normal draws, the same for every candidate, so the
+  (:data:`EUBO_DRAWS` fixed quasi-random normal draws, the same for every candidate, so the
   score is smooth and uses none of the tuner's random numbers) and ``f(a)`` given them is
   integrated in closed form. Asking each action of a round given those before it is
   greedy sequential qEUBO.
@@ -33,7 +33,8 @@ from typing import Any, ClassVar, Protocol
 
 import numpy as np
 from scipy.linalg import cho_solve, cholesky
-from scipy.special import ndtr
+from scipy.special import ndtr, ndtri
+from scipy.stats import qmc
 
 from gains_core.errors import InvalidConfiguration, UnknownName
 from gains_core.options import accepted_options, check_options
@@ -149,14 +150,18 @@ class ThompsonSampling(Acquisition):
         return int(np.argmax(draw))
 
 
-#: Draws of the references' utilities in the k-way EUBO (:class:`ExpectedBestOfPair`).
-EUBO_DRAWS = 256
+#: Draws of the references' utilities in the k-way EUBO (:class:`ExpectedBestOfPair`),
+#: a power of 2 (a Sobol sequence).
+EUBO_DRAWS = 512
 
 
 @functools.cache
 def _standard_draws(m: int) -> np.ndarray:
-    """Fixed ``(EUBO_DRAWS, m)`` standard-normal draws (their own generator, seed 0)."""
-    draws = np.random.default_rng(0).standard_normal((EUBO_DRAWS, m))
+    """Fixed ``(EUBO_DRAWS, m)`` standard-normal quasi-random draws: a scrambled Sobol
+    sequence (seed 0, its own generator) through the normal quantile function, whose
+    error in the expectation is far below plain Monte Carlo's at this size."""
+    points = qmc.Sobol(d=m, scramble=True, seed=0).random(EUBO_DRAWS)
+    draws = ndtri(np.clip(points, 1e-12, 1.0 - 1e-12))
     draws.flags.writeable = False
     return draws
 
