@@ -104,13 +104,9 @@ class Choice:
             raise InvalidFeedback(
                 f"Choice.options must be a sequence of gain vectors, got {self.options!r}."
             )
-        options = tuple(
-            _gains_tuple(o, f"Choice.options[{k}]") for k, o in enumerate(self.options)
-        )
+        options = tuple(_gains_tuple(o, f"Choice.options[{k}]") for k, o in enumerate(self.options))
         if len(options) < 2:
-            raise InvalidFeedback(
-                f"Choice.options needs at least 2 actions, got {len(options)}."
-            )
+            raise InvalidFeedback(f"Choice.options needs at least 2 actions, got {len(options)}.")
         if len({len(o) for o in options}) != 1:
             raise InvalidFeedback("Choice.options must all have the same length.")
         if len(set(options)) != len(options):

@@ -7,7 +7,8 @@ expects the next one to be compared with). Both derive the answer from the same 
 log, so a resumed run asks the same questions.
 
 * ``size = 2``, ``rounds = False``: the paper's protocol (``compare_with="previous"``) or
-  the incumbent (``"best"``); the experiment's pairwise path, :class:`~gains_core.feedback.Preference`.
+  the incumbent (``"best"``); the experiment's pairwise path
+  (:class:`~gains_core.feedback.Preference`).
 * ``size = k > 2``, ``rounds = False`` (**sliding**): every episode is shown with the
   ``k - 1`` latest distinct episodes before it (with ``"best"``: the incumbent and the
   ``k - 2`` latest others), and the person picks the best of them: one
@@ -95,7 +96,9 @@ class QuestionRule:
             start = len(gains) - len(gains) % self.size
             due = len(gains) % self.size == self.size - 1
             return _distinct(gains[start:], self.size - 1), due
-        first = [tuple(float(g) for g in best)] if self.compare_with == "best" and best is not None else []
+        first = []
+        if self.compare_with == "best" and best is not None:
+            first = [tuple(float(g) for g in best)]
         return _distinct(first + gains[::-1], self.size - 1), True
 
     def to_options(self) -> dict[str, Any]:

@@ -50,7 +50,6 @@ __all__ = [
 ]
 
 
-
 class Tuner(ABC):
     """Base class of tuners: subclasses implement :meth:`_ask_index`, :meth:`_observe`
     and :meth:`_best_index`.

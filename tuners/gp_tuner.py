@@ -53,8 +53,8 @@ import numpy as np
 
 from gains_core.errors import InvalidConfiguration, UnknownName
 from gains_core.feedback import Feedback
-from gains_core.spaces import GainSpace
 from gains_core.questions import QuestionRule
+from gains_core.spaces import GainSpace
 from tuners.base import Tuner
 from tuners.gp.acquisitions import AcquisitionContext, make_acquisition
 from tuners.gp.box import MOVE_AFTER, SearchBox, box_from_option

@@ -34,9 +34,9 @@ import numpy as np
 from gains_core.errors import InvalidConfiguration
 from gains_core.feedback import (
     NO_PREFERENCE,
-    Choice,
     PREFER_FIRST,
     PREFER_SECOND,
+    Choice,
     Feedback,
     OrdinalLabel,
     Preference,
@@ -220,7 +220,9 @@ class SyntheticOperator:
             if previous is not None:
                 raise InvalidConfiguration("respond() takes previous or shown, not both.")
             others = [np.asarray(s.gains, dtype=float) for s in shown]
-            f_shown = [float(self.utility(g, s.metrics)) for g, s in zip(others, shown)]
+            f_shown = [
+                float(self.utility(g, s.metrics)) for g, s in zip(others, shown, strict=True)
+            ]
             picked = self.choice_outcome(np.array([f_a, *f_shown]), rng.random(len(others) + 3))
             choice = Choice((tuple(gains), *(tuple(g) for g in others)), picked)
             f_b = max(f_shown)

@@ -35,8 +35,8 @@ from gains_core.errors import InvalidConfiguration, OperatorClosed
 from gains_core.feedback import (
     NO_PREFERENCE,
     PREFER_FIRST,
-    Choice,
     PREFER_SECOND,
+    Choice,
     Feedback,
     OrdinalLabel,
     Preference,
@@ -210,8 +210,7 @@ class TerminalOperator:
         """Ask which of this episode and ``shown`` was best: ``(unsafe, position or None)``."""
         names = [f"this one (episode {iteration})" if iteration is not None else "this one"]
         names += [
-            "an earlier episode" if s.iteration is None else f"episode {s.iteration}"
-            for s in shown
+            "an earlier episode" if s.iteration is None else f"episode {s.iteration}" for s in shown
         ]
         self._say("Shown together:")
         for k, name in enumerate(names[1:], start=1):

@@ -125,7 +125,7 @@ def test_sigkill_during_tune_then_resume_matches_an_uninterrupted_run(tmp_path, 
         choices = [(r[0], r[2].get("choice")) for r in records]
         assert [i for i, c in choices if c] == list(range(2, iterations, 3))
         assert all(len(c["options"]) == 3 and c["options"][0] == r[1] for r, (_, c) in
-                   zip(records, choices) if c)  # fmt: skip
+                   zip(records, choices, strict=True) if c)  # fmt: skip
 
 
 # ---------------------------------------------------------------------- the lock (issue 15)

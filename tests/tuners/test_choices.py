@@ -167,7 +167,8 @@ def test_the_eubo_of_several_references_is_the_expected_best_of_all():
     rng = np.random.default_rng(3)
     kernel = make_kernel("rbf", 2, 0.5, 1.0, 0.0)
     X = rng.random((6, 2))
-    obs = [Observations(PreferenceLikelihood(0.2), pair_design([0, 1, 2], [3, 4, 5], 6), np.ones(3))]
+    design = pair_design([0, 1, 2], [3, 4, 5], 6)
+    obs = [Observations(PreferenceLikelihood(0.2), design, np.ones(3))]
     post = LaplacePosterior(X, kernel, obs)
     R, cand = X[[0, 3]], rng.random((5, 2))
     eubo = make_acquisition("eubo")
@@ -195,9 +196,7 @@ def test_the_synthetic_person_picks_by_the_softmax_then_flips_to_another():
     np.testing.assert_allclose(freq, [0.9, 0.05, 0.05], atol=0.015)
     tie = SyntheticOperator(utility, tie_margin=0.5)
     assert tie.choice_outcome(np.array([1.0, 0.6, 0.0]), np.zeros(5)) is None
-    answer = flips.respond(
-        np.array(C), iteration=4, shown=[Shown(np.array(A)), Shown(np.array(B))]
-    )
+    answer = flips.respond(np.array(C), iteration=4, shown=[Shown(np.array(A)), Shown(np.array(B))])
     assert answer.feedback.choice.options == (C, A, B) and answer.previous_utility == 1.0
     with pytest.raises(InvalidConfiguration, match="not both"):
         flips.respond(np.array(C), np.array(A), iteration=4, shown=[Shown(np.array(B))])

@@ -99,11 +99,11 @@ def choice_design(options: Sequence[Sequence[int]], n: int) -> np.ndarray:
     ``(m k (k - 1) / 2, n)`` for ``m`` choices."""
     options = np.asarray(options, dtype=np.int64)
     if options.ndim != 2 or options.shape[1] < 2:
-        raise InvalidConfiguration(f"choice_design needs (m, k >= 2) positions, got {options.shape}.")
+        raise InvalidConfiguration(
+            f"choice_design needs (m, k >= 2) positions, got {options.shape}."
+        )
     pairs = np.array(choice_pairs(options.shape[1]))
-    return pair_design(
-        options[:, pairs[:, 0]].reshape(-1), options[:, pairs[:, 1]].reshape(-1), n
-    )
+    return pair_design(options[:, pairs[:, 0]].reshape(-1), options[:, pairs[:, 1]].reshape(-1), n)
 
 
 def point_design(points: Sequence[int], n: int) -> np.ndarray:
