@@ -27,9 +27,11 @@ from typing import Any
 import numpy as np
 
 from gains_core.errors import InvalidConfiguration, InvalidFeedback, InvalidGains
-from gains_core.feedback import Feedback, MetricReport, OrdinalLabel, Preference
+from gains_core.feedback import Choice, Feedback, MetricReport, OrdinalLabel, Preference
+from gains_core.questions import QuestionRule
 from gains_core.spaces import GainSpace
 from gains_gym.experiment import run_experiment
+from gains_gym.operators.base import Shown
 from gains_gym.operators.synthetic import SyntheticOperator
 from gains_gym.problems import CheckProblem
 from tuners.base import TUNERS, Tuner, make_tuner
@@ -41,6 +43,7 @@ __all__ = [
     "check_ask_on_grid",
     "check_best_on_grid",
     "check_rejects_bad_feedback",
+    "check_takes_k_way_choices",
     "check_same_seed_same_asks",
     "check_state_round_trip",
     "check_finds_known_optimum",
@@ -175,6 +178,10 @@ def check_rejects_bad_feedback(tuner: str | TunerFactory, seed: int = 0) -> None
             "an ordinal label with off-grid gains",
             Feedback(tuple(off_grid), ordinal=OrdinalLabel(tuple(off_grid), 2)),
         ),
+        (
+            "a k-way choice with an off-grid option",
+            Feedback(tuple(on_grid), choice=Choice((tuple(on_grid), tuple(off_grid)), 1)),
+        ),
     ]
     for what, value in bad:
         _expect_rejected(t, value, what)
@@ -189,6 +196,35 @@ def check_rejects_bad_feedback(tuner: str | TunerFactory, seed: int = 0) -> None
     _require(
         np.array_equal(asked, twin.ask()) and np.array_equal(best, twin.best()),
         f"{_name(tuner)}: a rejected tell changed the tuner's next ask or best.",
+    )
+
+
+def check_takes_k_way_choices(tuner: str | TunerFactory, seed: int = 6) -> None:
+    """A tuner told best-of-3 choices about what it asked (:class:`~gains_core.feedback.
+    Choice`, issue 17) keeps asking and guessing on the grid, and its state round-trips; a
+    tuner that does not learn from comparisons ignores them."""
+    space = small_space()
+    t = _factory(tuner)(space, seed=seed)
+    problem = CheckProblem(space, seed=seed, metric_noise=0.0)
+    operator = SyntheticOperator(problem.utility, seed=seed)
+    rule = QuestionRule(3)
+    choices = 0
+    for i in range(8):
+        gains = t.ask()
+        _on_grid(space, gains, f"{_name(tuner)}: ask() after {t.n_told} tells with choices")
+        shown = [Shown(np.array(g)) for g in rule.shown_with(t.feedback)[0]]
+        shown = [s for s in shown if not np.allclose(s.gains, gains)]
+        fb = operator.respond(gains, iteration=i, shown=shown or None).feedback
+        score = problem.evaluate(gains).score
+        metrics = MetricReport(fb.gains, {"distance": -score}, score)
+        t.tell(Feedback(fb.gains, ordinal=fb.ordinal, metrics=metrics, choice=fb.choice))
+        choices += fb.choice is not None
+        _on_grid(space, t.best(), f"{_name(tuner)}: best() after {t.n_told} tells with choices")
+    _require(choices >= 6, f"conformance: only {choices} choices were told.")
+    twin = type(t).from_state(json.loads(json.dumps(t.get_state())))
+    _require(
+        np.array_equal(twin.ask(), t.ask()) and np.array_equal(twin.best(), t.best()),
+        f"{_name(tuner)}: a state with choices does not round-trip.",
     )
 
 
@@ -385,6 +421,7 @@ CHECKS: tuple[Callable[..., None], ...] = (
     check_state_round_trip,
     check_finds_known_optimum,
     check_rejects_unknown_options,
+    check_takes_k_way_choices,
 )
 
 
