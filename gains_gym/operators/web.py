@@ -22,6 +22,25 @@ level): it is told to the tuner as the lowest level (very bad) and, when there i
 previous episode, a preference for the previous one;
 :meth:`WebOperator.respond` returns it with ``unsafe=True`` so that the experiment stops
 sending these gains.
+
+**k-way questions** (tuner option ``question_size``, :mod:`gains_core.questions`): when the
+experiment passes ``shown`` (the earlier episodes shown with the current one), the query
+asks "Which of these k episodes is best?" (``"asks_choice": true``, ``"asks_preference":
+false``) and names each episode shown with it: ``"shown": [{"gains": [...], "metrics":
+{...} | None, "iteration": j | None}, ...]``, in the order of ``shown`` (position ``1..k-1``;
+the current episode is position 0). Every query of such an experiment also carries
+``"asks_choice"``, ``"shown"`` (``None`` when only the label is asked), ``"question_size"``
+and ``"question_rounds"``; the queries of a pairwise experiment are as they always were.
+The committed answer is ``{"gains": [...], "options": [[...], ...], "choice": 0..k-1 |
+None, "level": 1..n_levels, "n_levels": n, "notes": "...", "unsafe": false}``: ``options``
+the gains of the ``k`` episodes as asked (the current one first), ``choice`` the position
+of the one picked as best (``None``: no preference). It becomes a
+:class:`~gains_core.feedback.Choice` over the current action and ``shown``; an answer whose
+``options`` are not those (a store made by another tuner, seed or question rule) is
+refused. "Unsafe, stop" on a choice query is, by analogy with the pairwise rule (the
+person prefers any other episode to this one), the lowest level and a choice of
+:data:`UNSAFE_CHOICE`, the first episode shown with this one (the most recent other episode;
+with ``compare_with="best"`` the best guess's, the reference of the pairwise rule).
 """
 
 from __future__ import annotations
@@ -30,7 +49,7 @@ import math
 import secrets
 import time
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import fields
 from typing import Any
 
@@ -42,36 +61,75 @@ from gains_core.feedback import (
     ORDINAL_NAMES,
     PREFER_FIRST,
     PREFER_SECOND,
+    Choice,
     Feedback,
     OrdinalLabel,
     Preference,
 )
-from gains_gym.operators.base import Response
+from gains_gym.operators.base import Response, Shown
 
-__all__ = ["WebOperator", "PREFERENCE_ANSWERS", "feedback_from_answer", "response_from_answer"]
+__all__ = [
+    "WebOperator",
+    "PREFERENCE_ANSWERS",
+    "UNSAFE_CHOICE",
+    "feedback_from_answer",
+    "response_from_answer",
+]
 
 #: The page's answers to "Do you prefer this behavior more or less than the last?".
 PREFERENCE_ANSWERS = {"more": PREFER_FIRST, "less": PREFER_SECOND, "none": NO_PREFERENCE}
+#: The position an "unsafe, stop" answer to a k-way question picks: the first episode
+#: shown with the current one (the person prefers any other episode to this one).
+UNSAFE_CHOICE = 1
+
+
+def _shown_gains(shown: Sequence[Shown | np.ndarray] | None) -> list[np.ndarray] | None:
+    """The gains of the episodes ``shown`` with the current one (``Shown`` or gain arrays),
+    ``None`` for none."""
+    if not shown:
+        return None
+    return [np.asarray(getattr(s, "gains", s), dtype=float) for s in shown]
 
 
 def feedback_from_answer(
-    answer: Mapping[str, Any], gains: np.ndarray, previous: np.ndarray | None
+    answer: Mapping[str, Any],
+    gains: np.ndarray,
+    previous: np.ndarray | None,
+    shown: Sequence[Shown | np.ndarray] | None = None,
 ) -> Feedback:
-    """The :class:`Feedback` a committed answer gives about ``gains`` (vs ``previous``).
+    """The :class:`Feedback` a committed answer gives about ``gains`` (vs ``previous``, or
+    the best of ``gains`` and the episodes ``shown`` with it).
 
     An unsafe answer (``"unsafe": true``) is the lowest level, 1 of ``n_levels``, and, when
-    there is a ``previous`` action, a preference for the previous one.
+    there is a ``previous`` action, a preference for the previous one; with ``shown``, a
+    choice of :data:`UNSAFE_CHOICE` (the first episode shown with this one).
+
+    Args:
+        answer: the answer as the store keeps it (see the module docstring).
+        gains: the current action ``(v,)``.
+        previous: the action it is compared with (pairwise), or ``None``.
+        shown: the earlier episodes shown with it in a k-way question (:class:`Shown` or
+            their gains; ``previous`` is then ``None``), or ``None``.
 
     Raises:
-        InvalidFeedback: the answer is about other gains, or its labels are unusable.
+        InvalidFeedback: the answer is about other gains or other episodes shown, is a
+            choice where a pairwise answer is due (or the reverse), or its labels are
+            unusable.
         StoreError: the answer is not a mapping with the expected fields (a damaged store).
+        InvalidConfiguration: both ``previous`` and ``shown`` given.
     """
+    others = _shown_gains(shown)
+    if others is not None and previous is not None:
+        raise InvalidConfiguration("An answer is about previous or shown episodes, not both.")
     try:
         asked = np.asarray(answer["gains"], dtype=float)
         unsafe = answer.get("unsafe", False)
         n_levels = int(answer.get("n_levels", len(ORDINAL_NAMES)))
         level = 1 if unsafe is True else answer["level"]
         preference = "less" if unsafe is True else answer.get("preference")
+        options = answer.get("options")
+        options = None if options is None else np.asarray(options, dtype=float)
+        picked = UNSAFE_CHOICE if unsafe is True else answer.get("choice")
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise StoreError(f"A stored answer is damaged: {answer!r}") from exc
     if not isinstance(unsafe, bool):
@@ -80,6 +138,31 @@ def feedback_from_answer(
         raise InvalidFeedback(
             f"The stored answer is about gains {asked.tolist()}, but this episode's gains are "
             f"{np.asarray(gains).tolist()}; the store was made by another tuner or seed."
+        )
+    if others is not None:
+        expected = np.array([np.asarray(gains, dtype=float), *others])
+        if options is None:
+            raise InvalidFeedback(
+                f"The stored answer is a pairwise one (or a label alone), but this episode is "
+                f"asked which of {len(expected)} is best; the store was made with another "
+                f"question_size."
+            )
+        if options.shape != expected.shape or not np.allclose(
+            options, expected, rtol=1e-9, atol=1e-12
+        ):
+            raise InvalidFeedback(
+                f"The stored answer picks among episodes with gains {options.tolist()}, but "
+                f"this episode is shown with {expected.tolist()}; the store was made by "
+                f"another tuner, seed or question rule."
+            )
+        choice = Choice(tuple(tuple(o) for o in expected), picked)
+        label = OrdinalLabel(tuple(gains), level, n_levels)
+        return Feedback(tuple(gains), choice=choice, ordinal=label)
+    if options is not None:
+        raise InvalidFeedback(
+            f"The stored answer picks the best of {len(options)} episodes, but this episode "
+            f"is asked a pairwise question (or none); the store was made with another "
+            f"question_size."
         )
     pref = None
     if previous is not None:
@@ -119,11 +202,14 @@ def _sent_at(experiment: Any, default: float) -> float:
 
 
 def response_from_answer(
-    answer: Mapping[str, Any], gains: np.ndarray, previous: np.ndarray | None
+    answer: Mapping[str, Any],
+    gains: np.ndarray,
+    previous: np.ndarray | None,
+    shown: Sequence[Shown | np.ndarray] | None = None,
 ) -> Response:
     """The operator's :class:`Response` for a committed answer: its feedback
     (:func:`feedback_from_answer`), ``unsafe`` and the person's ``notes``."""
-    feedback = feedback_from_answer(answer, gains, previous)
+    feedback = feedback_from_answer(answer, gains, previous, shown)
     notes = answer.get("notes") or ""
     extra = {"unsafe": answer.get("unsafe") is True, "notes": str(notes)}
     known = {f.name for f in fields(Response)}
@@ -144,8 +230,12 @@ class WebOperator:
             (``None``: wait as long as it takes).
 
     The operator must be bound to a stored experiment (:meth:`bind`; the experiment does
-    it when built).
+    it when built). It answers k-way questions (``answers_choices``): the page shows the
+    episodes of the question together and asks which is best.
     """
+
+    #: The page asks k-way questions too (:mod:`gains_core.questions`).
+    answers_choices = True
 
     def __init__(
         self,
@@ -206,11 +296,14 @@ class WebOperator:
         previous: np.ndarray | None,
         metrics: Mapping[str, float] | None,
         previous_metrics: Mapping[str, float] | None,
+        shown: Sequence[Shown] | None = None,
     ) -> dict[str, Any]:
+        """The query posted for ``iteration`` (see the module docstring): a pairwise one
+        (``previous``), a k-way one (``shown``), or the label alone."""
         experiment = self._experiment
         config = experiment.config
         now = time.time()
-        return {
+        query = {
             "query_id": f"{iteration}-{secrets.token_hex(6)}",
             "iteration": int(iteration),
             "state": "waiting",
@@ -228,6 +321,26 @@ class WebOperator:
             "level_names": self.level_names,
             "posterior": self._posterior(),
         }
+        rule = getattr(experiment.tuner, "question_rule", None)
+        if shown or (rule is not None and rule.is_choice):
+            # a k-way experiment: which episodes the question shows, or none (only the
+            # label is asked: the first episode, or one inside a round)
+            query.update(
+                asks_choice=bool(shown),
+                shown=[
+                    {
+                        "gains": np.asarray(s.gains, dtype=float).tolist(),
+                        "metrics": _shown_metrics(s.metrics),
+                        "iteration": None if s.iteration is None else int(s.iteration),
+                    }
+                    for s in shown
+                ]
+                if shown
+                else None,
+                question_size=None if rule is None else int(rule.size),
+                question_rounds=None if rule is None else bool(rule.rounds),
+            )
+        return query
 
     def learned(self) -> None:
         """Called by the experiment once the tuner has learned from an answer: the page's
@@ -274,25 +387,38 @@ class WebOperator:
         *,
         iteration: int | None = None,
         previous_metrics: Mapping[str, float] | None = None,
+        shown: Sequence[Shown] | None = None,
     ) -> Response:
         """Post the query for ``iteration`` and wait for the person's committed answer.
+
+        With ``shown`` (a k-way question; ``previous`` is then ``None``) the page shows the
+        current episode with those and asks which is best; the feedback carries a
+        :class:`~gains_core.feedback.Choice` over ``(gains, *shown)``.
 
         An answer already committed for ``iteration`` (given before a crash) is used at
         once. The true utility is unknown (NaN). The response carries the person's
         ``notes`` and, for "unsafe, stop", ``unsafe=True`` (lowest level, previous
-        preferred).
+        preferred; in a k-way question, the first episode shown picked).
 
         Raises:
-            InvalidConfiguration: not bound to a stored experiment, or no iteration given.
+            InvalidConfiguration: not bound to a stored experiment, no iteration given, or
+                both ``previous`` and ``shown``.
+            InvalidFeedback: a committed answer that does not fit this question (a store
+                made by another tuner, seed or question rule).
             TimeoutError: no answer within ``timeout`` seconds.
         """
         if iteration is None:
             raise InvalidConfiguration("The web operator needs the iteration of each query.")
+        shown = list(shown) if shown else None
+        if shown is not None and previous is not None:
+            raise InvalidConfiguration("respond() takes previous or shown, not both.")
         store = self._store()
         gains = np.asarray(gains, dtype=float)
         answer = store.answer(iteration)
         if answer is None:
-            store.set_pending(self._query(iteration, gains, previous, metrics, previous_metrics))
+            store.set_pending(
+                self._query(iteration, gains, previous, metrics, previous_metrics, shown)
+            )
             start = time.monotonic()
             while answer is None:
                 if self.timeout is not None and time.monotonic() - start > self.timeout:
@@ -302,7 +428,7 @@ class WebOperator:
                     )
                 time.sleep(self.poll_interval)
                 answer = store.answer(iteration)
-        response = response_from_answer(answer, gains, previous)
+        response = response_from_answer(answer, gains, previous, shown)
         total = None if self._experiment.config is None else self._experiment.config.iterations
         next_state = "finishing" if total is not None and iteration + 1 >= total else "simulating"
         store.set_pending(

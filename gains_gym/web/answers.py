@@ -18,6 +18,22 @@ the lowest level, with the previous action preferred
 
 The store keeps ``{"gains", "preference", "level", "n_levels", "notes", "unsafe",
 "received"}`` (``preference`` and ``level`` are ``null`` in an unsafe answer).
+
+A **k-way question** (the query has ``"asks_choice": true`` and ``"shown"``, the ``k - 1``
+earlier episodes shown with this one) is answered with ``choice`` in place of
+``preference``::
+
+    {"query_id": "3-1a2b3c4d5e6f", "iteration": 3, "choice": 2, "level": 3}
+
+``choice`` answers "Which of these k episodes is best?" with the position of the one picked,
+``0 .. k-1`` (0: this episode, then the ``shown`` ones in their order), or ``null`` for no
+preference; it must be sent (``null`` included) and a ``preference`` must not. A query
+that asks no choice (a pairwise one, or the label alone) refuses any ``choice``, ``null``
+included. "Unsafe, stop" takes no choice either: the operator records it as the lowest
+level with the first episode shown picked (:data:`gains_gym.operators.web.UNSAFE_CHOICE`).
+The store keeps ``{"gains", "options", "choice", "level", "n_levels", "notes", "unsafe",
+"received"}``: ``options`` the gains of the ``k`` episodes asked about, this one first
+(``choice`` and ``level`` are ``null`` in an unsafe answer).
 """
 
 from __future__ import annotations
@@ -32,7 +48,7 @@ from gains_gym.operators.web import PREFERENCE_ANSWERS
 
 __all__ = ["parse_answer", "ANSWER_FIELDS", "MAX_ANSWER_BYTES", "MAX_NOTES", "MAX_ITERATION"]
 
-ANSWER_FIELDS = ("query_id", "iteration", "preference", "level", "notes", "unsafe")
+ANSWER_FIELDS = ("query_id", "iteration", "preference", "choice", "level", "notes", "unsafe")
 #: The longest ``notes`` (characters).
 MAX_NOTES = 2000
 #: Larger bodies are refused before they are read (room for the longest notes, every
@@ -84,7 +100,8 @@ def parse_answer(body: bytes, pending: Mapping[str, Any] | None) -> tuple[int, s
     Raises:
         InvalidFeedback: malformed JSON, unknown or missing fields, wrong types, labels out
             of range, notes too long, ``unsafe`` not a boolean, an unsafe answer with a
-            preference or level (HTTP 400).
+            preference, choice or level, a choice outside ``0..k-1``, a choice to a query
+            that asks none or a preference to one that asks a choice (HTTP 400).
         StoreError: a stale or repeated answer: no query waiting, or another query or
             iteration (HTTP 409).
     """
@@ -111,12 +128,22 @@ def parse_answer(body: bytes, pending: Mapping[str, Any] | None) -> tuple[int, s
     iteration = _integer(data["iteration"], "iteration")
     notes = _notes(data.get("notes"))
     preference = data.get("preference")
+    has_choice = "choice" in data
+    choice = data.get("choice")
+    if choice is not None and (isinstance(choice, bool) or not isinstance(choice, int)):
+        text = repr(choice)
+        text = text if len(text) <= 40 else text[:40] + "…"
+        raise InvalidFeedback(
+            f"choice must be the position (an integer) of the episode picked as best, or "
+            f"null for no preference; got {text}."
+        )
     if unsafe:
-        given = [k for k in ("preference", "level") if data.get(k) is not None]
+        given = [k for k in ("preference", "choice", "level") if data.get(k) is not None]
         if given:
             raise InvalidFeedback(
                 f"An unsafe answer takes no {' or '.join(given)}: it is recorded as the "
-                f"lowest level with the previous episode preferred."
+                f"lowest level with the previous episode preferred (in a question among "
+                f"several episodes, the first one shown with this one)."
             )
         level = None
     else:
@@ -132,9 +159,17 @@ def parse_answer(body: bytes, pending: Mapping[str, Any] | None) -> tuple[int, s
             f"asked now is {int(pending['iteration']) + 1} (query {pending['query_id']!r})."
         )
     n_levels = int(pending.get("n_levels", 3))
+    if not unsafe and not 1 <= level <= n_levels:
+        raise InvalidFeedback(f"level must lie in 1..{n_levels}, got {level}.")
+    if pending.get("asks_choice"):
+        checked = {"level": level, "n_levels": n_levels, "notes": notes, "unsafe": unsafe}
+        return iteration, query_id, _choice_answer(pending, choice, has_choice, preference, checked)
+    if has_choice:
+        raise InvalidFeedback(
+            "This episode is not asked which of several episodes is best (it is compared "
+            "with one other episode, or only labelled): send preference, not choice."
+        )
     if not unsafe:
-        if not 1 <= level <= n_levels:
-            raise InvalidFeedback(f"level must lie in 1..{n_levels}, got {level}.")
         if pending.get("asks_preference"):
             if preference not in PREFERENCE_ANSWERS:
                 raise InvalidFeedback(
@@ -155,3 +190,47 @@ def parse_answer(body: bytes, pending: Mapping[str, Any] | None) -> tuple[int, s
         "received": time.time(),
     }
     return iteration, query_id, answer
+
+
+def _choice_answer(
+    pending: Mapping[str, Any],
+    choice: int | None,
+    has_choice: bool,
+    preference: Any,
+    rest: Mapping[str, Any],
+) -> dict[str, Any]:
+    """The stored answer to a k-way question (``pending`` asks a choice): ``choice`` checked
+    against the ``k`` episodes it shows; ``rest`` the checked level, notes and unsafe."""
+    try:
+        options = [list(pending["gains"])] + [list(s["gains"]) for s in pending["shown"]]
+    except (KeyError, TypeError) as exc:
+        raise StoreError(
+            "The query asked now is damaged (its episodes shown are unreadable)."
+        ) from exc
+    k = len(options)
+    if not rest["unsafe"]:
+        if preference is not None:
+            raise InvalidFeedback(
+                f"This episode asks which of these {k} episodes is best: send choice (a "
+                f"position 0..{k - 1}, 0: this episode; null: no preference), not preference."
+            )
+        if not has_choice:
+            raise InvalidFeedback(
+                f"This episode asks which of these {k} episodes is best: the answer has no "
+                f"choice (a position 0..{k - 1}, 0: this episode; null: no preference)."
+            )
+        if choice is not None and not 0 <= choice < k:
+            raise InvalidFeedback(
+                f"choice must be a position 0..{k - 1} among the {k} episodes shown (0: this "
+                f"episode), or null for no preference; got {choice}."
+            )
+    return {
+        "gains": options[0],
+        "options": options,
+        "choice": None if rest["unsafe"] else choice,
+        "level": rest["level"],
+        "n_levels": rest["n_levels"],
+        "notes": rest["notes"],
+        "unsafe": rest["unsafe"],
+        "received": time.time(),
+    }

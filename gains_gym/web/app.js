@@ -37,6 +37,13 @@ const KEY_METRICS = [
   ["cost_of_transport", "cost of transport", "", ""],
 ];
 const $ = (selector) => document.querySelector(selector);
+// The headings and texts of a pairwise question as index.html has them: a k-way question
+// (q.asks_choice) replaces them with one column per episode, the next pairwise one restores them.
+const PAIRWISE = Object.fromEntries(["#robot-gains thead", "#robot-metrics thead", "#episode-metrics thead",
+  "#episode-gains thead", "#compare-title", "#episode-gains-title", "#first-note"].map((s) => [s, $(s).innerHTML]));
+function restorePairwise() {
+  for (const [selector, html] of Object.entries(PAIRWISE)) $(selector).innerHTML = html;
+}
 
 let state = null;
 let shownQuery = null;      // query_id whose episodes and form are on screen
@@ -173,10 +180,119 @@ function showComparison(q) {
   });
 }
 
+// A k-way question (q.asks_choice): this episode first, then the earlier ones shown with it
+// (q.shown, in the order of the answer's positions), each named by its episode number.
+function choiceEpisodes(q) {
+  const out = [{name: `episode ${q.iteration + 1} (this one)`, gains: q.gains || [],
+                metrics: q.metrics || {}, video: q.video || null}];
+  for (const s of q.shown || []) {
+    const known = s.iteration !== null && s.iteration !== undefined;
+    out.push({name: known ? `episode ${s.iteration + 1}` : "an earlier episode", gains: s.gains || [],
+              metrics: s.metrics || {}, video: s.video || null});
+  }
+  return out;
+}
+
+function capital(text) {
+  return text.charAt(0).toUpperCase() + text.slice(1);
+}
+
+// "episode 7 (this one), episode 6 or episode 5"
+function listed(eps) {
+  const all = eps.map((e) => e.name);
+  return all.length > 1 ? `${all.slice(0, -1).join(", ")} or ${all[all.length - 1]}` : all.join("");
+}
+
+// A heading row: `first`, one column per episode (data-episode: its position), then `last`.
+function choiceHead(first, eps, last) {
+  const cells = [el("th", {scope: "col", text: first})];
+  eps.forEach((e, j) => cells.push(el("th", {scope: "col", class: j ? "v prev" : "v cur",
+                                             "data-episode": String(j), text: e.name})));
+  if (last) cells.push(el("th", {scope: "col", text: last}));
+  return el("tr", {}, cells);
+}
+
+function choiceMetricRow(key, label, unit, how, eps) {
+  const name = unit ? `${label} [${unit}]` : label;
+  return el("tr", {"data-metric": key}, [el("th", {scope: "row", text: name}),
+    ...eps.map((e, j) => el("td", {class: j ? "v prev" : "v cur", "data-episode": String(j),
+                                   text: metricCell(e.metrics[key], how)}))]);
+}
+
+// Every metric any of the episodes has, this episode's first.
+function metricKeys(eps) {
+  const keys = [];
+  for (const e of eps) for (const k of Object.keys(e.metrics)) if (!keys.includes(k)) keys.push(k);
+  return keys;
+}
+
+// The gains of every episode, one column each; a row is highlighted where they differ.
+function choiceGainRows(body, eps, nowClass, otherClass) {
+  const gains = eps[0].gains, labels = names(gains.length), unit = units(gains.length);
+  let differ = 0;
+  body.replaceChildren();
+  gains.forEach((v, k) => {
+    const moved = eps.some((e) => Math.abs(e.gains[k] - v) > 1e-12 * Math.max(1, Math.abs(v)));
+    if (moved) differ += 1;
+    body.append(el("tr", {class: moved ? "changed" : "", "data-gain": labels[k]}, [
+      el("th", {scope: "row", text: labels[k]}),
+      ...eps.map((e, j) => el("td", {class: (j ? otherClass : nowClass) + (moved && !j ? " changed" : ""),
+                                     "data-episode": String(j), text: fmt(e.gains[k])})),
+      el("td", {class: "unit", text: unit[k] || ""})]));
+  });
+  return differ;
+}
+
+// A k-way question with video or drawings: every episode side by side, their metrics and
+// gains in one table each.
+function showChoiceEpisodes(q) {
+  const eps = choiceEpisodes(q);
+  const boxes = [];
+  eps.slice(1).forEach((e, j) => {
+    const article = j === 0 ? $("#previous") : el("article", {class: "episode extra", id: `shown-${j}`}, [
+      el("h2", {}, [el("span", {class: "title"}), " ", el("span", {class: "num"})]), el("div", {class: "media"})]);
+    if (j) $("#episodes").append(article);
+    article.dataset.episode = String(j + 1);
+    article.querySelector(".title").textContent = capital(e.name);
+    article.querySelector(".num").textContent = "";
+    media(article.querySelector(".media"), e.video, null, "no video");
+    boxes.push(article.querySelector(".media"));
+  });
+  $("#episodes").classList.add("choice");
+  $("#episodes").style.setProperty("--episodes", String(eps.length));
+  if (window.GainsViewer) {
+    if (q.poses) GainsViewer.show(q, $("#current .media"), ...boxes);
+    else GainsViewer.hide();
+  }
+  $("#compare-title").textContent = `Metrics and gains of the ${eps.length} episodes`;
+  $("#episode-gains-title").textContent = `Gains of the ${eps.length} episodes`;
+  $("#episode-metrics thead").replaceChildren(choiceHead("metric", eps));
+  $("#episode-gains thead").replaceChildren(choiceHead("gain", eps, "unit"));
+  const keys = metricKeys(eps);
+  const known = KEY_METRICS.filter(([k]) => keys.includes(k));
+  const shown = new Set(known.map(([k]) => k));
+  const body = $("#episode-metrics tbody"), more = $("#more-metrics tbody");
+  body.replaceChildren();
+  more.replaceChildren();
+  for (const [k, label, unit, how] of known) body.append(choiceMetricRow(k, label, unit, how, eps));
+  const rest = keys.filter((k) => !shown.has(k));
+  for (const k of rest) (known.length ? more : body).append(choiceMetricRow(k, k, "", "", eps));
+  $("#more-metrics").hidden = !known.length || !rest.length;
+  if (!keys.length) {
+    body.append(el("tr", {}, [el("td", {colspan: String(eps.length + 1), class: "muted",
+                                        text: "No metrics for these episodes."})]));
+  }
+  choiceGainRows($("#episode-gains tbody"), eps, "v", "v");
+}
+
 function showEpisodes(q) {
   const i = q.iteration;
+  for (const extra of document.querySelectorAll("#episodes article.extra")) extra.remove();
+  $("#episodes").classList.remove("choice");
+  delete $("#previous").dataset.episode;
   $("#current .num").textContent = `(${i + 1})`;
   media($("#current .media"), q.video, null, "no video");
+  if (q.asks_choice) return showChoiceEpisodes(q);
   const ref = reference(q);
   $("#previous .title").textContent = ref.title;
   $("#previous .num").textContent = q.previous ? `(${ref.number})` : "";
@@ -237,12 +353,37 @@ function showRobot(q) {
       el("td", {class: "v", text: fmt(metrics[k])}),
       el("td", {class: "v", text: k in pm ? fmt(pm[k]) : "–"})]));
   }
-  // Episodes since the last answered one that were refused (safety) or failed (the robot).
+  showFailures();
+  $("#robot-metrics").hidden = keys.length === 0;
+  $("#no-metrics").hidden = keys.length !== 0;
+  tick();
+}
+
+// Episodes since the last answered one that were refused (safety) or failed (the robot).
+function showFailures() {
   const failed = [];
   for (let k = state.history.length - 1; k >= 0 && state.history[k].failure; k--) failed.unshift(state.history[k]);
   $("#robot-alert").textContent = failed.map((r) =>
     `Episode ${r.iteration + 1} was ${r.failure.kind === "refused" ? "refused (nothing was sent)" : "not run: the robot failed"}: ${r.failure.message}`).join("\n");
   $("#robot-alert").hidden = failed.length === 0;
+}
+
+// No video, a k-way question: the gains and metrics of every episode shown, one column each.
+function showRobotChoice(q) {
+  const i = q.iteration, eps = choiceEpisodes(q);
+  const total = state.experiment.iterations;
+  $("#robot .num").textContent = total ? `${i + 1} of ${total}` : `${i + 1}`;
+  $("#robot-gains thead").replaceChildren(choiceHead("gain", eps, "unit"));
+  const differ = choiceGainRows($("#robot-gains tbody"), eps, "v now", "v old");
+  const n = eps[0].gains.length;
+  $("#changed-summary").textContent = `Which is best: ${listed(eps)}? ` +
+    `${differ} of ${n} gains differ between them (highlighted).`;
+  const keys = metricKeys(eps);
+  $("#robot-metrics thead").replaceChildren(choiceHead("metric", eps));
+  const mbody = $("#robot-metrics tbody");
+  mbody.replaceChildren();
+  for (const k of keys) mbody.append(choiceMetricRow(k, k, "", "", eps));
+  showFailures();
   $("#robot-metrics").hidden = keys.length === 0;
   $("#no-metrics").hidden = keys.length !== 0;
   tick();
@@ -286,10 +427,25 @@ function resetForm(q) {
   form.reset();
   form.dataset.queryId = q.query_id;
   form.dataset.iteration = q.iteration;
-  const asks = !!q.asks_preference;
+  const asks = !!q.asks_preference, choice = !!q.asks_choice;
   $("#q-preference").hidden = !asks;
   $("#pref-reference").textContent = reference(q).question;
-  $("#first-note").hidden = asks;
+  $("#first-note").hidden = asks || choice;
+  if (!choice && q.question_rounds && q.iteration > 0) {  // k-way rounds: asked at the round's end
+    $("#first-note").textContent = `The best of each round of ${q.question_size} episodes is asked ` +
+      "after the round's last episode; for this one, only how it was.";
+  }
+  $("#q-choice").hidden = !choice;
+  const choices = $("#choices");
+  choices.replaceChildren();
+  if (choice) {
+    const eps = choiceEpisodes(q);
+    $("#choice-legend").textContent = `Which of these ${eps.length} episodes is best?`;
+    eps.forEach((e, j) => choices.append(el("label", {}, [
+      el("input", {type: "radio", name: "choice", value: String(j), id: `choice-${j}`}), " " + capital(e.name)])));
+    choices.append(el("label", {}, [
+      el("input", {type: "radio", name: "choice", value: "none", id: "choice-none"}), " No preference"]));
+  }
   const levels = $("#levels");
   levels.replaceChildren();
   const labels = q.level_names || [];
@@ -317,14 +473,20 @@ function chosen(name) {
 function updateSubmit() {
   const q = state && state.query;
   const asks = q && q.asks_preference;
-  $("#submit").disabled = !(chosen("level") && (!asks || chosen("preference")));
+  const compared = q && q.asks_choice ? chosen("choice") : !asks || chosen("preference");
+  $("#submit").disabled = !(chosen("level") && compared);
 }
 
 async function submitAnswer(event) {
   event.preventDefault();
   const q = state && state.query;
   if (!q || q.state !== "waiting") return;
-  const answer = {
+  const answer = q.asks_choice ? {
+    query_id: q.query_id,
+    iteration: q.iteration,
+    choice: chosen("choice") === "none" ? null : Number(chosen("choice")),  // 0: this episode
+    level: Number(chosen("level")),
+  } : {
     query_id: q.query_id,
     iteration: q.iteration,
     preference: q.asks_preference ? chosen("preference") : null,
@@ -443,7 +605,8 @@ function render() {
       robotMode = !q.video && !q.poses;  // poses: viewer.js draws the episode
       $("#answer-area").classList.toggle("robot", robotMode);
       $("#answer-area").classList.toggle("video", !robotMode);
-      if (robotMode) showRobot(q); else showEpisodes(q);
+      if (!q.asks_choice) restorePairwise();
+      if (robotMode) (q.asks_choice ? showRobotChoice : showRobot)(q); else showEpisodes(q);
       resetForm(q);
     }
     $("#media-column").hidden = robotMode;

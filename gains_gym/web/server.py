@@ -6,7 +6,7 @@ the command prints, :attr:`OperatorServer.url`)::
     GET  /TOKEN/                     the page (index.html; app.js and style.css need no token)
     GET  /TOKEN/api/state            the experiment as JSON (gains_gym.web.state)
     POST /TOKEN/api/answer           an answer (gains_gym.web.answers), "unsafe, stop"
-                                     included; replies
+                                     and the pick of a k-way question included; replies
                                      200 {"accepted": true, ...} once it is committed,
                                      400 malformed or out of range, 409 stale or repeated,
                                      413 too large

@@ -20,6 +20,13 @@ def artifact_url(iteration: int, name: str, base: str = "/") -> str:
     return f"{base}artifacts/{int(iteration)}/{quote(name)}"
 
 
+def _artifact(store: ExperimentStore, iteration: int, name: str, base: str) -> str | None:
+    """The page's URL of episode ``iteration``'s artifact ``name`` (``"video"``,
+    ``"poses"``), or ``None`` when it has none (yet)."""
+    path = store.artifact_path(iteration, name) if iteration >= 0 else None
+    return artifact_url(iteration, name, base) if path is not None and path.is_file() else None
+
+
 def _finite(value: Any) -> float | None:
     try:
         v = float(value)
@@ -34,6 +41,7 @@ def _history(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
         feedback = r.get("feedback") or {}
         pref = feedback.get("preference")
         ordinal = feedback.get("ordinal")
+        choice = feedback.get("choice")
         out.append(
             {
                 "iteration": int(r["iteration"]),
@@ -41,6 +49,10 @@ def _history(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "best": r.get("best"),
                 "level": None if ordinal is None else ordinal.get("level"),
                 "preference": None if pref is None else pref.get("outcome"),
+                # a k-way question: the position picked (None: no preference), of how many
+                "choice": None
+                if choice is None
+                else {"chosen": choice.get("chosen"), "size": len(choice.get("options") or [])},
                 "utility": _finite(r.get("utility")),
                 "best_utility": _finite(r.get("best_utility")),
                 "score": _finite(r.get("score")),
@@ -70,8 +82,9 @@ def experiment_state(store: ExperimentStore, *, base: str = "/") -> dict[str, An
         ``experiment`` (problem, tuner, operator, iterations, seed), ``space`` (gain names,
         bounds, units) or ``None``, ``completed`` (recorded iterations), ``finished``,
         ``running`` (a live process runs it), ``query`` (the pending query with the URLs of
-        this episode's video and of the one it is compared with, or ``None``), ``history``
-        (per iteration: gains, best guess, label, preference, utilities, ``failure`` when
+        this episode's video and of the one it is compared with, or, in a k-way question,
+        of each episode in its ``shown``; or ``None``), ``history`` (per iteration: gains,
+        best guess, label, preference or choice, utilities, ``failure`` when
         the gains were refused or the robot failed, ``unsafe``), ``posterior`` (the tuner's
         posterior mean along each gain after the latest answer, with ``answers``, when the
         tuner has one), ``expected_seconds``,
@@ -88,20 +101,25 @@ def experiment_state(store: ExperimentStore, *, base: str = "/") -> dict[str, An
     if pending is not None:
         query = dict(pending)
         i = int(pending["iteration"])
-        # the episode compared with: the previous one, or the best guess's (compare_with)
-        ref = pending.get("reference_iteration")
-        ref = i - 1 if ref is None else int(ref)
-        for key, it in (("video", i), ("previous_video", ref)):
-            path = store.artifact_path(it, "video") if it >= 0 else None
-            query[key] = (
-                artifact_url(it, "video", base) if path is not None and path.is_file() else None
-            )
-        for key, it in (("poses", i), ("previous_poses", ref)):  # viewer.js
-            path = store.artifact_path(it, "poses") if it >= 0 else None
-            ok = path is not None and path.is_file()
-            query[key] = artifact_url(it, "poses", base) if ok else None
-        if query.get("previous") is None and 0 < i <= len(records):
-            query["previous"] = records[i - 1]["gains"]
+        if pending.get("asks_choice"):
+            # a k-way question: this episode's files and those of each episode shown with it
+            query["shown"] = [dict(s) for s in pending.get("shown") or []]
+            for key, it in (("video", i), ("poses", i)):
+                query[key] = _artifact(store, it, key, base)
+            for s in query["shown"]:
+                it = s.get("iteration")
+                for key in ("video", "poses"):
+                    s[key] = None if it is None else _artifact(store, int(it), key, base)
+        else:
+            # the episode compared with: the previous one, or the best guess's (compare_with)
+            ref = pending.get("reference_iteration")
+            ref = i - 1 if ref is None else int(ref)
+            for key, it in (("video", i), ("previous_video", ref)):
+                query[key] = _artifact(store, it, "video", base)
+            for key, it in (("poses", i), ("previous_poses", ref)):  # viewer.js
+                query[key] = _artifact(store, it, "poses", base)
+            if query.get("previous") is None and 0 < i <= len(records):
+                query["previous"] = records[i - 1]["gains"]
     completed = len(records)
     return {
         "experiment": {

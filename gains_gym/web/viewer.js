@@ -1,9 +1,11 @@
 // The episode viewer: draws an episode's recorded poses (gains_gym/web/poses.py) on a
 // canvas as soon as its simulation ends, this and the previous episode side by side on one
-// clock, with play/pause, slow motion (0.25x, 0.5x, 1x) and a scrub bar. The MP4 (made in
-// the background) is offered when it is ready.
+// clock (in a k-way question, q.asks_choice: this one and every episode in q.shown), with
+// play/pause, slow motion (0.25x, 0.5x, 1x) and a scrub bar. The MP4 (made in the
+// background) is offered when it is ready.
 //
 //   GainsViewer.show(q, currentBox, previousBox)   on a new query (q from /api/state)
+//   GainsViewer.show(q, currentBox, ...shownBoxes) a k-way question: one box per q.shown
 //   GainsViewer.update(q)                           on every poll (MP4s that became ready)
 //
 // AMBER is planar: a side view. Cassie: a side view (x, z) and a front view (y, z).
@@ -68,7 +70,7 @@
     return lo;
   }
 
-  // One scale (pixels per metre) for both episodes, so that they compare at a glance.
+  // One scale (pixels per metre) for all episodes, so that they compare at a glance.
   function scaleFor(canvas, poses, views) {
     let zlo = Infinity, zhi = -Infinity, span = 0;
     for (const e of viewer.episodes) {
@@ -255,18 +257,34 @@
     return c;
   }
 
-  async function show(q, currentBox, previousBox) {
+  // The episodes a query shows after this one: the one compared with, or every episode of
+  // a k-way question (each with its own poses and video URLs, from the state).
+  function others(q, boxes) {
+    const i = q.iteration;
+    if (q.asks_choice) {
+      return (q.shown || []).map((s, j) => ({name: `shown-${j}`, box: boxes[j], poses: s.poses || null,
+                                             video: s.video}));
+    }
+    // the episode compared with: the previous one, or the best guess's (compare_with=best)
+    return [{name: "previous", box: boxes[0],
+             poses: i > 0 ? artifact(q, "previous_poses", q.reference_iteration ?? i - 1, "poses") : null,
+             video: q.previous_video}];
+  }
+
+  function videos(q) {
+    return [q.video || null, ...(q.asks_choice ? (q.shown || []).map((s) => s.video || null)
+                                                : [q.previous_video || null])];
+  }
+
+  async function show(q, currentBox, ...otherBoxes) {
     if (viewer && viewer.raf) cancelAnimationFrame(viewer.raf);
     const i = q.iteration;
     const root = el("div", {class: "gains-viewer", "data-frame": "0", "data-speed": "1"});
     viewer = {q, root, t: 0, playing: true, speed: 1, last: null, raf: null, episodes: []};
     const specs = [
       {name: "current", box: currentBox, poses: artifact(q, "poses", i, "poses"), video: q.video},
-      // the episode compared with: the previous one, or the best guess's (compare_with=best)
-      {name: "previous", box: previousBox,
-       poses: i > 0 ? artifact(q, "previous_poses", q.reference_iteration ?? i - 1, "poses") : null,
-       video: q.previous_video},
-    ];
+      ...others(q, otherBoxes),
+    ].filter((s) => s.box);
     const mine = viewer;
     const loaded = await Promise.all(specs.map((s) => load(s.poses)));
     if (viewer !== mine) return;  // another query came meanwhile
@@ -292,17 +310,18 @@
     });
     currentBox.append(root);  // under the drawing: both drawings start at the same height
     root.append(controls());
+    const clock = specs.length > 2 ? `All ${specs.length} episodes play on one clock.` : "Both episodes play on one clock.";
     root.append(el("div", {class: "viewer-legend muted", text:
-      "Left leg orange, right leg blue; a filled foot is on the ground. Both episodes play on one clock."}));
+      `Left leg orange, right leg blue; a filled foot is on the ground. ${clock}`}));
     draw();
     viewer.raf = requestAnimationFrame(tick);
   }
 
   function update(q) {
     if (!viewer || !q || viewer.q.query_id !== q.query_id) return;
-    const videos = [q.video || null, q.previous_video || null];
+    const ready = videos(q);
     viewer.episodes.forEach((e, j) => {
-      if (e.poses && videos[j] && e.video !== videos[j]) { e.video = videos[j]; mp4(e); }
+      if (e.poses && ready[j] && e.video !== ready[j]) { e.video = ready[j]; mp4(e); }
     });
   }
 
