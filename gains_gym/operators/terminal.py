@@ -12,8 +12,8 @@ episode), the metrics the robot returned, then asks
 In a k-way question (tuner option ``question_size``, :mod:`gains_core.questions`) it lists
 the earlier episodes shown with this one (their numbers and the gains that differ) and asks
 ``Which of these k episodes was best? [1] this one (episode i), [2] episode j, ..., [n]o
-preference`` in place of the first prompt; "unsafe, stop" there picks the most recent other
-episode shown.
+preference`` in place of the first prompt; "unsafe, stop" there picks the first episode
+shown with this one (the latest before it; in rounds, the round's first), as on the page.
 
 At the first two prompts ``u`` (or ``unsafe``, ``stop``) answers "unsafe, stop": the
 lowest level and, when there is a previous episode, a preference for it; the experiment

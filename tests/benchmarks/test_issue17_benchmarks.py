@@ -1,4 +1,5 @@
-"""The issue-17 benchmarks (hybrid tuning, personas, granularity): tiny real runs."""
+"""The issue-17 benchmarks (hybrid tuning, personas, granularity, k-way questions): tiny real
+runs."""
 
 import json
 
@@ -50,3 +51,25 @@ def test_a_tiny_granularity_run_compares_the_three_grids(tmp_path):
         assert set(summary["tuners"]) == {"adaptive", "coarse", "fine"}
         assert set(summary["paired_final"]) == {"coarse", "fine"}
     assert (tmp_path / "granularity.png").stat().st_size > 0
+
+
+def test_answers_are_counted_per_rule():
+    from benchmarks import kway_questions as kw
+
+    assert kw.answers_after("previous", 10) == 9 and kw.answers_after("3-round", 10) == 3
+    curve = [[0.9, 0.8, 0.7, 0.6, 0.5, 0.4]]
+    assert kw.regret_after_answers("3-way", curve, 2).tolist() == [0.7]  # after episode 3
+    assert kw.regret_after_answers("3-round", curve, 2).tolist() == [0.4]  # after episode 6
+
+
+def test_a_tiny_kway_run_reports_every_rule_per_iteration_and_per_answer(tmp_path):
+    from benchmarks import kway_questions as kw
+
+    report = kw.main(["--space", "6", "--seeds", "2", "--iterations", "6", "--out", str(tmp_path)])
+    saved = json.loads((tmp_path / "kway_questions.json").read_text())
+    assert saved["seeds"] == [0, 1]
+    summary = report["spaces"]["6"]
+    assert set(summary["tuners"]) == {*kw.PER_EPISODE, *kw.ROUNDS}
+    assert summary["answers"] == 3  # 9 episodes of 3-round: 3 answers
+    assert set(summary["paired"]) == {*kw.PER_EPISODE, *kw.ROUNDS} - {"previous"}
+    assert (tmp_path / "kway_questions_6.png").stat().st_size > 0
