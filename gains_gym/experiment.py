@@ -14,6 +14,13 @@ A stored experiment resumes by replaying its records into a fresh tuner with the
 seed (each replayed ``ask`` must return the recorded action, or the store is refused), so an
 interrupted run, synthetic or human, continues exactly where it stopped.
 
+**k-way questions.** When the tuner's :attr:`~tuners.base.Tuner.question_rule` asks for
+them (tuner options ``question_size``, ``question_rounds``; :mod:`gains_core.questions`),
+the operator is passed ``shown``, the earlier episodes shown with the current one (their
+gains, metrics and iteration, from the tuner's feedback log and the history), and answers
+a :class:`~gains_core.feedback.Choice` instead of a preference; within a round it only
+labels. Such a rule needs an operator with ``answers_choices`` and ``batch_size`` 1.
+
 An operator that needs the experiment itself (the web operator reads the store to post its
 queries) defines ``bind(experiment)``; it is called once the experiment is built.
 
@@ -159,7 +166,8 @@ class IterationRecord:
         gains: action asked ``(v,)``.
         feedback: what the tuner was told (JSON form of :class:`Feedback`).
         utility: the operator's true utility of ``gains`` (NaN for a person).
-        previous_utility: the same for the previous action.
+        previous_utility: the same for the previous action (for a k-way answer, the best
+            of the episodes shown with this one).
         metrics: the episode's metrics.
         score: the episode's score (environment reward).
         best: the tuner's best guess after this iteration ``(v,)``.
