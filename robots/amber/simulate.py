@@ -246,6 +246,129 @@ class _GroundContacts:
         return swing_contact, other_name
 
 
+class _Plant:
+    """The MuJoCo plant of one episode, started on the gait's orbit.
+
+    ``qpos`` ``(7,)`` and ``qvel`` ``(7,)`` are the link coordinates the sensors and the
+    fall checks read: views of MuJoCo's arrays for a rigid plant, gathered after every step
+    for a compliant one (fetched once: each attribute access builds a new view).
+    """
+
+    #: MuJoCo's warnings of a non-finite position, velocity or acceleration.
+    _BAD_STATE = np.array(
+        [
+            int(w)
+            for w in (
+                mujoco.mjtWarning.mjWARN_BADQPOS,
+                mujoco.mjtWarning.mjWARN_BADQVEL,
+                mujoco.mjtWarning.mjWARN_BADQACC,
+            )
+        ]
+    )
+
+    def __init__(
+        self,
+        config: SimulationConfig,
+        gait: Gait,
+        init: InitialState,
+        launch_rng: np.random.Generator,
+    ):
+        hw = config.hardware
+        m, d = load_plant(hw.transmission_stiffness, hw.transmission_damping, arena=config.arena)
+        layout = PlantLayout(m)
+        set_torque_limit(m, config.torque_limit)
+        apply_plant(m, hw, layout)
+        self.m, self.d, self.layout = m, d, layout
+        qpos0, qvel0, self.stance = initial_state(  # stance foot on the floor at x = 0
+            gait, init, launch_rng, launch=(hw.start_angle_noise, hw.start_rate_noise)
+        )
+        d.qpos[layout.link_q] = qpos0
+        d.qvel[layout.link_v] = qvel0
+        d.qpos[layout.motor_q] = qpos0[3:]  # a compliant gear train starts unwound
+        d.qvel[layout.motor_v] = qvel0[3:]
+        mujoco.mj_forward(m, d)
+        if layout.rigid:
+            self.qpos, self.qvel = d.qpos, d.qvel
+        else:
+            self.qpos, self.qvel = d.qpos[layout.link_q], d.qvel[layout.link_v]
+        self._plant_q, self._plant_v = d.qpos, d.qvel
+
+    def step(self) -> None:
+        """One MuJoCo step; the link coordinates follow."""
+        mujoco.mj_step(self.m, self.d)
+        if not self.layout.rigid:
+            np.take(self._plant_q, self.layout.link_q, out=self.qpos)
+            np.take(self._plant_v, self.layout.link_v, out=self.qvel)
+
+    def diverged(self) -> bool:
+        """Whether MuJoCo found a non-finite state at some step (and reset it: the hip then
+        "falls" to the floor)."""
+        return bool(self.d.warning.number[self._BAD_STATE].any())
+
+
+class _WalkEvents:
+    """What the walk did after each step: strikes, scuffs and falls, with their times.
+
+    Attributes:
+        impacts: strike times [s]; ``impact_speed`` the swing foot's speed before each [m/s].
+        scuffs: times a swing foot touched the floor before ``strike_phase`` [s].
+        stance_foot: ``(n_ticks, 2)`` the stance foot's ``(x, z)`` after each step [m].
+        fell, reason: whether and why the episode ended in a fall.
+    """
+
+    def __init__(self, plant: _Plant, config: SimulationConfig, n_ticks: int):
+        m = plant.m
+        self.plant = plant
+        self.config = config
+        self.contacts = _GroundContacts(m)
+        self.site_ids = [m.site(s).id for s in FOOT_SITES]
+        self.highest = config.arena.highest_height()
+        self.stance_foot = np.zeros((n_ticks, 2))
+        self.impacts: list[float] = []
+        self.impact_speed: list[float] = []
+        self.scuffs: list[float] = []
+        self.swing_touching = True  # an episode starts just after a strike, both feet down
+        self.last_strike = -np.inf
+        self.fell = False
+        self.reason = ""
+        self._jacp = np.zeros((3, m.nv))
+
+    def after_step(self, k: int, stance: int, tau: float, v_before: np.ndarray) -> bool:
+        """Read tick ``k``'s step (``tau``: the phase it acted at, ``v_before`` ``(7,)``: the
+        link velocities before it); ``True`` when the swing foot struck (the stance leg
+        switches)."""
+        plant, config = self.plant, self.config
+        d, qpos = plant.d, plant.qpos
+        swing_contact, touched = self.contacts.read(d, stance)
+        if touched:
+            self.fell, self.reason = True, f"{touched} touched the floor"
+        self.stance_foot[k] = d.site_xpos[self.site_ids[stance], ::2]
+        if qpos[QPOS_Z] < config.fall_height + self.highest and (
+            qpos[QPOS_Z] - config.arena.ground_height(qpos[QPOS_X]) < config.fall_height
+        ):
+            self.fell, self.reason = True, "hip too low"
+        if abs(qpos[QPOS_PITCH]) > config.max_pitch:
+            self.fell, self.reason = True, "torso pitched over"
+        if swing_contact and tau < config.strike_phase and not self.swing_touching:
+            self.scuffs.append(float(d.time))  # an early touch of the swing foot: a scuff
+        self.swing_touching = swing_contact
+        if not (
+            swing_contact
+            and tau >= config.strike_phase
+            and d.time - self.last_strike >= config.min_step_time
+            and not self.fell
+        ):
+            return False
+        jacp = self._jacp
+        mujoco.mj_jacSite(plant.m, d, jacp, None, self.site_ids[1 - stance])
+        pre = jacp[:, plant.layout.link_v] @ v_before  # the foot's velocity before the step
+        self.impact_speed.append(float(np.linalg.norm(pre)))
+        self.impacts.append(float(d.time))
+        self.last_strike = d.time
+        self.swing_touching = True  # the new swing foot leaves the floor from here
+        return True
+
+
 def simulate(
     gains: np.ndarray,
     config: SimulationConfig | None = None,
@@ -269,13 +392,9 @@ def simulate(
         np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2)
     )
     hw = config.hardware
-
-    m, d = load_plant(hw.transmission_stiffness, hw.transmission_damping, arena=config.arena)
-    layout = PlantLayout(m)
-    set_torque_limit(m, config.torque_limit)
-    apply_plant(m, hw, layout)
-    dt = m.opt.timestep
-    n_ticks = int(round(config.duration / dt))
+    plant = _Plant(config, gait, init, launch_rng)
+    m, d, stance = plant.m, plant.d, plant.stance
+    n_ticks = int(round(config.duration / m.opt.timestep))
     ctrl = AmberController(
         gait,
         gains,
@@ -284,51 +403,15 @@ def simulate(
         solver=config.solver,
         interior_shortcut=config.qp_interior_shortcut,
     )
-    sensors = Sensors(hw, dt, sensor_rng)
-    actuators = Actuators(m, hw, config.torque_limit, layout)
+    sensors = Sensors(hw, m.opt.timestep, sensor_rng)
+    actuators = Actuators(m, hw, config.torque_limit, plant.layout)
     push = (pushes or PushSchedule()).applier(m) if pushes and pushes.pushes else None
-    qpos0, qvel0, stance = initial_state(  # stance foot on the floor at x = 0
-        gait, init, launch_rng, launch=(hw.start_angle_noise, hw.start_rate_noise)
-    )
-    d.qpos[layout.link_q] = qpos0
-    d.qvel[layout.link_v] = qvel0
-    d.qpos[layout.motor_q] = qpos0[3:]  # a compliant gear train starts unwound
-    d.qvel[layout.motor_v] = qvel0[3:]
-    mujoco.mj_forward(m, d)
-    site_ids = [m.site(s).id for s in FOOT_SITES]
-    contacts = _GroundContacts(m)
-    arena = config.arena
-    highest = arena.highest_height()
-    site_xpos = d.site_xpos
-    stance_foot = np.zeros((n_ticks, 2))
+    events = _WalkEvents(plant, config, n_ticks)
     rec = _Recorder(n_ticks)
-
-    impacts: list[float] = []
-    impact_speed: list[float] = []
-    scuffs: list[float] = []  # times a swing foot touched the floor before strike_phase
-    swing_touching = True  # an episode starts just after a strike, both feet down
-    fell = diverged = False
+    diverged = False
     reason = ""
     t_dyn = t_qp = t_sim = 0.0
-    jacp = np.zeros((3, m.nv))
-    last_strike = -np.inf
-    bad_state = np.array(
-        [
-            int(w)
-            for w in (
-                mujoco.mjtWarning.mjWARN_BADQPOS,
-                mujoco.mjtWarning.mjWARN_BADQVEL,
-                mujoco.mjtWarning.mjWARN_BADQACC,
-            )
-        ]
-    )
-    # MuJoCo's state arrays, fetched once (each attribute access builds a new view); a
-    # compliant plant's link coordinates are gathered after every step
-    if layout.rigid:
-        qpos, qvel = d.qpos, d.qvel
-    else:
-        qpos, qvel = d.qpos[layout.link_q], d.qvel[layout.link_v]
-    plant_q, plant_v = d.qpos, d.qvel
+    qpos, qvel = plant.qpos, plant.qvel
     t_start = time.perf_counter()
     for k in range(n_ticks):
         ts = time.perf_counter()
@@ -342,67 +425,38 @@ def simulate(
         t_dyn += step.dynamics_time
         t_qp += step.qp_time
         ts = time.perf_counter()
-        tau = step.outputs.tau
         rec.tick(k, d.time, qpos, qvel, step, stance)
         if push is not None:
             push(d, d.time)
         rec.u[k] = actuators.apply(d, step.u)
-        mujoco.mj_step(m, d)
-        if not layout.rigid:
-            np.take(plant_q, layout.link_q, out=qpos)
-            np.take(plant_v, layout.link_v, out=qvel)
+        plant.step()
         rec.n = k + 1
-        swing_contact, touched = contacts.read(d, stance)
-        if touched:
-            fell, reason = True, f"{touched} touched the floor"
-        stance_foot[k] = site_xpos[site_ids[stance], ::2]  # (x, z) of the stance foot
-        if qpos[QPOS_Z] < config.fall_height + highest and (
-            qpos[QPOS_Z] - arena.ground_height(qpos[QPOS_X]) < config.fall_height
-        ):
-            fell, reason = True, "hip too low"
-        if abs(qpos[QPOS_PITCH]) > config.max_pitch:
-            fell, reason = True, "torso pitched over"
-        if swing_contact and tau < config.strike_phase and not swing_touching:
-            scuffs.append(float(d.time))  # an early touch of the swing foot: a scuff
-        swing_touching = swing_contact
-        if (
-            swing_contact
-            and tau >= config.strike_phase
-            and d.time - last_strike >= config.min_step_time
-            and not fell
-        ):
-            mujoco.mj_jacSite(m, d, jacp, None, site_ids[1 - stance])
-            pre = jacp[:, layout.link_v] @ rec.v[k]  # the foot's velocity before the step
-            impact_speed.append(float(np.linalg.norm(pre)))
-            impacts.append(float(d.time))
-            last_strike = d.time
-            swing_touching = True  # the new swing foot leaves the floor from here
+        if events.after_step(k, stance, step.outputs.tau, rec.v[k]):
             stance = 1 - stance
             ctrl.swap_stance()
         t_tick = t_sense + time.perf_counter() - ts
         rec.scalars[k, 6] = t_tick
         t_sim += t_tick
-        if fell:
+        if events.fell:
             break
-    # MuJoCo checks the state at every step and resets it when a position, velocity or
-    # acceleration is not finite (the hip then "falls" to the floor): a divergence.
-    if d.warning.number[bad_state].any():
+    fell, reason = events.fell, events.reason or reason
+    if plant.diverged():
         fell, diverged, reason = False, True, "non-finite state"
     wall = time.perf_counter() - t_start
     return rec.trajectory(
         gait,
         config,
         m,
-        impacts=np.asarray(impacts),
-        impact_velocity=np.asarray(impact_speed),
+        impacts=np.asarray(events.impacts),
+        impact_velocity=np.asarray(events.impact_speed),
         fell=fell,
         diverged=diverged,
         timings={"dynamics": t_dyn, "qp": t_qp, "simulation": t_sim, "total": wall},
         extra={
             "end_reason": reason,
-            "scuff_times": np.asarray(scuffs),
-            "stance_foot_xz": stance_foot[: rec.n].copy(),
-            "arena": arena.as_dict(),
+            "scuff_times": np.asarray(events.scuffs),
+            "stance_foot_xz": events.stance_foot[: rec.n].copy(),
+            "arena": config.arena.as_dict(),
             "pushes": pushes.as_dict() if pushes else [],
             "seed": seed,
         },
