@@ -221,6 +221,117 @@ class _Recorder:
         return {k: np.asarray(v) for k, v in self.rec.items()}
 
 
+class _Plant:
+    """The MuJoCo plant of one episode, started on the controller's gait, and the ids the
+    loop reads (actuators, motor dofs, soles and their sites, IMU sensors, the pelvis)."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel | None,
+        arena: Arena,
+        hw: HardwareModel,
+        dyn: CassieDynamics,
+        ctrl: CassieController,
+    ):
+        m = copy.deepcopy(model) if model is not None else plant_model(arena)
+        apply_plant(m, hw)
+        d = mujoco.MjData(m)
+        qpos, qvel = rigid_to_mujoco(dyn, ctrl.gait.q0, ctrl.gait.v0)
+        d.qpos[:] = qpos
+        d.qvel[:] = qvel
+        mujoco.mj_forward(m, d)
+        self.m, self.d = m, d
+        self.act = [m.actuator(actuator_name(leg, j)).id for leg in C.LEGS for j in C.MOTOR_JOINTS]
+        self.motor_dof = [
+            m.joint(joint_name(leg, j)).dofadr[0] for leg in C.LEGS for j in C.MOTOR_JOINTS
+        ]
+        self.sole = [m.geom(f"{leg}_foot_sole").id for leg in C.LEGS]
+        self.sole_site = [(m.site(f"{leg}_toe").id, m.site(f"{leg}_heel").id) for leg in C.LEGS]
+        self.gyro, self.accel = (
+            slice(m.sensor_adr[m.sensor(s).id], m.sensor_adr[m.sensor(s).id] + 3)
+            for s in IMU_SENSORS[:2]
+        )
+        self.pelvis = m.body("pelvis").id
+
+
+class _StepEvents:
+    """What the walk did after each step: strikes (the stance switches), scuffs, falls and
+    divergence, with their times.
+
+    Attributes:
+        impacts: strike times [s]; ``impact_v`` the swing toe's speed before each [m/s];
+            ``step_v`` the controller's step velocity at each (2,) [m/s].
+        scuffs: times a swing sole touched the ground before ``min_swing_phase`` [s].
+        fell, diverged, reason: whether and why the episode ended early.
+    """
+
+    def __init__(self, plant: _Plant, arena: Arena):
+        self.plant = plant
+        self.arena = arena
+        self.highest = arena.highest_height()
+        self.ground = ground_geoms(plant.m)
+        self.soles = frozenset(plant.sole)
+        self.impacts: list[float] = []
+        self.impact_v: list[float] = []
+        self.step_v: list[np.ndarray] = []
+        self.scuffs: list[float] = []
+        self.swing_touching = True  # the episode starts with both soles down
+        self.fell = self.diverged = False
+        self.reason = ""
+        self._vel6 = np.zeros(6)
+
+    def before_step(self, swing: int) -> None:
+        """Keep the swing toe's velocity before the step (the impact's, if it strikes)."""
+        p = self.plant
+        mujoco.mj_objectVelocity(
+            p.m, p.d, mujoco.mjtObj.mjOBJ_SITE, p.sole_site[swing][0], self._vel6, 0
+        )
+
+    def after_step(
+        self,
+        t_next: float,
+        tau: float,
+        swing: int,
+        striking: bool,
+        ctrl: CassieController,
+        sensing: _Sensing,
+    ) -> bool:
+        """Read the step that ended at ``t_next`` [s] (``tau``: the step phase then);
+        switch the controller's stance on a strike; ``True`` when the episode ends."""
+        p = self.plant
+        m, d = p.m, p.d
+        qpos, qvel = d.qpos, d.qvel
+        if not math.isfinite(qvel.dot(qvel) + qpos[2]):  # NaN and inf propagate
+            self.diverged, self.reason = True, "non-finite state"
+            return True
+        tilt = math.acos(clamp(d.xmat[p.pelvis, 8], -1.0, 1.0))  # R[2, 2] of the pelvis
+        touched, swing_touch = (
+            _ground_contacts(d, self.ground, self.soles, p.sole[swing]) if d.ncon else (-1, False)
+        )
+        if swing_touch and not self.swing_touching and tau <= ctrl.cfg.min_swing_phase:
+            self.scuffs.append(t_next)
+        self.swing_touching = swing_touch
+        touched = m.geom(touched).name if touched >= 0 else ""
+        low = qpos[2] < FALL_HEIGHT + self.highest and (
+            qpos[2] - self.arena.ground_height(qpos[0], qpos[1]) < FALL_HEIGHT
+        )
+        if low or tilt > FALL_TILT or touched:
+            self.fell = True
+            self.reason = f"{touched} touched the floor" if touched else "pelvis too low or tilted"
+            return True
+        if striking and _foot_force(m, d, p.sole[swing]) > ctrl.cfg.strike_force:
+            vel6 = self._vel6
+            self.impacts.append(t_next)
+            self.impact_v.append(math.sqrt(vel6[3] ** 2 + vel6[4] ** 2 + vel6[5] ** 2))
+            ctrl.switch_stance(t_next, *sensing.pose(qpos))
+            self.step_v.append(ctrl.v_prev_step.copy())
+            self.swing_touching = True  # the new swing sole leaves the ground from here
+        if tau > 2.5:
+            self.fell, self.reason = True, "no foot strike for 2.5 step times"
+            return True
+        return False
+
+
 def simulate(
     gains: np.ndarray,
     *,
@@ -256,46 +367,25 @@ def simulate(
         command = VelocitySchedule.constant(*command)
     hw = LAB if hardware is None else hardware
     lib = library or GaitLibrary.load()
-    m = copy.deepcopy(model) if model is not None else plant_model(arena or FLAT)
-    apply_plant(m, hw)
-    d = mujoco.MjData(m)
+    hw = LAB if hardware is None else hardware
+    lib = library or GaitLibrary.load()
+    terrain = arena or FLAT
     dyn = controller_dynamics(dynamics or CassieDynamics(), hw)
     ctrl = CassieController(gains, lib, config, dyn)
     ctrl.reset(0, 0.0, command(0.0))
-    qpos, qvel = rigid_to_mujoco(dyn, ctrl.gait.q0, ctrl.gait.v0)
-    d.qpos[:] = qpos
-    d.qvel[:] = qvel
-    mujoco.mj_forward(m, d)
+    plant = _Plant(model, terrain, hw, dyn, ctrl)
+    m, d = plant.m, plant.d
     ctrl.step_start_xy = d.qpos[:2].copy()
     dt = m.opt.timestep
     n = int(round(duration / dt))
-    act = [m.actuator(actuator_name(leg, j)).id for leg in C.LEGS for j in C.MOTOR_JOINTS]
-    motor_dof = [m.joint(joint_name(leg, j)).dofadr[0] for leg in C.LEGS for j in C.MOTOR_JOINTS]
-    sole = [m.geom(f"{leg}_foot_sole").id for leg in C.LEGS]
-    sole_site = [(m.site(f"{leg}_toe").id, m.site(f"{leg}_heel").id) for leg in C.LEGS]
-    soles = frozenset(sole)
-    site_xpos = d.site_xpos
-    ground = ground_geoms(m)
-    terrain = arena or FLAT
-    highest = terrain.highest_height()
-    gyro, accel = (
-        slice(m.sensor_adr[m.sensor(s).id], m.sensor_adr[m.sensor(s).id] + 3)
-        for s in IMU_SENSORS[:2]
-    )
-    sensing = _Sensing(hw, dyn, dt, np.random.default_rng(seed), gyro, accel)
-    actuators = Actuators(m, hw, act, motor_dof)
+    sensing = _Sensing(hw, dyn, dt, np.random.default_rng(seed), plant.gyro, plant.accel)
+    actuators = Actuators(m, hw, plant.act, plant.motor_dof)
     push = pushes.applier(m) if pushes is not None and pushes.pushes else None
+    events = _StepEvents(plant, terrain)
     rec = _Recorder()
-    impacts, impact_v, step_v = [], [], []
-    scuffs: list[float] = []  # a swing sole touching the ground before min_swing_phase
-    swing_touching = True  # the episode starts with both soles down
     timing = {"dynamics": 0.0, "qp": 0.0, "simulation": 0.0}
-    fell = diverged = False
-    reason = ""
     frame_every = max(1, int(round(1.0 / 30.0 / dt)))
-    vel6 = np.zeros(6)
-    qpos, qvel, sensordata, xmat = d.qpos, d.qvel, d.sensordata, d.xmat
-    pelvis = m.body("pelvis").id
+    qpos, qvel, sensordata, site_xpos = d.qpos, d.qvel, d.sensordata, d.site_xpos
     for k in range(n):
         t = k * dt
         ctrl.command = command(t)
@@ -313,8 +403,8 @@ def simulate(
         t_next = t + dt
         tau = (t_next - ctrl.t_step) / ctrl.gait.step_time
         striking = tau > ctrl.cfg.min_swing_phase  # a strike can end this tick
-        if striking:  # the swing toe's speed before the step (the impact's)
-            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, sole_site[sw][0], vel6, 0)
+        if striking:
+            events.before_step(sw)
         t2 = time.perf_counter()
         mujoco.mj_step(m, d)
         t3 = time.perf_counter()
@@ -324,41 +414,17 @@ def simulate(
             y=info["y"].copy(), dy=info["dy"].copy(), V=info["V"], Vdot=info["Vdot"],
             ok=info["ok"], stance=ctrl.stance, cmd=ctrl.command.copy(),
             offset=ctrl.offset.copy(), imu=imu, q_ctrl=q, v_ctrl=v, tick_time=t3 - t0,
-            stance_foot=site_xpos[sole_site[ctrl.stance][0], :2].copy(),
+            stance_foot=site_xpos[plant.sole_site[ctrl.stance][0], :2].copy(),
         )  # fmt: skip
         if frame_callback is not None and k % frame_every == 0:
             frame_callback(m, d)
-        if not math.isfinite(qvel.dot(qvel) + qpos[2]):  # NaN and inf propagate
-            diverged, reason = True, "non-finite state"
-            break
-        tilt = math.acos(clamp(xmat[pelvis, 8], -1.0, 1.0))  # R[2, 2] of the pelvis
-        touched, swing_touch = (
-            _ground_contacts(d, ground, soles, sole[sw]) if d.ncon else (-1, False)
-        )
-        if swing_touch and not swing_touching and tau <= ctrl.cfg.min_swing_phase:
-            scuffs.append(t_next)
-        swing_touching = swing_touch
-        touched = m.geom(touched).name if touched >= 0 else ""
-        low = qpos[2] < FALL_HEIGHT + highest and (
-            qpos[2] - terrain.ground_height(qpos[0], qpos[1]) < FALL_HEIGHT
-        )
-        if low or tilt > FALL_TILT or touched:
-            fell = True
-            reason = f"{touched} touched the floor" if touched else "pelvis too low or tilted"
-            break
-        if striking and _foot_force(m, d, sole[sw]) > ctrl.cfg.strike_force:
-            impacts.append(t_next)
-            impact_v.append(math.sqrt(vel6[3] ** 2 + vel6[4] ** 2 + vel6[5] ** 2))
-            ctrl.switch_stance(t_next, *sensing.pose(qpos))
-            step_v.append(ctrl.v_prev_step.copy())
-            swing_touching = True  # the new swing sole leaves the ground from here
-        if tau > 2.5:
-            fell, reason = True, "no foot strike for 2.5 step times"
+        if events.after_step(t_next, tau, sw, striking, ctrl, sensing):
             break
     return _trajectory(
-        rec.arrays(), m, ctrl, duration, motor_dof,
-        impacts=impacts, impact_v=impact_v, step_v=step_v, fell=fell, diverged=diverged,
-        reason=reason, timing=timing, pushes=pushes, hw=hw, scuffs=scuffs, arena=terrain,
+        rec.arrays(), m, ctrl, duration, plant.motor_dof,
+        impacts=events.impacts, impact_v=events.impact_v, step_v=events.step_v,
+        fell=events.fell, diverged=events.diverged, reason=events.reason, timing=timing,
+        pushes=pushes, hw=hw, scuffs=events.scuffs, arena=terrain,
     )  # fmt: skip
 
 
