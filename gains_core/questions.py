@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from numbers import Integral
 from typing import Any
 
 from gains_core.errors import InvalidConfiguration
@@ -52,11 +53,12 @@ class QuestionRule:
     compare_with: str = "previous"
 
     def __post_init__(self) -> None:
-        if isinstance(self.size, bool) or not isinstance(self.size, int) or self.size < 2:
+        if isinstance(self.size, bool) or not isinstance(self.size, Integral) or self.size < 2:
             raise InvalidConfiguration(
                 f"question_size must be an integer >= 2 (episodes shown per question), got "
                 f"{self.size!r}."
             )
+        object.__setattr__(self, "size", int(self.size))
         if not isinstance(self.rounds, bool):
             raise InvalidConfiguration(
                 f"question_rounds must be true or false, got {self.rounds!r}."
