@@ -75,3 +75,23 @@ def test_the_question_names_what_the_episode_is_compared_with():
     op.bind(_IncumbentExperiment())
     op.respond(A, B, iteration=1)
     assert "Compared with the best episode so far" in out.getvalue()
+
+
+def test_a_three_way_question_names_the_episodes_and_takes_a_pick():
+    from gains_gym.operators.base import Shown
+
+    C = np.array([40.0, 7.0])
+    shown = [Shown(B, {"distance": 0.5}, 6), Shown(C, None, 4)]
+    op, out = _operator("4\nm\n2\n3\n\n")  # two bad answers first
+    fb = op.respond(A, None, {"distance": 0.2}, iteration=7, shown=shown).feedback
+    text = out.getvalue()
+    assert "[1] this one (episode 7), [2] episode 6, [3] episode 4" in text
+    assert text.count("Please answer 1..3, n or u") == 2 and "distance 0.5" in text
+    assert fb.preference is None and fb.choice.options == (tuple(A), tuple(B), tuple(C))
+    assert fb.choice.chosen == 1 and fb.ordinal.level == 3
+    op, _ = _operator("n\n2\n\n")
+    assert op.respond(A, iteration=7, shown=shown).feedback.choice.chosen is None
+    op, _ = _operator("u\n\n")  # unsafe: the lowest level, the first episode shown picked
+    response = op.respond(A, iteration=7, shown=shown)
+    assert response.unsafe and response.feedback.choice.chosen == 1
+    assert response.feedback.ordinal.level == 1
