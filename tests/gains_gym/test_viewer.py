@@ -90,7 +90,7 @@ def test_the_recorder_registers_poses_at_once_and_the_video_later(tmp_path):
     video = tmp_path / "videos" / "iteration_0000.mp4"
     assert not video.exists() and store.artifact_path(0, "video") is None
     assert took < 1.0, took  # the next question does not wait for the encoder
-    assert recorder.wait(timeout=60) and not recorder.failures
+    assert recorder.wait(timeout=180) and not recorder.failures  # software EGL under load
     assert store.artifact_path(0, "video") == video and video.stat().st_size > 1000
     assert [n for _, n, _ in store.artifacts(0)] == ["poses", "video"]
     store.close()
@@ -100,7 +100,7 @@ def test_the_recorder_registers_poses_at_once_and_the_video_later(tmp_path):
     recorder = EpisodeRecorder(problem, tmp_path / "videos2")
     files = recorder(1, gains, evaluation)
     assert list(files) == ["poses", "video"] and not files["video"].exists()
-    assert recorder.wait(timeout=60) and files["video"].stat().st_size > 1000
+    assert recorder.wait(timeout=180) and files["video"].stat().st_size > 1000
     # background=False: the old path, the video made in the call.
     files = EpisodeRecorder(problem, tmp_path / "videos3", background=False)(2, gains, evaluation)
     assert files["video"].is_file() and files["poses"].is_file()

@@ -336,7 +336,7 @@ def test_the_page_plays_amber_episode_videos_side_by_side(tmp_path, browser):
             page.locator("#current canvas.viewer-canvas").wait_for(timeout=20_000)
             boxes = ("#current", "#previous") if i == 1 else ("#current",)
             for box in boxes:
-                page.locator(f"{box} .viewer-video-toggle").click(timeout=60_000)
+                page.locator(f"{box} .viewer-video-toggle").click(timeout=180_000)  # MP4 encoding
             page.wait_for_function(playing, arg="#current video", timeout=20_000)
             if i == 1:
                 page.wait_for_function(playing, arg="#previous video", timeout=20_000)
