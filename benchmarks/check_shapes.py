@@ -170,6 +170,22 @@ def _mean_over_run(per_seed) -> list[float]:
     return [float(mean), float(se)]
 
 
+def _run_cells(spec, store, workers: int) -> dict:
+    """Run the cells of ``spec`` (kept in the sweep store ``store``) with a one-line count
+    on stderr; the sweep's results by cell key."""
+    from gains_gym.sweep import run_sweep
+
+    total, done = len(spec.cells()), [0]
+
+    def progress(cell, result):
+        done[0] += 1
+        print(f"\r{done[0]}/{total} cells".ljust(20), end="", file=sys.stderr, flush=True)
+
+    results = run_sweep(spec, store, workers=workers, callback=progress)
+    print(file=sys.stderr)
+    return results
+
+
 def _curves(spec, results, by_problem: dict[str, str]) -> dict:
     """``{name: {tuner: entry}}``: per seed normalised regret curves and tuner times, each
     problem under its name in ``by_problem`` (problem -> name, e.g. its shape)."""

@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 import time
 from pathlib import Path
 
@@ -101,8 +100,7 @@ def format_report(report: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    from benchmarks.check_shapes import _curves, _plot
-    from gains_gym.sweep import run_sweep
+    from benchmarks.check_shapes import _curves, _plot, _run_cells
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--space", type=int, nargs="+", default=[6, 12], choices=sorted(ITERATIONS))
@@ -122,16 +120,7 @@ def main(argv: list[str] | None = None) -> dict:
     report["spaces"] = {}
     for space in args.space:
         spec = _spec(space, seeds, args.iterations or ITERATIONS[space])
-        total, done = len(spec.cells()), [0]
-
-        def progress(cell, result, total=total, done=done):
-            done[0] += 1
-            print(f"\r{done[0]}/{total} cells".ljust(20), end="", file=sys.stderr, flush=True)
-
-        results = run_sweep(
-            spec, out / f"sweep_compare-{space}.sqlite", workers=args.workers, callback=progress
-        )
-        print(file=sys.stderr)
+        results = _run_cells(spec, out / f"sweep_compare-{space}.sqlite", args.workers)
         curves = _curves(spec, results, {f"check-{space}": f"check-{space}"})
         report["spaces"][str(space)] = _summary(curves[f"check-{space}"])
         _plot(curves, out / f"comparison_protocols_{space}.png", f"check-{space}, 90%-correct")

@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 import time
 from pathlib import Path
 
@@ -102,8 +101,7 @@ def format_report(report: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    from benchmarks.check_shapes import _curves, _plot
-    from gains_gym.sweep import run_sweep
+    from benchmarks.check_shapes import _curves, _plot, _run_cells
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=40)
@@ -119,16 +117,7 @@ def main(argv: list[str] | None = None) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     spec = _spec(seeds, args.iterations)
-    total, done = len(spec.cells()), [0]
-
-    def progress(cell, result):
-        done[0] += 1
-        print(f"\r{done[0]}/{total} cells".ljust(20), end="", file=sys.stderr, flush=True)
-
-    results = run_sweep(
-        spec, out / "sweep_granularity.sqlite", workers=args.workers, callback=progress
-    )
-    print(file=sys.stderr)
+    results = _run_cells(spec, out / "sweep_granularity.sqlite", args.workers)
     curves = _curves(spec, results, {p: p for p in PROBLEMS})
     report: dict = {
         "seeds": list(seeds),

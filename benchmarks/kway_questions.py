@@ -34,7 +34,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 import time
 from pathlib import Path
 
@@ -161,8 +160,7 @@ def format_report(report: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    from benchmarks.check_shapes import _curves, _plot
-    from gains_gym.sweep import run_sweep
+    from benchmarks.check_shapes import _curves, _plot, _run_cells
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--space", type=int, nargs="+", default=[6, 12], choices=sorted(ITERATIONS))
@@ -197,19 +195,7 @@ def main(argv: list[str] | None = None) -> dict:
         ]
         entries: dict = {}
         for part, spec in enumerate(specs):
-            total, done = len(spec.cells()), [0]
-
-            def progress(cell, result, total=total, done=done):
-                done[0] += 1
-                print(f"\r{done[0]}/{total} cells".ljust(20), end="", file=sys.stderr, flush=True)
-
-            results = run_sweep(
-                spec,
-                out / f"sweep_kway-{space}-{part}.sqlite",
-                workers=args.workers,
-                callback=progress,
-            )
-            print(file=sys.stderr)
+            results = _run_cells(spec, out / f"sweep_kway-{space}-{part}.sqlite", args.workers)
             curves = _curves(spec, results, {f"check-{space}": f"check-{space}"})
             entries.update(curves[f"check-{space}"])
         report["spaces"][str(space)] = _summary(entries, iterations)

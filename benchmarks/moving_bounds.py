@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 import time
 from pathlib import Path
 
@@ -108,9 +107,8 @@ def format_report(report: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    from benchmarks.check_shapes import _curves, _paired, _plot
+    from benchmarks.check_shapes import _curves, _paired, _plot, _run_cells
     from gains_gym.problems import box_check_name
-    from gains_gym.sweep import run_sweep
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--space", type=int, default=6, choices=sorted(ITERATIONS))
@@ -131,14 +129,7 @@ def main(argv: list[str] | None = None) -> dict:
     if args.fresh and store.exists():
         store.unlink()
     t0 = time.perf_counter()
-    total, done = len(spec.cells()), [0]
-
-    def progress(cell, result):
-        done[0] += 1
-        print(f"\r{done[0]}/{total} cells".ljust(20), end="", file=sys.stderr, flush=True)
-
-    results = run_sweep(spec, store, workers=args.workers, callback=progress)
-    print(file=sys.stderr)
+    results = _run_cells(spec, store, args.workers)
     curves = _curves(spec, results, {box_check_name(args.space, w): w for w in WHERE})
     labels = list(tuner_variants(args.space))
     report = {
