@@ -489,7 +489,9 @@ class GPTuner(Tuner):
     def _context(self, posterior: LaplacePosterior) -> AcquisitionContext:
         rule = self.question_rule
         if rule.is_choice:  # the k - 1 the next action will be shown with
-            best = self.space.index_to_value(self._best_index()) if self.feedback else None
+            best = None
+            if rule.compare_with == "best" and self.feedback:
+                best = self.space.index_to_value(self._best_index())
             shown, _ = rule.shown_with(self.feedback, best)
             references = self._unit_of_gains(np.array(shown)) if shown else None
             return AcquisitionContext(
