@@ -66,6 +66,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
@@ -78,6 +79,16 @@ from robots.cassie.model import IMU_POSITION, sole_geometry
 __all__ = ["EstimatorConfig", "FloatingBaseEstimator", "steady_state_gains"]
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+# Layout of the filter's state vector (FloatingBaseEstimator._s): orientation (w, x, y, z);
+# IMU-point velocity in the pelvis frame; pelvis position in the world; gyro bias (x, y);
+# vertical accelerometer bias; the IMU-only reference velocity after a touchdown; this
+# tick's bias-corrected angular velocity; w x r_imu; the world-frame horizontal velocity;
+# each foot's anchor (world) and whether it is set.
+_QUAT, _VEL, _POS, _BG, _BAZ, _REF, _W, _WXR, _VXY, _ANCHOR, _ANCHORED = (
+    0, 4, 7, 10, 12, 13, 16, 19, 22, 24, 30,
+)  # fmt: skip
+_STATE_SIZE = 32
 
 
 @dataclass(frozen=True)
@@ -227,13 +238,14 @@ class FloatingBaseEstimator:
         self.dt = float(dt)
         self.gains = steady_state_gains(self.config, self.dt)
         kf, kl, kv = self.gains["forward"], self.gains["lateral"], self.gains["vertical"]
-        self._k = tuple(float(x) for x in (*kf, *kl, *kv))
+        self._k_arr = np.array([*kf, *kl, *kv], dtype=float)
         tc = self.config.position_time_constant
         self._alpha = 0.0 if tc is None else 1.0 - math.exp(-self.dt / tc)
         self._g = float(self.config.gravity)
         self._window_ticks = int(round(self.config.touchdown_window / self.dt))
         self._gate2 = float(self.config.touchdown_gate) ** 2
         self._r = tuple(float(x) for x in IMU_POSITION)
+        self._r_arr = np.array(self._r)
         base = (dynamics or CassieDynamics()).model
         m = pin.Model(base)
         sole = sole_geometry()
@@ -256,7 +268,8 @@ class FloatingBaseEstimator:
         self.data = m.createData()
         self._qp = pin.neutral(m)  # base at the identity: kinematics in the pelvis frame
         self._vp = np.zeros(m.nv)
-        self._w = np.zeros(3)
+        self._s = np.zeros(_STATE_SIZE)  # the filter's state (layout: _QUAT, _VEL, ...)
+        self._feet = np.zeros((2, 6))  # per leg: sole velocity, sole position (pelvis frame)
         self._ready = False
 
     # ------------------------------------------------------------------ episode
@@ -271,24 +284,23 @@ class FloatingBaseEstimator:
         n = math.sqrt(x * x + y * y + z * z + w * w)
         if n < 1e-6:
             raise InvalidConfiguration("q[3:7] must be a unit quaternion (x, y, z, w).")
-        self._quat = (w / n, x / n, y / n, z / n)
+        s = self._s
+        s[:] = 0.0  # biases, reference, anchors: none yet
+        s[_QUAT : _QUAT + 4] = (w / n, x / n, y / n, z / n)
         wx, wy, wz = (float(a) for a in v[3:6])
         rx, ry, rz = self._r
-        self._vel = (
+        s[_VEL : _VEL + 3] = (
             float(v[0]) + wy * rz - wz * ry,
             float(v[1]) + wz * rx - wx * rz,
             float(v[2]) + wx * ry - wy * rx,
         )
-        self._pos = tuple(float(a) for a in q[:3])
-        self._bg = (0.0, 0.0)
-        self._baz = 0.0
-        self._anchor = [None, None]
+        s[_POS : _POS + 3] = q[:3]
         self._stance = -1
         self._window = 0
         self._q = q.copy()
         self._v = v.copy()
         R = self.rotation()
-        self._vxy = tuple((R[:2] @ v[:3]).tolist())
+        s[_VXY : _VXY + 2] = R[:2] @ v[:3]
         self._ready = True
 
     # ------------------------------------------------------------------ tick
@@ -313,153 +325,190 @@ class FloatingBaseEstimator:
             ``q (23,)``, ``v (22,)`` as ``CassieController.compute`` reads them: position
             [m], quaternion ``(x, y, z, w)``, joints; pelvis linear velocity in the pelvis
             frame [m/s], angular velocity in the pelvis frame [rad/s], joint velocities.
+
+        The arithmetic runs in two compiled kernels (:func:`_propagate`, :func:`_correct`);
+        Pinocchio's kinematics of the legs run between them.
         """
         if not self._ready:
             raise InvalidConfiguration("Call FloatingBaseEstimator.reset(q, v) first.")
-        dt, G = self.dt, self._g
-        k_vx, k_ty, k_by, k_vy, k_tx, k_bx, k_vz, k_az = self._k
-        g0, g1, g2 = gyro.tolist()
-        a0, a1, a2 = accel.tolist()
-        bgx, bgy = self._bg
-        wx, wy, wz = g0 - bgx, g1 - bgy, g2
-        qw, qx, qy, qz = self._quat
-        vx, vy, vz = self._vel
+        s = self._s
         # velocity of the IMU point in the pelvis frame, gravity from last tick's attitude
-        gx = -G * 2.0 * (qx * qz - qw * qy)
-        gy = -G * 2.0 * (qy * qz + qw * qx)
-        gz = -G * (1.0 - 2.0 * (qx * qx + qy * qy))
-        vx, vy, vz = (
-            vx + dt * (a0 + gx - (wy * vz - wz * vy)),
-            vy + dt * (a1 + gy - (wz * vx - wx * vz)),
-            vz + dt * (a2 - self._baz + gz - (wx * vy - wy * vx)),
-        )
+        _propagate(s, gyro, accel, self.dt, self._g, self._r_arr, self._window > 0)
+        if stance != self._stance:  # touchdown: the new stance foot gets a new anchor
+            self._stance = stance
+            s[_ANCHORED + stance] = 0.0
+            self._window = self._window_ticks
+            s[_REF : _REF + 3] = s[_VEL : _VEL + 3]
+        in_window = self._window > 0
+        if in_window:
+            self._window -= 1
         # leg kinematics (base at the identity): foot velocity relative to the pelvis
         m, d = self.model, self.data
         self._qp[7:] = q_joints
-        w3 = self._w
-        w3[0], w3[1], w3[2] = wx, wy, wz
-        self._vp[3:6] = w3
+        self._vp[3:6] = s[_W : _W + 3]
         self._vp[6:] = v_joints
         pin.forwardKinematics(m, d, self._qp, self._vp)
-        rx, ry, rz = self._r
-        cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx  # w x r_imu
-        sole = self._sole
-        if self._window > 0:  # the IMU-only reference velocity since touchdown
-            tx, ty, tz = self._ref
-            self._ref = (
-                tx + dt * (a0 + gx - (wy * tz - wz * ty)),
-                ty + dt * (a1 + gy - (wz * tx - wx * tz)),
-                tz + dt * (a2 - self._baz + gz - (wx * ty - wy * tx)),
-            )
-        if stance != self._stance:  # touchdown: the new stance foot gets a new anchor
-            self._stance = stance
-            self._anchor[stance] = None
-            self._window = self._window_ticks
-            self._ref = (vx, vy, vz)
-        if self._window > 0:
-            # Just after touchdown the new stance foot may still slide or sink while the
-            # old one is still planted: take the foot whose kinematics agree best with
-            # the IMU alone since touchdown, none if neither is within the gate.
-            self._window -= 1
-            tx, ty, tz = self._ref
-            foot, best = -1, self._gate2
-            for leg in (stance, 1 - stance):
-                u0, u1, u2 = pin.getFrameVelocity(m, d, sole[leg], LWA).linear.tolist()
-                mx, my, mz = cx - u0, cy - u1, cz - u2
-                dd = (mx - tx) ** 2 + (my - ty) ** 2 + (mz - tz) ** 2
-                if dd < best:
-                    foot, best, ex, ey, ez = leg, dd, mx - vx, my - vy, mz - vz
-            if foot < 0:
-                ex = ey = ez = 0.0
-        else:
-            foot = stance
-            u0, u1, u2 = pin.getFrameVelocity(m, d, sole[stance], LWA).linear.tolist()
-            ex, ey, ez = cx - u0 - vx, cy - u1 - vy, cz - u2 - vz
-        vx += k_vx * ex
-        vy += k_vy * ey
-        vz += k_vz * ez
-        self._vel = (vx, vy, vz)
-        self._bg = (bgx + k_bx * ey, bgy + k_by * ex)
-        self._baz += k_az * ez
-        # attitude: q <- q (x) exp((w dt + tilt correction) / 2)
-        px, py, pz = wx * dt + k_tx * ey, wy * dt + k_ty * ex, wz * dt
-        ang = math.sqrt(px * px + py * py + pz * pz)
-        if ang > 1e-12:
-            s = math.sin(0.5 * ang) / ang
-            cw = math.cos(0.5 * ang)
-        else:
-            s, cw = 0.5, 1.0
-        dx, dy, dz = s * px, s * py, s * pz
-        nw = qw * cw - qx * dx - qy * dy - qz * dz
-        nx = qw * dx + qx * cw + qy * dz - qz * dy
-        ny = qw * dy - qx * dz + qy * cw + qz * dx
-        nz = qw * dz + qx * dy - qy * dx + qz * cw
-        n = 1.0 / math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
-        qw, qx, qy, qz = nw * n, nx * n, ny * n, nz * n
-        self._quat = (qw, qx, qy, qz)
-        # rotation matrix (pelvis -> world)
-        xx, yy, zz = qx * qx, qy * qy, qz * qz
-        xy, xz, yz = qx * qy, qx * qz, qy * qz
-        wxq, wyq, wzq = qw * qx, qw * qy, qw * qz
-        r00, r01, r02 = 1.0 - 2.0 * (yy + zz), 2.0 * (xy - wzq), 2.0 * (xz + wyq)
-        r10, r11, r12 = 2.0 * (xy + wzq), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wxq)
-        r20, r21, r22 = 2.0 * (xz - wyq), 2.0 * (yz + wxq), 1.0 - 2.0 * (xx + yy)
-        # pelvis origin velocity (pelvis frame) and position (world)
-        ox, oy, oz = vx - cx, vy - cy, vz - cz
-        self._vxy = (r00 * ox + r01 * oy + r02 * oz, r10 * ox + r11 * oy + r12 * oz)
-        px, py, pz = self._pos
-        px += dt * (r00 * ox + r01 * oy + r02 * oz)
-        py += dt * (r10 * ox + r11 * oy + r12 * oz)
-        pz += dt * (r20 * ox + r21 * oy + r22 * oz)
-        if foot >= 0:  # the planted foot's anchor in the world
-            f0, f1, f2 = pin.updateFramePlacement(m, d, sole[foot]).translation.tolist()
-            fx = r00 * f0 + r01 * f1 + r02 * f2
-            fy = r10 * f0 + r11 * f1 + r12 * f2
-            fz = r20 * f0 + r21 * f1 + r22 * f2
-            anchor = self._anchor[foot]
-            if anchor is None:
-                self._anchor[foot] = (px + fx, py + fy, pz + fz)
-            elif self._alpha > 0.0:
-                al = self._alpha
-                ax, ay, az = anchor
-                px += al * (ax - fx - px)
-                py += al * (ay - fy - py)
-                pz += al * (az - fz - pz)
-        self._pos = (px, py, pz)
+        feet = self._feet
+        legs = (stance, 1 - stance) if in_window else (stance,)
+        for leg in legs:
+            feet[leg, :3] = pin.getFrameVelocity(m, d, self._sole[leg], LWA).linear
+            feet[leg, 3:] = pin.updateFramePlacement(m, d, self._sole[leg]).translation
         q_out, v_out = self._q, self._v
-        q_out[:7] = (px, py, pz, qx, qy, qz, qw)
-        q_out[7:] = q_joints
-        v_out[:6] = (ox, oy, oz, wx, wy, wz)
-        v_out[6:] = v_joints
+        _correct(
+            s, self._k_arr, feet, stance, in_window, self._gate2, self.dt, self._alpha,
+            q_joints, v_joints, q_out, v_out,
+        )  # fmt: skip
         return q_out.copy(), v_out.copy()
 
     # ------------------------------------------------------------------ read-outs
     @property
     def quaternion(self) -> np.ndarray:
         """Pelvis orientation ``(x, y, z, w)`` (4,)."""
-        w, x, y, z = self._quat
+        w, x, y, z = self._s[_QUAT : _QUAT + 4].tolist()
         return np.array([x, y, z, w])
 
     def rotation(self) -> np.ndarray:
         """Pelvis -> world rotation (3, 3)."""
-        w, x, y, z = self._quat
+        w, x, y, z = self._s[_QUAT : _QUAT + 4].tolist()
         return pin.Quaternion(w, x, y, z).toRotationMatrix()
 
     def yaw(self) -> float:
         """Estimated pelvis yaw (ZYX) [rad]; it drifts with the gyro bias."""
-        w, x, y, z = self._quat
+        w, x, y, z = self._s[_QUAT : _QUAT + 4].tolist()
         return math.atan2(2.0 * (x * y + w * z), 1.0 - 2.0 * (y * y + z * z))
 
     def velocity_world_xy(self) -> np.ndarray:
         """World-frame horizontal pelvis velocity (2,) [m/s] (for foot placement)."""
-        return np.array(self._vxy)
+        return self._s[_VXY : _VXY + 2].copy()
 
     @property
     def gyro_bias(self) -> np.ndarray:
         """Estimated gyro bias (3,) [rad/s] (the yaw axis is not estimated: 0)."""
-        return np.array([self._bg[0], self._bg[1], 0.0])
+        return np.array([self._s[_BG], self._s[_BG + 1], 0.0])
 
     @property
     def accel_bias(self) -> np.ndarray:
         """Estimated accelerometer bias (3,) [m/s^2] (vertical only)."""
-        return np.array([0.0, 0.0, self._baz])
+        return np.array([0.0, 0.0, self._s[_BAZ]])
+
+
+@numba.njit(cache=True)
+def _propagate(s, gyro, accel, dt, G, r, with_ref):  # pragma: no cover - compiled
+    """The IMU step of :meth:`FloatingBaseEstimator.update`, in place on the state ``s``:
+    the bias-corrected rate, the velocity (and the touchdown reference when ``with_ref``)
+    integrated from the accelerometer with gravity from last tick's attitude, ``w x r``."""
+    g0, g1, g2 = gyro[0], gyro[1], gyro[2]
+    a0, a1, a2 = accel[0], accel[1], accel[2]
+    wx, wy, wz = g0 - s[_BG], g1 - s[_BG + 1], g2
+    qw, qx, qy, qz = s[_QUAT], s[_QUAT + 1], s[_QUAT + 2], s[_QUAT + 3]
+    vx, vy, vz = s[_VEL], s[_VEL + 1], s[_VEL + 2]
+    baz = s[_BAZ]
+    gx = -G * 2.0 * (qx * qz - qw * qy)
+    gy = -G * 2.0 * (qy * qz + qw * qx)
+    gz = -G * (1.0 - 2.0 * (qx * qx + qy * qy))
+    s[_VEL] = vx + dt * (a0 + gx - (wy * vz - wz * vy))
+    s[_VEL + 1] = vy + dt * (a1 + gy - (wz * vx - wx * vz))
+    s[_VEL + 2] = vz + dt * (a2 - baz + gz - (wx * vy - wy * vx))
+    if with_ref:  # the IMU-only reference velocity since touchdown
+        tx, ty, tz = s[_REF], s[_REF + 1], s[_REF + 2]
+        s[_REF] = tx + dt * (a0 + gx - (wy * tz - wz * ty))
+        s[_REF + 1] = ty + dt * (a1 + gy - (wz * tx - wx * tz))
+        s[_REF + 2] = tz + dt * (a2 - baz + gz - (wx * ty - wy * tx))
+    s[_W], s[_W + 1], s[_W + 2] = wx, wy, wz
+    rx, ry, rz = r[0], r[1], r[2]
+    s[_WXR] = wy * rz - wz * ry
+    s[_WXR + 1] = wz * rx - wx * rz
+    s[_WXR + 2] = wx * ry - wy * rx
+
+
+@numba.njit(cache=True)
+def _correct(
+    s, k, feet, stance, in_window, gate2, dt, alpha, q_joints, v_joints, q_out, v_out
+):  # pragma: no cover - compiled
+    """The leg correction, attitude and position of :meth:`FloatingBaseEstimator.update`,
+    in place on ``s``; writes the estimated Pinocchio state into ``q_out``, ``v_out``.
+
+    ``feet[leg] = (sole velocity (3,), sole position (3,))`` relative to the pelvis, in its
+    frame (only the stance leg's outside the touchdown window)."""
+    k_vx, k_ty, k_by, k_vy, k_tx, k_bx, k_vz, k_az = k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7]
+    wx, wy, wz = s[_W], s[_W + 1], s[_W + 2]
+    cx, cy, cz = s[_WXR], s[_WXR + 1], s[_WXR + 2]
+    vx, vy, vz = s[_VEL], s[_VEL + 1], s[_VEL + 2]
+    ex = ey = ez = 0.0
+    if in_window:
+        # Just after touchdown the new stance foot may still slide or sink while the old
+        # one is still planted: take the foot whose kinematics agree best with the IMU
+        # alone since touchdown, none if neither is within the gate.
+        tx, ty, tz = s[_REF], s[_REF + 1], s[_REF + 2]
+        foot, best = -1, gate2
+        for i in range(2):
+            leg = stance if i == 0 else 1 - stance
+            mx, my, mz = cx - feet[leg, 0], cy - feet[leg, 1], cz - feet[leg, 2]
+            dd = (mx - tx) ** 2 + (my - ty) ** 2 + (mz - tz) ** 2
+            if dd < best:
+                foot, best = leg, dd
+                ex, ey, ez = mx - vx, my - vy, mz - vz
+    else:
+        foot = stance
+        ex = cx - feet[stance, 0] - vx
+        ey = cy - feet[stance, 1] - vy
+        ez = cz - feet[stance, 2] - vz
+    vx += k_vx * ex
+    vy += k_vy * ey
+    vz += k_vz * ez
+    s[_VEL], s[_VEL + 1], s[_VEL + 2] = vx, vy, vz
+    s[_BG] += k_bx * ey
+    s[_BG + 1] += k_by * ex
+    s[_BAZ] += k_az * ez
+    # attitude: q <- q (x) exp((w dt + tilt correction) / 2)
+    qw, qx, qy, qz = s[_QUAT], s[_QUAT + 1], s[_QUAT + 2], s[_QUAT + 3]
+    px, py, pz = wx * dt + k_tx * ey, wy * dt + k_ty * ex, wz * dt
+    ang = math.sqrt(px * px + py * py + pz * pz)
+    if ang > 1e-12:
+        sh = math.sin(0.5 * ang) / ang
+        cw = math.cos(0.5 * ang)
+    else:
+        sh, cw = 0.5, 1.0
+    dx, dy, dz = sh * px, sh * py, sh * pz
+    nw = qw * cw - qx * dx - qy * dy - qz * dz
+    nx = qw * dx + qx * cw + qy * dz - qz * dy
+    ny = qw * dy - qx * dz + qy * cw + qz * dx
+    nz = qw * dz + qx * dy - qy * dx + qz * cw
+    n = 1.0 / math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
+    qw, qx, qy, qz = nw * n, nx * n, ny * n, nz * n
+    s[_QUAT], s[_QUAT + 1], s[_QUAT + 2], s[_QUAT + 3] = qw, qx, qy, qz
+    # rotation matrix (pelvis -> world)
+    xx, yy, zz = qx * qx, qy * qy, qz * qz
+    xy, xz, yz = qx * qy, qx * qz, qy * qz
+    wxq, wyq, wzq = qw * qx, qw * qy, qw * qz
+    r00, r01, r02 = 1.0 - 2.0 * (yy + zz), 2.0 * (xy - wzq), 2.0 * (xz + wyq)
+    r10, r11, r12 = 2.0 * (xy + wzq), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wxq)
+    r20, r21, r22 = 2.0 * (xz - wyq), 2.0 * (yz + wxq), 1.0 - 2.0 * (xx + yy)
+    # pelvis origin velocity (pelvis frame) and position (world)
+    ox, oy, oz = vx - cx, vy - cy, vz - cz
+    s[_VXY] = r00 * ox + r01 * oy + r02 * oz
+    s[_VXY + 1] = r10 * ox + r11 * oy + r12 * oz
+    px, py, pz = s[_POS], s[_POS + 1], s[_POS + 2]
+    px += dt * (r00 * ox + r01 * oy + r02 * oz)
+    py += dt * (r10 * ox + r11 * oy + r12 * oz)
+    pz += dt * (r20 * ox + r21 * oy + r22 * oz)
+    if foot >= 0:  # the planted foot's anchor in the world
+        f0, f1, f2 = feet[foot, 3], feet[foot, 4], feet[foot, 5]
+        fx = r00 * f0 + r01 * f1 + r02 * f2
+        fy = r10 * f0 + r11 * f1 + r12 * f2
+        fz = r20 * f0 + r21 * f1 + r22 * f2
+        a = _ANCHOR + 3 * foot
+        if s[_ANCHORED + foot] == 0.0:
+            s[a], s[a + 1], s[a + 2] = px + fx, py + fy, pz + fz
+            s[_ANCHORED + foot] = 1.0
+        elif alpha > 0.0:
+            px += alpha * (s[a] - fx - px)
+            py += alpha * (s[a + 1] - fy - py)
+            pz += alpha * (s[a + 2] - fz - pz)
+    s[_POS], s[_POS + 1], s[_POS + 2] = px, py, pz
+    q_out[0], q_out[1], q_out[2] = px, py, pz
+    q_out[3], q_out[4], q_out[5], q_out[6] = qx, qy, qz, qw
+    q_out[7:] = q_joints
+    v_out[0], v_out[1], v_out[2] = ox, oy, oz
+    v_out[3], v_out[4], v_out[5] = wx, wy, wz
+    v_out[6:] = v_joints

@@ -60,6 +60,7 @@ import copy
 from dataclasses import dataclass, field, replace
 
 import mujoco
+import numba
 import numpy as np
 from scipy.signal import butter
 
@@ -235,9 +236,10 @@ class Encoders:
         joint_order: the name (``constants.LEG_JOINTS``) of each of the 16 joints, in the
             order of ``q[7:]`` of the Pinocchio model, left leg first.
 
-    Per tick: the angles quantized (in place), the heel springs from the rod closure, every
-    velocity as a two-tick difference (one vector operation), then the shin's and tarsus's
-    replaced by their Butterworth-filtered one-tick differences (four scalar filters).
+    Per tick (one compiled kernel, :func:`_measure`): the angles quantized, the heel
+    springs from the rod closure, every velocity as a two-tick difference, then the shin's
+    and tarsus's replaced by their Butterworth-filtered one-tick differences (four scalar
+    filters).
     """
 
     def __init__(self, hw: HardwareModel, dt: float, joint_order: list[str]):
@@ -266,18 +268,22 @@ class Encoders:
         ]
         self._filtered = hw.velocity_cutoff is not None
         self._passive = [i for i, j in enumerate(joint_order) if j in ("shin", "tarsus")]
-        self._heel_index = [h for h, _, _, _ in self._heel]
         if self._filtered:
             b, a = butter(2, hw.velocity_cutoff, fs=1.0 / dt)
             b = b / dt  # the difference quotient folded into the numerator
             self._ba = (float(b[0]), float(b[1]), float(b[2]), float(a[1]), float(a[2]))
+        else:
+            self._ba = (0.0, 0.0, 0.0, 0.0, 0.0)
         self._half_rate = 0.5 / self.dt
         self._q = np.zeros(n)
-        self._tmp = np.zeros(n)
         self._v = np.zeros(n)
         self._q_prev = np.zeros(n)
         self._q_prev2 = np.zeros(n)
-        self._state = [[0.0, 0.0, 0.0, 0.0] for _ in self._passive]  # x1, x2, y1, y2
+        self._state = np.zeros((len(self._passive), 4))  # per filter: x1, x2, y1, y2
+        # the kernel's index arrays: heel rows (heel, knee, shin, tarsus), passive joints
+        self._heel_rows = np.array([list(h) for h in self._heel], dtype=np.int64).reshape(-1, 4)
+        self._passive_arr = np.array(self._passive, dtype=np.int64)
+        self._ba_arr = np.array(self._ba)
         self._started = False
 
     def reset(self) -> None:
@@ -285,22 +291,15 @@ class Encoders:
 
     def measure(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Measured ``(q, v)`` (16,) from the true joint ``q``, ``v``; arrays are reused."""
-        out = self._q
-        np.copyto(out, q)
-        if self._quantized:
-            tmp = self._tmp
-            np.multiply(out, self._inv, out=tmp)
-            np.rint(tmp, out=tmp)
-            tmp *= self._step
-            np.copyto(out, tmp, where=self._measured)
-            # no heel encoder: its angle follows from the rod closure
-            for h, k, s, t in self._heel:
-                out[h] = out[k] + out[s] + out[t] - C.TARSUS_OFFSET
-        vel = self._v
-        if not self._filtered:
-            np.copyto(vel, v)
-            return out, vel
-        if not self._started:
+        out, vel = self._q, self._v
+        filtered = self._filtered
+        steady = filtered and self._started
+        _measure(
+            q, v, out, vel, self._step, self._inv, self._measured, self._quantized,
+            self._heel_rows, C.TARSUS_OFFSET, steady, self._passive_arr, self._state,
+            self._ba_arr, self._half_rate, self._q_prev, self._q_prev2,
+        )  # fmt: skip
+        if filtered and not self._started:
             # the filters start settled on the initial motion
             np.copyto(vel, v)
             dt = self.dt
@@ -311,24 +310,64 @@ class Encoders:
             for st, i in zip(self._state, self._passive, strict=True):
                 st[:] = [float(v[i]) * dt, float(v[i]) * dt, float(v[i]), float(v[i])]
             self._started = True
-        else:
-            np.subtract(out, self._q_prev2, out=vel)
-            vel *= self._half_rate
-            b0, b1, b2, a1, a2 = self._ba
-            now, prev = out.tolist(), self._q_prev.tolist()  # scalars without numpy's cost
-            ys = []
-            for st, i in zip(self._state, self._passive, strict=True):
-                x = now[i] - prev[i]
-                y = b0 * x + b1 * st[0] + b2 * st[1] - a1 * st[2] - a2 * st[3]
-                st[1], st[0], st[3], st[2] = st[0], x, st[2], y
-                ys.append(y)
-            vel[self._passive] = ys
-            if self._heel:
-                vl = vel.tolist()
-                vel[self._heel_index] = [vl[k] + vl[s] + vl[t] for _, k, s, t in self._heel]
-        self._q_prev, self._q_prev2 = self._q_prev2, self._q_prev
-        np.copyto(self._q_prev, out)
+            self._q_prev, self._q_prev2 = self._q_prev2, self._q_prev
+            np.copyto(self._q_prev, out)
         return out, vel
+
+
+@numba.njit(cache=True)
+def _measure(
+    q,
+    v,
+    out,
+    vel,
+    step,
+    inv,
+    measured,
+    quantized,
+    heel_rows,
+    tarsus_offset,
+    steady,
+    passive,
+    state,
+    ba,
+    half_rate,
+    q_prev,
+    q_prev2,
+):  # pragma: no cover - compiled
+    """The arithmetic of :meth:`Encoders.measure`, in place: quantized angles into
+    ``out``; with ``steady`` (the filters running), the velocities into ``vel`` and the
+    previous angles shifted; otherwise ``vel`` is the true ``v``."""
+    n = q.shape[0]
+    for i in range(n):
+        out[i] = q[i]
+    if quantized:
+        for i in range(n):
+            if measured[i]:
+                out[i] = np.rint(out[i] * inv[i]) * step[i]
+        # no heel encoder: its angle follows from the rod closure
+        for r in range(heel_rows.shape[0]):
+            h, k, s, t = heel_rows[r, 0], heel_rows[r, 1], heel_rows[r, 2], heel_rows[r, 3]
+            out[h] = out[k] + out[s] + out[t] - tarsus_offset
+    if not steady:
+        for i in range(n):
+            vel[i] = v[i]
+        return
+    for i in range(n):  # two-tick differences
+        vel[i] = (out[i] - q_prev2[i]) * half_rate
+    b0, b1, b2, a1, a2 = ba[0], ba[1], ba[2], ba[3], ba[4]
+    for j in range(passive.shape[0]):  # the shin's and tarsus's Butterworth filters
+        i = passive[j]
+        x = out[i] - q_prev[i]
+        y = b0 * x + b1 * state[j, 0] + b2 * state[j, 1] - a1 * state[j, 2] - a2 * state[j, 3]
+        state[j, 1], state[j, 0], state[j, 3], state[j, 2] = state[j, 0], x, state[j, 2], y
+        vel[i] = y
+    for r in range(heel_rows.shape[0]):
+        h, k, s, t = heel_rows[r, 0], heel_rows[r, 1], heel_rows[r, 2], heel_rows[r, 3]
+        vel[h] = vel[k] + vel[s] + vel[t]
+    for i in range(n):
+        q_prev2[i] = q_prev[i]
+        q_prev[i] = out[i]
 
 
 class Actuators:
@@ -344,7 +383,6 @@ class Actuators:
     def __init__(self, model: mujoco.MjModel, hw: HardwareModel, actuators, motor_dofs):
         self.hw = hw
         self.act = np.asarray(actuators, dtype=int)
-        self._contiguous = bool(np.array_equal(self.act, np.arange(model.nu)))
         self.dofs = np.asarray(motor_dofs, dtype=int)
         joints = [j for _ in C.LEGS for j in C.MOTOR_JOINTS]
         self.gear = np.array([C.GEAR[j] for j in joints])
@@ -355,36 +393,55 @@ class Actuators:
         self._buffer = np.zeros((hw.delay_ticks, 10))  # a ring of pending commands
         self._slot = 0
         self._tau = np.zeros(10)
-        self._lim = np.zeros(10)
         self._applied = np.zeros(10)
 
     def apply(self, data: mujoco.MjData, u: np.ndarray) -> np.ndarray:
         """Send joint-side torques ``u`` (10,) [N m]; return the joint-side torques applied
         now (10,) (an array reused by the next call)."""
-        tau = self._tau
+        _actuate(
+            u, self._buffer, self._slot, self.gear, data.qvel, self.dofs, self._speed_ratio,
+            self._twice_rated, self.rated, self.hw.torque_speed_limit, data.ctrl, self.act,
+            self._tau, self._applied,
+        )  # fmt: skip
         if len(self._buffer):
-            slot = self._buffer[self._slot]
-            np.divide(slot, self.gear, out=tau)  # the command of delay_ticks ago
-            np.copyto(slot, u)
             self._slot = (self._slot + 1) % len(self._buffer)
-        else:
-            np.divide(u, self.gear, out=tau)
-        if self.hw.torque_speed_limit:
-            lim = self._lim
-            np.abs(data.qvel[self.dofs], out=lim)
-            lim *= self._speed_ratio
-            np.subtract(1.0, lim, out=lim)
-            lim *= self._twice_rated
-            np.minimum(lim, self.rated, out=lim)
-            np.maximum(lim, 0.0, out=lim)
-        else:
-            lim = self.rated
-        np.minimum(tau, lim, out=tau)
-        np.negative(lim, out=self._applied)
-        np.maximum(tau, self._applied, out=tau)
-        if self._contiguous:
-            data.ctrl[:] = tau
-        else:
-            data.ctrl[self.act] = tau
-        np.multiply(tau, self.gear, out=self._applied)
         return self._applied
+
+
+@numba.njit(cache=True)
+def _actuate(
+    u,
+    buffer,
+    slot,
+    gear,
+    qvel,
+    dofs,
+    speed_ratio,
+    twice_rated,
+    rated,
+    speed_limited,
+    ctrl,
+    act,
+    tau,
+    applied,
+):  # pragma: no cover - compiled
+    """The arithmetic of :meth:`Actuators.apply`: the command of ``len(buffer)`` ticks ago
+    (``buffer[slot]``, replaced by ``u``) to the motor side, limited by the torque-speed
+    line, into ``ctrl[act]``; the joint-side torques into ``applied``."""
+    n = u.shape[0]
+    delayed = buffer.shape[0] > 0
+    for i in range(n):
+        if delayed:
+            tau[i] = buffer[slot, i] / gear[i]
+            buffer[slot, i] = u[i]
+        else:
+            tau[i] = u[i] / gear[i]
+        if speed_limited:
+            lim = (1.0 - np.abs(qvel[dofs[i]]) * speed_ratio[i]) * twice_rated[i]
+            lim = np.maximum(np.minimum(lim, rated[i]), 0.0)
+        else:
+            lim = rated[i]
+        t = np.maximum(np.minimum(tau[i], lim), -lim)
+        tau[i] = t
+        ctrl[act[i]] = t
+        applied[i] = t * gear[i]
