@@ -62,6 +62,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import mujoco
+import numba
 import numpy as np
 
 from gains_core.errors import InvalidConfiguration, UnknownName
@@ -270,6 +271,7 @@ class Sensors:
         self._quantized = bool(np.any(step > 0))
         self._step = np.where(step > 0, step, 1e-12)
         self._inv_step = 1.0 / self._step
+        self._keep = self._gain = 0.0
         if self._alpha is not None:
             self._keep = 1.0 - self._alpha
             self._gain = self._alpha / dt
@@ -278,7 +280,6 @@ class Sensors:
         self._q = np.zeros(7)
         self._q_prev = np.zeros(7)
         self._v = np.zeros(7)
-        self._fd = np.zeros(7)
         self._started = False
 
     def reset(self) -> None:
@@ -287,28 +288,38 @@ class Sensors:
     def measure(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Measured ``(q, v)`` (7,), (7,); the returned arrays are reused by the next call."""
         hw = self.hw
-        q = self._q
-        q[:] = qpos
-        if hw.angle_noise > 0:
+        noisy = hw.angle_noise > 0
+        if noisy:
             self._noise[self._noisy] = self.rng.normal(0.0, hw.angle_noise, self._noisy.size)
-            q += self._noise
-        if self._quantized:
-            q *= self._inv_step
-            np.rint(q, out=q)
-            q *= self._step
-        if self._alpha is None or not self._started:
-            # Exact velocity, or the filter has settled on the initial motion.
-            self._v[:] = qvel
-        else:
-            # v <- v + alpha ((q - q_prev) / dt - v)
-            fd = self._fd
-            np.subtract(q, self._q_prev, out=fd)
-            fd *= self._gain
-            self._v *= self._keep
-            self._v += fd
-        self._q_prev[:] = q
+        # Exact velocity, or the filter has settled on the initial motion, until started.
+        filtered = self._alpha is not None and self._started
+        _measure(
+            qpos, qvel, self._q, self._v, self._q_prev, self._noise, noisy, self._quantized,
+            self._step, self._inv_step, filtered, self._keep, self._gain,
+        )  # fmt: skip
         self._started = True
-        return q, self._v
+        return self._q, self._v
+
+
+@numba.njit(cache=True)
+def _measure(
+    qpos, qvel, q, v, q_prev, noise, noisy, quantized, step, inv_step, filtered, keep, gain
+):  # pragma: no cover - compiled
+    """The arithmetic of :meth:`Sensors.measure`, in place: noisy, quantized angles into
+    ``q``; the filtered finite-difference velocity ``v <- v + alpha ((q - q_prev) / dt - v)``
+    (or the true one when not ``filtered``); ``q_prev <- q``."""
+    for i in range(q.shape[0]):
+        x = qpos[i]
+        if noisy:
+            x += noise[i]
+        if quantized:
+            x = np.rint(x * inv_step[i]) * step[i]
+        q[i] = x
+        if filtered:
+            v[i] = v[i] * keep + (x - q_prev[i]) * gain
+        else:
+            v[i] = qvel[i]
+        q_prev[i] = x
 
 
 class Actuators:
@@ -332,23 +343,37 @@ class Actuators:
         self._motors = (layout or PlantLayout(model)).motor_v
         self.hw = hw
         self.torque_limit = float(torque_limit)
-        self._pending = [np.zeros(4) for _ in range(hw.delay_ticks)]
-        self._load = np.zeros(4)
+        self._pending = np.zeros((hw.delay_ticks, 4))  # a ring of the commands in flight
+        self._slot = 0
 
     def apply(self, data: mujoco.MjData, u: np.ndarray) -> np.ndarray:
         """Send the command ``u`` (4,) [N m]; set and return the torque applied now (4,)."""
-        if self._pending:
-            self._pending.append(np.array(u, dtype=float))
-            applied = self._pending.pop(0)
-        else:
-            applied = u
-        ctrl = data.ctrl
-        np.clip(applied, -self.torque_limit, self.torque_limit, out=ctrl)
         hw = self.hw
-        if hw.friction_load_fraction:
-            load = self._load
-            np.abs(ctrl, out=load)
-            load *= hw.friction_load_fraction
-            load += hw.joint_friction
-            self.model.dof_frictionloss[self._motors] = load
-        return ctrl
+        _actuate(
+            u, self._pending, self._slot, self.torque_limit, data.ctrl,
+            hw.friction_load_fraction, hw.joint_friction, self.model.dof_frictionloss,
+            self._motors,
+        )  # fmt: skip
+        if len(self._pending):
+            self._slot = (self._slot + 1) % len(self._pending)
+        return data.ctrl
+
+
+@numba.njit(cache=True)
+def _actuate(
+    u, pending, slot, limit, ctrl, load_fraction, friction, frictionloss, motors
+):  # pragma: no cover - compiled
+    """The arithmetic of :meth:`Actuators.apply`: the command of ``len(pending)`` ticks
+    ago (``pending[slot]``, replaced by ``u``) saturated into ``ctrl``; with a load
+    fraction, each motor's dry friction ``friction + load_fraction |ctrl|``."""
+    delayed = pending.shape[0] > 0
+    for i in range(u.shape[0]):
+        if delayed:
+            x = pending[slot, i]
+            pending[slot, i] = u[i]
+        else:
+            x = u[i]
+        c = np.minimum(np.maximum(x, -limit), limit)
+        ctrl[i] = c
+        if load_fraction:
+            frictionloss[motors[i]] = np.abs(c) * load_fraction + friction
