@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from robots.amber.coordinates import actuated_indices
@@ -62,44 +63,76 @@ class AmberOutputs:
         self.dp = gait.p_max - gait.p_min
         self._inv_dp = 1.0 / self.dp
         self._p_min = float(gait.p_min)
-        self._j_tau = np.zeros(7)
         self._idx = (actuated_indices(0), actuated_indices(1))
         # Columns of [N | drift] read per stance: the outputs' joints, then the drift.
         self._cols = tuple(np.r_[idx, 7] for idx in self._idx)
-        self._S = []  # joint selection (4, 7) per stance
-        for idx in self._idx:
-            S = np.zeros((4, 7))
-            S[np.arange(4), idx] = 1.0
-            self._S.append(S)
-        self._e_x = np.zeros(7)
-        self._e_x[QPOS_X] = 1.0
-        self._zero4 = np.zeros(4)
 
     def evaluate(self, q: np.ndarray, v: np.ndarray, stance: int) -> OutputState:
         t = self.dynamics.compute(q, v, stance)
         return self.from_terms(q, v, stance, t)
 
     def from_terms(self, q, v, stance, t) -> OutputState:
-        """Outputs from already computed :class:`ConstrainedDynamics` terms ``t``."""
-        idx = self._idx[stance]
-        inv_dp = self._inv_dp
-        j_tau = self._j_tau  # phase Jacobian (7,), reused
-        np.subtract(self._e_x, t.J[0], out=j_tau)
-        j_tau *= inv_dp
-        tau = (q.item(QPOS_X) - t.foot.item(0) - self._p_min) * inv_dp
-        tau_dot = float(j_tau.dot(v))
-        jdv_tau = -t.Jdv.item(0) * inv_dp
+        """Outputs from already computed :class:`ConstrainedDynamics` terms ``t`` (one
+        compiled kernel, :func:`_outputs`)."""
         lo, hi = PHASE_RANGE
-        if lo <= tau <= hi:
-            yd, dyd, ddyd = self.curve(tau)
-        else:
-            yd, _, _ = self.curve(min(max(tau, lo), hi))
-            dyd = ddyd = self._zero4
-        y = q.take(idx) - yd
-        dy = v.take(idx) - dyd * tau_dot
-        # [L_g L_f y | J_y a] = J_y [N B | a] with J_y = S - y_d' J_tau.
-        Jy = self._S[stance] - dyd[:, None] * j_tau
-        R = Jy.dot(t.block.take(self._cols[stance], axis=1))
-        lglfy = R[:, :4]
-        lf2y = R[:, 4] - dyd * jdv_tau - ddyd * (tau_dot * tau_dot)
+        tau, tau_dot, y, dy, lf2y, lglfy, yd = _outputs(
+            q, v, self._idx[stance], t.J[0], t.foot[0], t.Jdv[0], t.block, self._cols[stance],
+            self._p_min, self._inv_dp, lo, hi, self.curve.coefficients, self.curve.p,
+        )  # fmt: skip
         return OutputState(tau, tau_dot, y, dy, lf2y, lglfy, yd)
+
+
+@numba.njit(cache=True)
+def _outputs(
+    q, v, idx, j_foot_x, foot_x, jdv_foot_x, block, cols, p_min, inv_dp, lo, hi, coeffs, p
+):  # pragma: no cover - compiled
+    """``(tau, tau_dot, y, dy, lf2y, lglfy, y_d)`` of :class:`OutputState` (new arrays).
+
+    ``j_foot_x`` (7,), ``jdv_foot_x``: the stance foot's horizontal Jacobian row and
+    ``Jdot v``; ``block = [N | drift]`` (7, 8) with ``cols`` its columns of the outputs'
+    joints and the drift; ``coeffs`` (3p, M+1): the gait's stacked monomial coefficients
+    (:class:`~robots.control.bezier.BezierPolynomial`)."""
+    n = q.shape[0]
+    j_tau = np.empty(n)  # the phase Jacobian
+    for i in range(n):
+        j_tau[i] = ((1.0 if i == QPOS_X else 0.0) - j_foot_x[i]) * inv_dp
+    tau = (q[QPOS_X] - foot_x - p_min) * inv_dp
+    tau_dot = 0.0
+    for i in range(n):
+        tau_dot += j_tau[i] * v[i]
+    jdv_tau = -jdv_foot_x * inv_dp
+    inside = lo <= tau <= hi
+    s = min(max(tau, lo), hi)
+    stacked = np.zeros(3 * p)  # [y_d, y_d', y_d'']
+    powers = np.empty(coeffs.shape[1])
+    x = 1.0
+    for k in range(coeffs.shape[1]):
+        powers[k] = x
+        x *= s
+    for r in range(3 * p if inside else p):
+        acc = 0.0
+        for k in range(coeffs.shape[1]):
+            acc += coeffs[r, k] * powers[k]
+        stacked[r] = acc
+    yd = stacked[:p].copy()
+    dyd = stacked[p : 2 * p]
+    ddyd = stacked[2 * p :]
+    y = np.empty(p)
+    dy = np.empty(p)
+    lf2y = np.empty(p)
+    lglfy = np.empty((p, p))
+    m = cols.shape[0]
+    for i in range(p):
+        y[i] = q[idx[i]] - yd[i]
+        dy[i] = v[idx[i]] - dyd[i] * tau_dot
+        # [L_g L_f y | J_y a] = J_y [N B | a] with J_y = S - y_d' J_tau
+        for c in range(m):
+            col = cols[c]
+            acc = block[idx[i], col]
+            for j in range(n):
+                acc -= dyd[i] * j_tau[j] * block[j, col]
+            if c < p:
+                lglfy[i, c] = acc
+            else:
+                lf2y[i] = acc - dyd[i] * jdv_tau - ddyd[i] * (tau_dot * tau_dot)
+    return tau, tau_dot, y, dy, lf2y, lglfy, yd

@@ -97,6 +97,12 @@ class BezierPolynomial:
         out._exp, out.p = self._exp, self.p
         return out
 
+    @property
+    def coefficients(self) -> np.ndarray:
+        """The stacked monomial coefficients (3p, M+1): rows ``y``, ``dy/ds``,
+        ``d2y/ds2``, columns ``s**0 .. s**M`` (for compiled evaluators)."""
+        return self._c
+
     def stacked(self, s: float) -> np.ndarray:
         """``[y, dy/ds, d2y/ds2]`` (3p,) at phase ``s`` (a new array)."""
         return self._c.dot(s**self._exp)

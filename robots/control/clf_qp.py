@@ -27,6 +27,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import qpsolvers
 
@@ -101,7 +102,6 @@ class ClfQpPlus:
         self._dense = PiqpDense() if solver == PiqpDense.name else None
         self._Pe = clf.P_eps
         self._p = clf.n_outputs
-        self._ext = np.zeros((self._p, m + 1))  # [L_g L_f y | c], reused
         self.V = 0.0
         self.lfv = 0.0
         self.lgv = np.zeros(m)
@@ -122,21 +122,9 @@ class ClfQpPlus:
             The (reused) ``qpsolvers.Problem``; :attr:`V`, :attr:`lfv` and :attr:`lgv` hold
             ``V``, ``L_f V`` and ``L_g V`` (m,) of this state.
         """
-        p, m = self._p, self._P.shape[0]
-        pe = self._Pe.dot(eta)  # dV/d eta = 2 pe
-        pe_v = pe[p:]
-        self.V = float(pe.dot(eta))
-        self.lfv = 2.0 * float(pe[:p].dot(eta[p:]) + pe_v.dot(lf2y))
-        self.lgv = 2.0 * pe_v.dot(lglfy)
-        # q = 2 A'b + w L_g V' = 2 A'(b + w pe_v): P and q from one product A'[A | c].
-        ext = self._ext
-        ext[:, :m] = lglfy
-        c = ext[:, m]
-        np.multiply(pe_v, self.w_vdot, out=c)
-        c += lf2y
-        AtE = lglfy.T.dot(ext)
-        np.multiply(AtE[:, :m], 2.0, out=self._P)
-        np.multiply(AtE[:, m], 2.0, out=self._q)
+        self.V, self.lfv, self.lgv = _build(
+            self._Pe, eta, lf2y, lglfy, self.w_vdot, self._P, self._q
+        )
         return self._problem
 
     def _interior(self, t0: float) -> QPResult | None:
@@ -180,3 +168,43 @@ class ClfQpPlus:
             solve_time=res.solve_time,
             build_time=t1 - t0,
         )
+
+
+@numba.njit(cache=True)
+def _build(Pe, eta, lf2y, lglfy, w_vdot, P, q):  # pragma: no cover - compiled
+    """The arithmetic of :meth:`ClfQpPlus.build`: ``P`` (m, m) and ``q`` (m,) in place;
+    returns ``(V, L_f V, L_g V (m,))``.
+
+    ``q = 2 A'(b + w pe_v)`` with ``A = L_g L_f y``, ``b = L_f^2 y``, ``pe = P_eps eta``
+    (``dV/d eta = 2 pe``)."""
+    p, m = lglfy.shape
+    pe = np.empty(2 * p)
+    for i in range(2 * p):
+        acc = 0.0
+        for j in range(2 * p):
+            acc += Pe[i, j] * eta[j]
+        pe[i] = acc
+    V = 0.0
+    for i in range(2 * p):
+        V += pe[i] * eta[i]
+    lfv = 0.0
+    for i in range(p):
+        lfv += pe[i] * eta[p + i] + pe[p + i] * lf2y[i]
+    lgv = np.zeros(m)
+    c = np.empty(p)
+    for i in range(p):
+        c[i] = pe[p + i] * w_vdot + lf2y[i]
+    for a in range(m):
+        acc_q = 0.0
+        acc_g = 0.0
+        for i in range(p):
+            acc_q += lglfy[i, a] * c[i]
+            acc_g += pe[p + i] * lglfy[i, a]
+        q[a] = 2.0 * acc_q
+        lgv[a] = 2.0 * acc_g
+        for b in range(m):
+            acc = 0.0
+            for i in range(p):
+                acc += lglfy[i, a] * lglfy[i, b]
+            P[a, b] = 2.0 * acc
+    return V, 2.0 * lfv, lgv
