@@ -42,9 +42,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import qpsolvers
-from scipy.linalg import lapack
 
 from robots.control.clf import ResClf
 from robots.control.qp import PiqpDense, QPResult
@@ -225,8 +225,7 @@ class _Layout:
         self.mf, self.na, self.nc = mf, mf + qp.bounded_lam.size, mf + h + 1
         na, nc = self.na, self.nc
         self.lam_order = np.r_[qp.bounded_lam, qp.free_lam]
-        if np.array_equal(self.lam_order, np.arange(h)):
-            self.lam_order = slice(None)  # J_h' copied as it is
+        self.lam_cols = np.asarray(self.lam_order, dtype=np.int64)  # for the kernel
         # [u, lambda] index of each column of z = [a, b] (the constant left out)
         self.z_idx = np.r_[self.u_free, m + qp.bounded_lam, m + qp.free_lam]
         # R = [-H + B_fixed u_fixed | B_free | J_h' (a's, then b's)] (n, nc); W = M^-1 R
@@ -238,6 +237,7 @@ class _Layout:
         # E: rows sqrt(2 w) x [holonomic (h), outputs (p), qdd (n), regularization (nc - 1)]
         self.E = np.zeros((h + p + n + nc - 1, nc))
         self.reg = np.sqrt(2.0 * np.r_[np.full(mf, w.u), np.full(h, w.lam)])
+        self.reg_start = h + p + n
         self.reg_rows = slice(h + p + n, h + p + n + nc - 1)
         self.E[self.reg_rows, 1:] = np.diag(self.reg)
         self.reg_neg = -self.reg
@@ -294,7 +294,6 @@ class CondensedIdClfQp:
         )
         self._ratio = w.vdot / w.output
         # sqrt(2 w) [Jdot_h v, J_h; c + ratio P_eps eta, J_y] (h + p, 1 + n)
-        self._La = np.zeros((h + p, n + 1))
         self._x = np.zeros(n + m + h)  # last full solution [qdd, u, lambda]
         self._last: _Layout | None = None  # the layout of the last solution (None: none)
         self._vdot_row = np.zeros(n)
@@ -321,69 +320,39 @@ class CondensedIdClfQp:
             fixed: indices of the inputs with ``u_min == u_max`` (found from the bounds
                 when None).
         """
-        n, m, h, p = self.n, self.m, self.h, self.p
         if fixed is None:
             fixed = tuple(int(i) for i in np.flatnonzero(inp.u_min == inp.u_max))
         lay = self.layout(fixed)
-        mf, na = lay.mf, lay.na
-        # qdd = W[1:] [1; a; b], W[1:] = M^-1 R
-        R = lay.R
-        R[:, 1 + mf :] = inp.J_h.T[:, lay.lam_order]
-        np.negative(inp.H, out=R[:, 0])
-        u_fixed = inp.u_min.take(lay.fixed)
-        if fixed and u_fixed.any():
-            R[:, 0] += lay.B_fixed.dot(u_fixed)
-        W = lay.W
-        np.dot(M_inv, R, out=W[1:])
-        # E [1; a; b] = the weighted residuals; the QP's P and q in [1, a, b] are in E'E
-        eta = inp.eta
-        pe2 = self.Pe.dot(eta)
-        pe2 *= 2.0  # dV/d eta
-        pe2_v = pe2[p:]
-        d = inp.Jdot_y_v - inp.ydd_d
-        La = self._La
-        np.multiply(inp.Jdot_h_v, self._s_hol, out=La[:h, 0])
-        np.multiply(inp.J_h, self._s_hol, out=La[:h, 1:])
-        col = La[h:, 0]  # sqrt(2 w_out) (c + (w_vdot / w_out) e), c = Jdot_y v - ydd_d
-        np.multiply(pe2_v, 0.5 * self._ratio, out=col)
-        col += d
-        col *= self._s_out
-        np.multiply(inp.J_y, self._s_out, out=La[h:, 1:])
-        E = lay.E
-        np.dot(La, W, out=E[: h + p])
-        np.multiply(W[1:], self._s_qdd, out=E[h + p : h + p + n])
-        if inp.qdd_ref.any():
-            E[h + p : h + p + n, 0] -= self._s_qdd * inp.qdd_ref
-        ref = np.concatenate((inp.u_ref, inp.lam_ref)).take(lay.z_idx)
-        np.multiply(ref, lay.reg_neg, out=E[lay.reg_rows, 0])
-        F = E.T.dot(E)  # (nc, nc)
-        # b in closed form: b = -S [1; a] with S = F_bb^-1 F_b[1a]
-        _, S, info = lapack.dposv(F[na + 1 :, na + 1 :], F[na + 1 :, : na + 1])
-        if info != 0:  # not positive definite (non-finite data): the solve then fails
-            S = np.full((lay.nc - na - 1, na + 1), np.nan)
-        Fr = F[: na + 1, : na + 1] - F[: na + 1, na + 1 :].dot(S)  # [[., c'], [c, P]]
-        # the step from a_ref (the last solution, or the regularization targets)
-        ref1 = lay.ref1
-        if self._last is not lay:
-            ref1[1:] = self._x[n:].take(lay.z_idx[:na]) if self._last is not None else ref[:na]
-        a_ref = ref1[1:]
-        np.subtract(inp.u_min.take(lay.u_free), a_ref[:mf], out=lay.lb[:mf])
-        np.subtract(inp.u_max.take(lay.u_free), a_ref[:mf], out=lay.ub[:mf])
-        np.dot(pe2_v, inp.J_y, out=self._vdot_row)
-        self._pending = (lay, S, u_fixed)
+        na = lay.na
+        # the step's reference: kept (the same layout as the last solution), the last
+        # solution's, or the regularization targets
+        ref_mode = 0 if self._last is lay else (1 if self._last is not None else 2)
+        P = np.empty((na, na))
+        c = np.empty(na)
+        G_rhs = np.empty(lay.G.shape[0])
+        S = np.empty((lay.nc - na - 1, na + 1))
+        V, vdot_const = _build(
+            inp.H, inp.J_h, inp.Jdot_h_v, inp.J_y, inp.Jdot_y_v, inp.ydd_d, inp.eta,
+            inp.u_min, inp.u_max, inp.qdd_ref, inp.u_ref, inp.lam_ref, M_inv, self.Pe,
+            self._s_hol, self._s_out, self._s_qdd, self._ratio, lay.R, lay.lam_cols,
+            lay.B_fixed, lay.fixed, lay.W, lay.E, lay.reg_start, lay.reg_neg, lay.z_idx,
+            lay.ref1, lay.lb, lay.ub, lay.u_free, lay.G_neg, self._x, ref_mode,
+            self._vdot_row, P, c, G_rhs, S,
+        )  # fmt: skip
+        self._pending = (lay, S, inp.u_min.take(lay.fixed))
         return CondensedQp(
-            P=Fr[1:, 1:],
-            c=Fr[1:].dot(ref1),
+            P=P,
+            c=c,
             G=lay.G,
-            G_rhs=lay.G_neg.dot(a_ref),
+            G_rhs=G_rhs,
             lb=lay.lb,
             ub=lay.ub,
-            n=n,
-            m=m,
-            h=h,
-            V=0.5 * float(pe2.dot(eta)),
+            n=self.n,
+            m=self.m,
+            h=self.h,
+            V=V,
             vdot_row=self._vdot_row,
-            vdot_const=float(pe2[:p].dot(eta[p:]) + pe2_v.dot(d)),
+            vdot_const=vdot_const,
         )
 
     def solve(self, qp: CondensedQp) -> tuple[QPResult, np.ndarray | None]:
@@ -408,3 +377,164 @@ class CondensedIdClfQp:
         xz.put(lay.z_idx, z[1:])
         xz.put(lay.fixed, u_fixed)
         return res, x.copy()
+
+
+@numba.njit(cache=True)
+def _build(
+    H,
+    J_h,
+    Jdot_h_v,
+    J_y,
+    Jdot_y_v,
+    ydd_d,
+    eta,
+    u_min,
+    u_max,
+    qdd_ref,
+    u_ref,
+    lam_ref,
+    M_inv,
+    Pe,
+    s_hol,
+    s_out,
+    s_qdd,
+    ratio,
+    R,
+    lam_cols,
+    B_fixed,
+    fixed,
+    W,
+    E,
+    reg_start,
+    reg_neg,
+    z_idx,
+    ref1,
+    lb,
+    ub,
+    u_free,
+    G_neg,
+    x_last,
+    ref_mode,
+    vdot_row,
+    P,
+    c,
+    G_rhs,
+    S,
+):  # pragma: no cover - compiled
+    """The arithmetic of :meth:`CondensedIdClfQp.build` (see the module docstring).
+
+    Fills the layout's buffers (``R``, ``W``, ``E``, ``ref1``, ``lb``, ``ub``), ``vdot_row``
+    and the outputs ``P``, ``c``, ``G_rhs`` and ``S`` (``b = -S [1; a]``, NaN when the
+    closed-form block is not positive definite); returns ``(V, vdot_const)``."""
+    n, m = R.shape[0], u_min.shape[0]
+    h, p2 = J_h.shape[0], eta.shape[0]
+    p = p2 // 2
+    nc = R.shape[1]
+    mf = u_free.shape[0]
+    na = lb.shape[0]
+    nb = nc - na - 1
+    # qdd = W[1:] [1; a; b], W[1:] = M^-1 R, R = [-H + B_fixed u_fixed | B_free | J_h']
+    for i in range(n):
+        acc = -H[i]
+        for j in range(fixed.shape[0]):
+            acc += B_fixed[i, j] * u_min[fixed[j]]
+        R[i, 0] = acc
+        for j in range(h):
+            R[i, 1 + mf + j] = J_h[lam_cols[j], i]
+    W[1:] = np.dot(M_inv, R)
+    # E [1; a; b] = the weighted residuals
+    pe2 = np.empty(p2)  # dV/d eta = 2 P_eps eta
+    for i in range(p2):
+        acc = 0.0
+        for j in range(p2):
+            acc += Pe[i, j] * eta[j]
+        pe2[i] = 2.0 * acc
+    La = np.empty((h + p, n + 1))
+    for i in range(h):
+        La[i, 0] = Jdot_h_v[i] * s_hol
+        for j in range(n):
+            La[i, 1 + j] = J_h[i, j] * s_hol
+    for i in range(p):
+        # sqrt(2 w_out) (c + (w_vdot / w_out) e), c = Jdot_y v - ydd_d
+        La[h + i, 0] = (pe2[p + i] * (0.5 * ratio) + (Jdot_y_v[i] - ydd_d[i])) * s_out
+        for j in range(n):
+            La[h + i, 1 + j] = J_y[i, j] * s_out
+    E[: h + p] = np.dot(La, W)
+    for i in range(n):
+        for k in range(nc):
+            E[h + p + i, k] = W[1 + i, k] * s_qdd
+        E[h + p + i, 0] -= s_qdd * qdd_ref[i]
+    for r in range(nc - 1):  # the regularization rows' targets
+        zi = z_idx[r]
+        target = u_ref[zi] if zi < m else lam_ref[zi - m]
+        E[reg_start + r, 0] = target * reg_neg[r]
+    F = np.dot(E.T, E)  # (nc, nc)
+    # b in closed form: b = -S [1; a] with S = F_bb^-1 F_b[1a] (Cholesky of F_bb)
+    L = np.zeros((nb, nb))
+    ok = True
+    for j in range(nb):
+        d = F[na + 1 + j, na + 1 + j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            ok = False
+            break
+        L[j, j] = np.sqrt(d)
+        for i in range(j + 1, nb):
+            acc = F[na + 1 + i, na + 1 + j]
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            L[i, j] = acc / L[j, j]
+    for col in range(na + 1):
+        if not ok:
+            for i in range(nb):
+                S[i, col] = np.nan
+            continue
+        for i in range(nb):  # L y = F_b,col
+            acc = F[na + 1 + i, col]
+            for k in range(i):
+                acc -= L[i, k] * S[k, col]
+            S[i, col] = acc / L[i, i]
+        for i in range(nb - 1, -1, -1):  # L' s = y
+            acc = S[i, col]
+            for k in range(i + 1, nb):
+                acc -= L[k, i] * S[k, col]
+            S[i, col] = acc / L[i, i]
+    # the step from a_ref (the last solution, or the regularization targets)
+    if ref_mode == 1:
+        for i in range(na):
+            ref1[1 + i] = x_last[n + z_idx[i]]
+    elif ref_mode == 2:
+        for i in range(na):
+            zi = z_idx[i]
+            ref1[1 + i] = u_ref[zi] if zi < m else lam_ref[zi - m]
+    for i in range(mf):
+        lb[i] = u_min[u_free[i]] - ref1[1 + i]
+        ub[i] = u_max[u_free[i]] - ref1[1 + i]
+    # Fr = F[:na+1, :na+1] - F[:na+1, na+1:] S = [[., c'], [c, P]]
+    for i in range(na + 1):
+        for j in range(na + 1):
+            acc = F[i, j]
+            for k in range(nb):
+                acc -= F[i, na + 1 + k] * S[k, j]
+            if i >= 1 and j >= 1:
+                P[i - 1, j - 1] = acc
+            if i >= 1:
+                c[i - 1] = (c[i - 1] if j > 0 else 0.0) + acc * ref1[j]
+    for i in range(G_rhs.shape[0]):
+        acc = 0.0
+        for j in range(na):
+            acc += G_neg[i, j] * ref1[1 + j]
+        G_rhs[i] = acc
+    for j in range(n):
+        acc = 0.0
+        for i in range(p):
+            acc += pe2[p + i] * J_y[i, j]
+        vdot_row[j] = acc
+    V = 0.0
+    for i in range(p2):
+        V += pe2[i] * eta[i]
+    vdot_const = 0.0
+    for i in range(p):
+        vdot_const += pe2[i] * eta[p + i] + pe2[p + i] * (Jdot_y_v[i] - ydd_d[i])
+    return 0.5 * V, vdot_const
