@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 import pinocchio as pin
 
@@ -350,10 +351,7 @@ class CassieController:
     def _nodes(self, tau: float) -> np.ndarray:
         """The gait's node series at phase ``tau`` (linear interpolation): (17,)."""
         _, _, nodes, steps = self._gait_tables()
-        n = nodes.shape[0] - 1
-        s = clamp(tau, 0.0, 1.0) * n
-        i = min(int(s), n - 1)
-        return nodes[i] + (s - i) * steps[i]
+        return _interpolate_nodes(nodes, steps, tau)
 
     def _correction_polynomial(self) -> np.ndarray:
         """The post-impact correction as a cubic in ``sg = tau / correction_phase``:
@@ -389,36 +387,20 @@ class CassieController:
         """``[y_d, ydot_d, yddot_d]`` (27,) with foot placement (and the post-impact
         correction when ``corrected``); sets :attr:`offset`."""
         curve = self._gait_tables()[1]
-        sb = self.cfg.correction_phase
+        cfg = self.cfg
+        sb = cfg.correction_phase
         active = corrected and self.correction is not None and tau < sb
         merged = active and tau <= 1.0
-        Y = (self._corr_curve if merged else curve).stacked(clamp(tau, 0.0, 1.0))
-        sg = 1.0 if self.stance == 0 else -1.0
-        cfg = self.cfg
         vc = self.command  # (2,), set per tick by the caller
-        vcx, vcy = float(vc[0]), float(vc[1])
-        (vpx, vpy), (vix, viy) = self.v_prev_step.tolist(), self.integral.tolist()
-        ex_now = v_head[0] - nodes.item(0)
-        ey_now = sg * v_head[1] - nodes.item(1)
-        dx = cfg.kp_x * (vpx - vcx) + cfg.kd_x * ex_now + cfg.ki_x * vix
-        dyl = sg * (cfg.kp_y * (vpy - vcy) + cfg.ki_y * viy) + cfg.kd_y * ey_now
         mx, my = cfg.max_step_offset
-        off_x, off_y = clamp(-dx, -mx, mx), clamp(-dyl, -my, my)
+        Y, off_x, off_y = _desired_outputs(
+            (self._corr_curve if merged else curve).coefficients, tau, self.gait.step_time,
+            1.0 if self.stance == 0 else -1.0, v_head[0], v_head[1], nodes[0], nodes[1],
+            vc[0], vc[1], self.v_prev_step[0], self.v_prev_step[1], self.integral[0],
+            self.integral[1], cfg.kp_x, cfg.kd_x, cfg.ki_x, cfg.kp_y, cfg.kd_y, cfg.ki_y, mx,
+            my, self.turn, cfg.swing_extension, N_OUTPUTS,
+        )  # fmt: skip
         self.offset = np.array([off_x, off_y])
-        # blend the offsets in over the step (smoothstep), derivatives from the blend only
-        T = self.gait.step_time
-        ts = clamp(tau, 0.0, 1.0)
-        blend = (3 * ts**2 - 2 * ts**3, (6 * ts - 6 * ts**2) / T, (6 - 12 * ts) / T**2)
-        p = N_OUTPUTS
-        for k, b in enumerate(blend):
-            Y[k * p + 4] += b * off_x
-            Y[k * p + 5] += b * off_y
-            Y[k * p + 6] += b * self.turn
-        if tau > 1.0:  # late strike: keep reaching for the ground
-            Y[3] += cfg.swing_extension * (tau - 1.0)
-            Y[p + 3] += cfg.swing_extension / T
-            Y[p : p + 3] = 0.0
-            Y[2 * p :] = 0.0
         if active and not merged:  # a correction longer than the step, past tau = 1
             Y += self._correction_polynomial().dot((tau / sb) ** np.arange(4.0))
         return Y
@@ -579,3 +561,82 @@ def euler_rates(pitch: float, roll: float, w: np.ndarray):
     )
     dE_dr = np.array([[0.0, cr / cp, -sr / cp], [0.0, -sr, -cr], [0.0, cr * tp, -sr * tp]])
     return rates, (dE_dp * pd + dE_dr * rd) @ w, Einv
+
+
+@numba.njit(cache=True)
+def _interpolate_nodes(nodes, steps, tau):  # pragma: no cover - compiled
+    """``nodes (N + 1, k)`` linearly interpolated at the phase ``tau`` (clamped to
+    [0, 1]), with ``steps = diff(nodes)``: a new array (k,)."""
+    n = nodes.shape[0] - 1
+    s = min(max(tau, 0.0), 1.0) * n
+    i = min(int(s), n - 1)
+    out = np.empty(nodes.shape[1])
+    for j in range(nodes.shape[1]):
+        out[j] = nodes[i, j] + (s - i) * steps[i, j]
+    return out
+
+
+@numba.njit(cache=True)
+def _desired_outputs(
+    coeffs,
+    tau,
+    T,
+    sign,
+    vhx,
+    vhy,
+    node_vx,
+    node_vy,
+    vcx,
+    vcy,
+    vpx,
+    vpy,
+    vix,
+    viy,
+    kp_x,
+    kd_x,
+    ki_x,
+    kp_y,
+    kd_y,
+    ki_y,
+    mx,
+    my,
+    turn,
+    swing_extension,
+    p,
+):  # pragma: no cover - compiled
+    """``([y_d, ydot_d, yddot_d] (3p,), offset x, offset y)`` of
+    :meth:`CassieController._desired`: the gait's polynomial ``coeffs`` (3p, M+1) at the
+    clamped phase, the Raibert-style foot placement offsets (sagittal from the previous
+    step's velocity error, its integral and the heading-frame velocity now; lateral
+    mirrored by the stance ``sign``) blended in over the step with the heading correction
+    ``turn``, and a late strike's reach for the ground."""
+    ts = min(max(tau, 0.0), 1.0)
+    Y = np.empty(coeffs.shape[0])
+    for r in range(coeffs.shape[0]):
+        acc = 0.0
+        x = 1.0
+        for k in range(coeffs.shape[1]):
+            acc += coeffs[r, k] * x
+            x *= ts
+        Y[r] = acc
+    ex_now = vhx - node_vx
+    ey_now = sign * vhy - node_vy
+    dx = kp_x * (vpx - vcx) + kd_x * ex_now + ki_x * vix
+    dyl = sign * (kp_y * (vpy - vcy) + ki_y * viy) + kd_y * ey_now
+    off_x = min(max(-dx, -mx), mx)
+    off_y = min(max(-dyl, -my), my)
+    # blend the offsets in over the step (smoothstep), derivatives from the blend only
+    blend = (3 * ts**2 - 2 * ts**3, (6 * ts - 6 * ts**2) / T, (6 - 12 * ts) / T**2)
+    for k in range(3):
+        b = blend[k]
+        Y[k * p + 4] += b * off_x
+        Y[k * p + 5] += b * off_y
+        Y[k * p + 6] += b * turn
+    if tau > 1.0:  # late strike: keep reaching for the ground
+        Y[3] += swing_extension * (tau - 1.0)
+        Y[p + 3] += swing_extension / T
+        for r in range(p, p + 3):
+            Y[r] = 0.0
+        for r in range(2 * p, 3 * p):
+            Y[r] = 0.0
+    return Y, off_x, off_y
