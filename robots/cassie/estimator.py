@@ -333,7 +333,10 @@ class FloatingBaseEstimator:
             raise InvalidConfiguration("Call FloatingBaseEstimator.reset(q, v) first.")
         s = self._s
         # velocity of the IMU point in the pelvis frame, gravity from last tick's attitude
-        _propagate(s, gyro, accel, self.dt, self._g, self._r_arr, self._window > 0)
+        _propagate(
+            s, gyro, accel, self.dt, self._g, self._r_arr, self._window > 0, q_joints,
+            v_joints, self._qp, self._vp,
+        )  # fmt: skip
         if stance != self._stance:  # touchdown: the new stance foot gets a new anchor
             self._stance = stance
             s[_ANCHORED + stance] = 0.0
@@ -344,9 +347,6 @@ class FloatingBaseEstimator:
             self._window -= 1
         # leg kinematics (base at the identity): foot velocity relative to the pelvis
         m, d = self.model, self.data
-        self._qp[7:] = q_joints
-        self._vp[3:6] = s[_W : _W + 3]
-        self._vp[6:] = v_joints
         pin.forwardKinematics(m, d, self._qp, self._vp)
         feet = self._feet
         legs = (stance, 1 - stance) if in_window else (stance,)
@@ -393,10 +393,13 @@ class FloatingBaseEstimator:
 
 
 @numba.njit(cache=True)
-def _propagate(s, gyro, accel, dt, G, r, with_ref):  # pragma: no cover - compiled
+def _propagate(
+    s, gyro, accel, dt, G, r, with_ref, q_joints, v_joints, q_kin, v_kin
+):  # pragma: no cover - compiled
     """The IMU step of :meth:`FloatingBaseEstimator.update`, in place on the state ``s``:
     the bias-corrected rate, the velocity (and the touchdown reference when ``with_ref``)
-    integrated from the accelerometer with gravity from last tick's attitude, ``w x r``."""
+    integrated from the accelerometer with gravity from last tick's attitude, ``w x r``;
+    the legs' kinematics input (base at the identity) into ``q_kin``, ``v_kin``."""
     g0, g1, g2 = gyro[0], gyro[1], gyro[2]
     a0, a1, a2 = accel[0], accel[1], accel[2]
     wx, wy, wz = g0 - s[_BG], g1 - s[_BG + 1], g2
@@ -415,6 +418,10 @@ def _propagate(s, gyro, accel, dt, G, r, with_ref):  # pragma: no cover - compil
         s[_REF + 1] = ty + dt * (a1 + gy - (wz * tx - wx * tz))
         s[_REF + 2] = tz + dt * (a2 - baz + gz - (wx * ty - wy * tx))
     s[_W], s[_W + 1], s[_W + 2] = wx, wy, wz
+    v_kin[3], v_kin[4], v_kin[5] = wx, wy, wz
+    for i in range(q_joints.shape[0]):
+        q_kin[7 + i] = q_joints[i]
+        v_kin[6 + i] = v_joints[i]
     rx, ry, rz = r[0], r[1], r[2]
     s[_WXR] = wy * rz - wz * ry
     s[_WXR + 1] = wz * rx - wx * rz

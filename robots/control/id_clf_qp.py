@@ -363,20 +363,9 @@ class CondensedIdClfQp:
         if not res.found:
             self._last = None
             return res, None
-        na = lay.na
-        z = np.empty(lay.nc)  # [1, a, b]
-        a1 = z[: na + 1]
-        z[0] = 1.0
-        np.add(res.x, lay.ref1[1:], out=z[1 : na + 1])
-        np.negative(S.dot(a1), out=z[na + 1 :])
-        lay.ref1[1:] = z[1 : na + 1]  # the next tick's a_ref
+        _recover(res.x, lay.ref1, S, lay.W, self._x, lay.z_idx, lay.fixed, u_fixed, self.n)
         self._last = lay
-        x = self._x
-        np.dot(lay.W[1:], z, out=x[: self.n])
-        xz = x[self.n :]
-        xz.put(lay.z_idx, z[1:])
-        xz.put(lay.fixed, u_fixed)
-        return res, x.copy()
+        return res, self._x.copy()
 
 
 @numba.njit(cache=True)
@@ -538,3 +527,32 @@ def _build(
     for i in range(p):
         vdot_const += pe2[i] * eta[p + i] + pe2[p + i] * (Jdot_y_v[i] - ydd_d[i])
     return 0.5 * V, vdot_const
+
+
+@numba.njit(cache=True)
+def _recover(d, ref1, S, W, x, z_idx, fixed, u_fixed, n):  # pragma: no cover - compiled
+    """The full solution ``x = [qdd, u, lambda]`` (in place) from PIQP's step ``d``:
+    ``a = a_ref + d`` (also the next tick's ``a_ref``, into ``ref1``), ``b = -S [1; a]``,
+    ``qdd = W[1:] [1; a; b]``, the fixed inputs at their values."""
+    na = d.shape[0]
+    nc = W.shape[1]
+    z = np.empty(nc)  # [1, a, b]
+    z[0] = 1.0
+    for i in range(na):
+        z[1 + i] = d[i] + ref1[1 + i]
+    for i in range(S.shape[0]):
+        acc = 0.0
+        for j in range(na + 1):
+            acc += S[i, j] * z[j]
+        z[na + 1 + i] = -acc
+    for i in range(na):
+        ref1[1 + i] = z[1 + i]
+    for i in range(n):
+        acc = 0.0
+        for j in range(nc):
+            acc += W[1 + i, j] * z[j]
+        x[i] = acc
+    for j in range(nc - 1):
+        x[n + z_idx[j]] = z[1 + j]
+    for j in range(fixed.shape[0]):
+        x[n + fixed[j]] = u_fixed[j]
