@@ -287,6 +287,11 @@ class Sensors:
 
     def measure(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Measured ``(q, v)`` (7,), (7,); the returned arrays are reused by the next call."""
+        if qpos.shape != (7,) or qvel.shape != (7,):
+            raise InvalidConfiguration(
+                f"Sensors.measure needs qpos and qvel of shape (7,), got {qpos.shape}, "
+                f"{qvel.shape}."
+            )
         hw = self.hw
         noisy = hw.angle_noise > 0
         if noisy:
@@ -348,6 +353,9 @@ class Actuators:
 
     def apply(self, data: mujoco.MjData, u: np.ndarray) -> np.ndarray:
         """Send the command ``u`` (4,) [N m]; set and return the torque applied now (4,)."""
+        u = np.asarray(u, dtype=float)
+        if u.shape != (4,):
+            raise InvalidConfiguration(f"Actuators.apply needs u of shape (4,), got {u.shape}.")
         hw = self.hw
         _actuate(
             u, self._pending, self._slot, self.torque_limit, data.ctrl,

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from gains_core.errors import InvalidConfiguration
 from robots.amber.coordinates import actuated_indices
 from robots.amber.dynamics import AmberDynamics
 from robots.amber.gait import PHASE_RANGE, Gait
@@ -74,6 +75,11 @@ class AmberOutputs:
     def from_terms(self, q, v, stance, t) -> OutputState:
         """Outputs from already computed :class:`ConstrainedDynamics` terms ``t`` (one
         compiled kernel, :func:`_outputs`)."""
+        if q.shape != (7,) or v.shape != (7,) or stance not in (0, 1):
+            raise InvalidConfiguration(
+                f"AMBER outputs need qpos, qvel (7,) and stance 0 or 1; got {q.shape}, "
+                f"{v.shape}, {stance!r}."
+            )
         lo, hi = PHASE_RANGE
         tau, tau_dot, y, dy, lf2y, lglfy, yd = _outputs(
             q, v, self._idx[stance], t.J[0], t.foot[0], t.Jdv[0], t.block, self._cols[stance],

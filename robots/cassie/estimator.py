@@ -331,6 +331,19 @@ class FloatingBaseEstimator:
         """
         if not self._ready:
             raise InvalidConfiguration("Call FloatingBaseEstimator.reset(q, v) first.")
+        n = self.model.nv - 6
+        if (
+            gyro.shape != (3,)
+            or accel.shape != (3,)
+            or q_joints.shape != (n,)
+            or v_joints.shape != (n,)
+            or stance not in (0, 1)
+        ):
+            raise InvalidConfiguration(
+                f"update needs gyro (3,), accel (3,), q_joints ({n},), v_joints ({n},) and "
+                f"stance 0 or 1; got {gyro.shape}, {accel.shape}, {q_joints.shape}, "
+                f"{v_joints.shape}, {stance!r}."
+            )
         s = self._s
         # velocity of the IMU point in the pelvis frame, gravity from last tick's attitude
         _propagate(

@@ -292,6 +292,10 @@ class Encoders:
     def measure(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Measured ``(q, v)`` (16,) from the true joint ``q``, ``v``; arrays are reused."""
         out, vel = self._q, self._v
+        if q.shape != out.shape or v.shape != out.shape:
+            raise InvalidConfiguration(
+                f"Encoders.measure needs q and v of shape {out.shape}, got {q.shape}, {v.shape}."
+            )
         filtered = self._filtered
         steady = filtered and self._started
         _measure(
@@ -398,6 +402,9 @@ class Actuators:
     def apply(self, data: mujoco.MjData, u: np.ndarray) -> np.ndarray:
         """Send joint-side torques ``u`` (10,) [N m]; return the joint-side torques applied
         now (10,) (an array reused by the next call)."""
+        u = np.asarray(u, dtype=float)
+        if u.shape != self._tau.shape:
+            raise InvalidConfiguration(f"Actuators.apply needs u of shape (10,), got {u.shape}.")
         _actuate(
             u, self._buffer, self._slot, self.gear, data.qvel, self.dofs, self._speed_ratio,
             self._twice_rated, self.rated, self.hw.torque_speed_limit, data.ctrl, self.act,

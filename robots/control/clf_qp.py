@@ -122,6 +122,12 @@ class ClfQpPlus:
             The (reused) ``qpsolvers.Problem``; :attr:`V`, :attr:`lfv` and :attr:`lgv` hold
             ``V``, ``L_f V`` and ``L_g V`` (m,) of this state.
         """
+        p, m = self._p, self._P.shape[0]
+        if eta.shape != (2 * p,) or lf2y.shape != (p,) or lglfy.shape != (p, m):
+            raise InvalidConfiguration(
+                f"CLF-QP+ needs eta ({2 * p},), lf2y ({p},), lglfy ({p}, {m}); got "
+                f"{eta.shape}, {lf2y.shape}, {lglfy.shape}."
+            )
         self.V, self.lfv, self.lgv = _build(
             self._Pe, eta, lf2y, lglfy, self.w_vdot, self._P, self._q
         )

@@ -46,6 +46,7 @@ import numba
 import numpy as np
 import qpsolvers
 
+from gains_core.errors import InvalidConfiguration
 from robots.control.clf import ResClf
 from robots.control.qp import PiqpDense, QPResult
 
@@ -309,6 +310,22 @@ class CondensedIdClfQp:
             lay = self._layouts[fixed] = _Layout(self, fixed)
         return lay
 
+    def _check(self, inp: IdClfQpInput, M_inv: np.ndarray) -> None:
+        """Refuse inputs whose shapes the compiled build would read past."""
+        n, m, h, p = self.n, self.m, self.h, self.p
+        shapes = (
+            (M_inv, (n, n)), (inp.H, (n,)), (inp.J_h, (h, n)), (inp.Jdot_h_v, (h,)),
+            (inp.J_y, (p, n)), (inp.Jdot_y_v, (p,)), (inp.ydd_d, (p,)), (inp.eta, (2 * p,)),
+            (inp.u_min, (m,)), (inp.u_max, (m,)), (inp.qdd_ref, (n,)), (inp.u_ref, (m,)),
+            (inp.lam_ref, (h,)),
+        )  # fmt: skip
+        for a, shape in shapes:
+            if a.shape != shape:
+                raise InvalidConfiguration(
+                    f"ID-CLF-QP+ input of shape {a.shape} where {shape} is expected "
+                    f"(n={n} joints, m={m} inputs, h={h} multipliers, p={p} outputs)."
+                )
+
     def build(
         self, inp: IdClfQpInput, M_inv: np.ndarray, fixed: tuple[int, ...] | None = None
     ) -> CondensedQp:
@@ -320,6 +337,7 @@ class CondensedIdClfQp:
             fixed: indices of the inputs with ``u_min == u_max`` (found from the bounds
                 when None).
         """
+        self._check(inp, M_inv)
         if fixed is None:
             fixed = tuple(int(i) for i in np.flatnonzero(inp.u_min == inp.u_max))
         lay = self.layout(fixed)

@@ -1,0 +1,114 @@
+"""The tick's compiled (numba) kernels: the same results as their Python source, and a
+clear error for inputs of the wrong shape (a compiled kernel does not check bounds)."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+import robots.amber.hardware as amber_hardware
+import robots.amber.outputs as amber_outputs
+import robots.cassie.controller as cassie_controller
+import robots.cassie.estimator as cassie_estimator
+import robots.cassie.hardware as cassie_hardware
+import robots.control.clf_qp as clf_qp
+import robots.control.id_clf_qp as id_clf_qp
+from gains_core.errors import InvalidConfiguration
+
+KERNELS = [
+    (amber_hardware, "_measure"),
+    (amber_hardware, "_actuate"),
+    (amber_outputs, "_outputs"),
+    (clf_qp, "_build"),
+    (cassie_hardware, "_measure"),
+    (cassie_hardware, "_actuate"),
+    (cassie_estimator, "_propagate"),
+    (cassie_estimator, "_correct"),
+    (cassie_controller, "_interpolate_nodes"),
+    (cassie_controller, "_desired_outputs"),
+    (id_clf_qp, "_build"),
+    (id_clf_qp, "_recover"),
+]
+
+
+def _close(a, b) -> bool:
+    if isinstance(a, np.ndarray):
+        return a.shape == b.shape and np.allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True)
+    if isinstance(a, tuple):
+        return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float):
+        return bool(np.isclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True))
+    return a == b
+
+
+@pytest.fixture
+def twinned(monkeypatch):
+    """Every kernel runs compiled on its arguments and as Python on copies of them; the
+    results and every array written in place are compared. Yields the call counts."""
+    calls: dict[str, int] = {}
+    mismatches: list[str] = []
+    for module, name in KERNELS:
+        kernel = getattr(module, name)
+        key = f"{module.__name__}.{name}"
+
+        def twin(*args, _kernel=kernel, _key=key):
+            shadow = copy.deepcopy(args)
+            out = _kernel(*args)
+            ref = _kernel.py_func(*shadow)
+            calls[_key] = calls.get(_key, 0) + 1
+            same = _close(out, ref) and all(
+                _close(a, s) for a, s in zip(args, shadow, strict=True) if isinstance(a, np.ndarray)
+            )
+            if not same:
+                mismatches.append(_key)
+            return out
+
+        monkeypatch.setattr(module, name, twin)
+    yield calls, mismatches
+
+
+def test_compiled_kernels_compute_what_their_python_source_does(twinned):
+    from robots.amber.simulate import SimulationConfig
+    from robots.amber.simulate import simulate as amber_simulate
+    from robots.cassie.controller import PAPER_GAINS
+    from robots.cassie.simulate import simulate as cassie_simulate
+
+    calls, mismatches = twinned
+    amber_simulate(np.array([750.0, 100.0, 300.0, 100.0, 0.125, 2.0]), SimulationConfig(0.3))
+    cassie_simulate(PAPER_GAINS, duration=0.3)  # the lab hardware: encoders, estimator
+    assert not mismatches, sorted(set(mismatches))
+    for module, name in KERNELS:
+        assert calls.get(f"{module.__name__}.{name}", 0) > 0, name
+
+
+def test_wrong_shapes_are_refused_before_a_kernel_reads_them():
+    from robots.amber.model import load_plant
+    from robots.cassie.dynamics import CassieDynamics
+    from robots.cassie.estimator import FloatingBaseEstimator
+
+    rng = np.random.default_rng(0)
+    sensors = amber_hardware.Sensors(amber_hardware.LAB, 5e-4, rng)
+    with pytest.raises(InvalidConfiguration, match=r"\(7,\)"):
+        sensors.measure(np.zeros(6), np.zeros(7))
+    m, d = load_plant()
+    with pytest.raises(InvalidConfiguration, match=r"\(4,\)"):
+        amber_hardware.Actuators(m, amber_hardware.IDEAL, 22.0).apply(d, np.zeros(3))
+    qp = clf_qp.ClfQpPlus(clf_qp.ResClf.from_gains(np.ones(8), 0.1), 1.0, -np.ones(4), np.ones(4))
+    with pytest.raises(InvalidConfiguration, match="eta"):
+        qp.build(np.zeros(7), np.zeros(4), np.zeros((4, 4)))
+
+    dyn = CassieDynamics()
+    order = [name.split("_", 1)[1] for name in list(dyn.model.names)[2:]]
+    encoders = cassie_hardware.Encoders(cassie_hardware.LAB, 5e-4, order)
+    with pytest.raises(InvalidConfiguration, match="shape"):
+        encoders.measure(np.zeros(15), np.zeros(16))
+    est = FloatingBaseEstimator(dynamics=dyn)
+    q = np.zeros(23)
+    q[6] = 1.0
+    est.reset(q, np.zeros(22))
+    with pytest.raises(InvalidConfiguration, match="gyro"):
+        est.update(np.zeros(2), np.zeros(3), np.zeros(16), np.zeros(16), 0)
+    with pytest.raises(InvalidConfiguration, match="stance"):
+        est.update(np.zeros(3), np.zeros(3), np.zeros(16), np.zeros(16), 2)
