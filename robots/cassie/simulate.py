@@ -367,8 +367,6 @@ def simulate(
         command = VelocitySchedule.constant(*command)
     hw = LAB if hardware is None else hardware
     lib = library or GaitLibrary.load()
-    hw = LAB if hardware is None else hardware
-    lib = library or GaitLibrary.load()
     terrain = arena or FLAT
     dyn = controller_dynamics(dynamics or CassieDynamics(), hw)
     ctrl = CassieController(gains, lib, config, dyn)
