@@ -244,8 +244,7 @@ class FloatingBaseEstimator:
         self._g = float(self.config.gravity)
         self._window_ticks = int(round(self.config.touchdown_window / self.dt))
         self._gate2 = float(self.config.touchdown_gate) ** 2
-        self._r = tuple(float(x) for x in IMU_POSITION)
-        self._r_arr = np.array(self._r)
+        self._r = np.array(IMU_POSITION, dtype=float)
         base = (dynamics or CassieDynamics()).model
         m = pin.Model(base)
         sole = sole_geometry()
@@ -288,7 +287,7 @@ class FloatingBaseEstimator:
         s[:] = 0.0  # biases, reference, anchors: none yet
         s[_QUAT : _QUAT + 4] = (w / n, x / n, y / n, z / n)
         wx, wy, wz = (float(a) for a in v[3:6])
-        rx, ry, rz = self._r
+        rx, ry, rz = self._r.tolist()
         s[_VEL : _VEL + 3] = (
             float(v[0]) + wy * rz - wz * ry,
             float(v[1]) + wz * rx - wx * rz,
@@ -347,7 +346,7 @@ class FloatingBaseEstimator:
         s = self._s
         # velocity of the IMU point in the pelvis frame, gravity from last tick's attitude
         _propagate(
-            s, gyro, accel, self.dt, self._g, self._r_arr, self._window > 0, q_joints,
+            s, gyro, accel, self.dt, self._g, self._r, self._window > 0, q_joints,
             v_joints, self._qp, self._vp,
         )  # fmt: skip
         if stance != self._stance:  # touchdown: the new stance foot gets a new anchor

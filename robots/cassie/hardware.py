@@ -260,30 +260,29 @@ class Encoders:
         def index(name: str, i: int) -> int:
             return joint_order.index(name, 8 * (i // 8))
 
-        # the heel spring from the rod closure: heel = knee + shin + tarsus - offset
-        self._heel = [
+        # the heel spring from the rod closure: heel = knee + shin + tarsus - offset; rows
+        # (heel, knee, shin, tarsus)
+        heel = [
             (i, index("knee", i), index("shin", i), index("tarsus", i))
             for i, j in enumerate(joint_order)
             if j == "heel_spring"
         ]
+        self._heel_rows = np.array(heel, dtype=np.int64).reshape(-1, 4)
         self._filtered = hw.velocity_cutoff is not None
-        self._passive = [i for i, j in enumerate(joint_order) if j in ("shin", "tarsus")]
+        self._passive = np.array(
+            [i for i, j in enumerate(joint_order) if j in ("shin", "tarsus")], dtype=np.int64
+        )
+        self._ba = np.zeros(5)  # the filter's b0, b1, b2, a1, a2
         if self._filtered:
             b, a = butter(2, hw.velocity_cutoff, fs=1.0 / dt)
             b = b / dt  # the difference quotient folded into the numerator
-            self._ba = (float(b[0]), float(b[1]), float(b[2]), float(a[1]), float(a[2]))
-        else:
-            self._ba = (0.0, 0.0, 0.0, 0.0, 0.0)
+            self._ba[:] = (b[0], b[1], b[2], a[1], a[2])
         self._half_rate = 0.5 / self.dt
         self._q = np.zeros(n)
         self._v = np.zeros(n)
         self._q_prev = np.zeros(n)
         self._q_prev2 = np.zeros(n)
         self._state = np.zeros((len(self._passive), 4))  # per filter: x1, x2, y1, y2
-        # the kernel's index arrays: heel rows (heel, knee, shin, tarsus), passive joints
-        self._heel_rows = np.array([list(h) for h in self._heel], dtype=np.int64).reshape(-1, 4)
-        self._passive_arr = np.array(self._passive, dtype=np.int64)
-        self._ba_arr = np.array(self._ba)
         self._started = False
 
     def reset(self) -> None:
@@ -300,8 +299,8 @@ class Encoders:
         steady = filtered and self._started
         _measure(
             q, v, out, vel, self._step, self._inv, self._measured, self._quantized,
-            self._heel_rows, C.TARSUS_OFFSET, steady, self._passive_arr, self._state,
-            self._ba_arr, self._half_rate, self._q_prev, self._q_prev2,
+            self._heel_rows, C.TARSUS_OFFSET, steady, self._passive, self._state,
+            self._ba, self._half_rate, self._q_prev, self._q_prev2,
         )  # fmt: skip
         if filtered and not self._started:
             # the filters start settled on the initial motion

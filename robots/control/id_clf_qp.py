@@ -225,8 +225,8 @@ class _Layout:
         mf = self.u_free.size
         self.mf, self.na, self.nc = mf, mf + qp.bounded_lam.size, mf + h + 1
         na, nc = self.na, self.nc
-        self.lam_order = np.r_[qp.bounded_lam, qp.free_lam]
-        self.lam_cols = np.asarray(self.lam_order, dtype=np.int64)  # for the kernel
+        # the multipliers in the columns' order (a's, then b's)
+        self.lam_cols = np.r_[qp.bounded_lam, qp.free_lam].astype(np.int64)
         # [u, lambda] index of each column of z = [a, b] (the constant left out)
         self.z_idx = np.r_[self.u_free, m + qp.bounded_lam, m + qp.free_lam]
         # R = [-H + B_fixed u_fixed | B_free | J_h' (a's, then b's)] (n, nc); W = M^-1 R
@@ -239,8 +239,7 @@ class _Layout:
         self.E = np.zeros((h + p + n + nc - 1, nc))
         self.reg = np.sqrt(2.0 * np.r_[np.full(mf, w.u), np.full(h, w.lam)])
         self.reg_start = h + p + n
-        self.reg_rows = slice(h + p + n, h + p + n + nc - 1)
-        self.E[self.reg_rows, 1:] = np.diag(self.reg)
+        self.E[self.reg_start :, 1:] = np.diag(self.reg)
         self.reg_neg = -self.reg
         # inequalities on a; bounds on a (the multipliers' are infinite)
         self.G = np.asfortranarray(np.hstack([np.zeros((qp.G_lam.shape[0], mf)), qp.G_bounded]))
