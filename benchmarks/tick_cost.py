@@ -23,10 +23,16 @@ the episode's ticks replayed (state conversion, the controller with its parts ti
 minimizer is within the torque bounds) is reported apart. Each episode runs ``--repeat``
 times, each run followed at once by its own bare measurements, and the run with the
 median ratio is reported (with the smallest and largest ratio); the machine's other
-load moves absolute times, much less the ratios. Run::
+load moves absolute times, much less the ratios.
 
-    python -m benchmarks.tick_cost [--duration 3] [--repeat 3] [--robots amber cassie]
-                                   [--json out.json]
+``hardware_overhead`` is the default (``lab``) tick over the ``ideal`` one (no hardware
+model: the exact state, no sensor, actuator or plant deviations), from ``--pairs``
+episode pairs run back to back (default, then ideal; the median pair's ratio, with the
+smallest and largest): separate runs minutes apart move that ratio by more than the
+hardware model costs. Run::
+
+    python -m benchmarks.tick_cost [--duration 3] [--repeat 3] [--pairs 5]
+                                   [--robots amber cassie] [--json out.json]
 """
 
 from __future__ import annotations
@@ -135,6 +141,35 @@ def _paired(run, bare, repeat: int):
     return tr, fig
 
 
+def _hardware_overhead(run_default, run_ideal, pairs: int) -> dict:
+    """The tick with the default hardware model over the tick without it, measured in
+    ``pairs`` back-to-back pairs of episodes (default, then ideal), so that the machine's
+    drift over seconds stays out of each pair's ratio of median ticks.
+
+    Returns:
+        ``ratio`` (the median pair's), ``ratio_min``/``ratio_max``, ``percent_over``
+        (``100 (ratio - 1)``), the median ticks of both [us] and ``pairs``.
+    """
+    import numpy as np
+
+    rows = []
+    for _ in range(max(1, pairs)):
+        a = _us(_tick_times(run_default()))
+        b = _us(_tick_times(run_ideal()))
+        rows.append((a / b, a, b))
+    ratios = np.array([r[0] for r in rows])
+    mid = sorted(rows)[len(rows) // 2]
+    return {
+        "ratio": mid[0],
+        "percent_over": 100.0 * (mid[0] - 1.0),
+        "ratio_min": float(ratios.min()),
+        "ratio_max": float(ratios.max()),
+        "default_tick_us": float(np.median([r[1] for r in rows])),
+        "ideal_tick_us": float(np.median([r[2] for r in rows])),
+        "pairs": len(rows),
+    }
+
+
 def _tick_times(tr):
     ex = tr.extra
     if "tick_time" in ex:  # Cassie: reading the state to the end of mj_step
@@ -142,7 +177,7 @@ def _tick_times(tr):
     return ex["qp_time"] + ex["dynamics_time"] + ex["simulation_time"]  # AMBER
 
 
-def amber(duration: float, repeat: int) -> dict:
+def amber(duration: float, repeat: int, pairs: int = 5) -> dict:
     """AMBER's figures with the default hardware model, the ideal one, the shortcut."""
     import dataclasses
 
@@ -184,7 +219,13 @@ def amber(duration: float, repeat: int) -> dict:
 
     base = SimulationConfig(duration=duration)
     res = case(base)
-    res["ideal"] = case(dataclasses.replace(base, hardware=hardware.IDEAL))
+    ideal = dataclasses.replace(base, hardware=hardware.IDEAL)
+    res["ideal"] = case(ideal)
+    res["hardware_overhead"] = _hardware_overhead(
+        lambda: simulate(PAPER_GAINS, base, gait=gait),
+        lambda: simulate(PAPER_GAINS, ideal, gait=gait),
+        pairs,
+    )
     short = case(dataclasses.replace(base, qp_interior_shortcut=True))
     res["interior_shortcut"] = {
         k: short[k] for k in ("tick_us", "real_time_factor", "solver_calls", "ticks")
@@ -265,7 +306,7 @@ def _cassie_parts(lib, tr, model, act, gear) -> dict:
     }
 
 
-def cassie(duration: float, repeat: int) -> dict:
+def cassie(duration: float, repeat: int, pairs: int = 5) -> dict:
     """Cassie's figures with ``simulate``'s default and with the ideal hardware."""
     import numpy as np
 
@@ -310,6 +351,11 @@ def cassie(duration: float, repeat: int) -> dict:
         res["ideal"] = {"same_as_default": True}
     else:
         res["ideal"] = case(ideal, parts=False)
+        res["hardware_overhead"] = _hardware_overhead(
+            lambda: simulate(PAPER_GAINS, duration=duration, library=lib),
+            lambda: simulate(PAPER_GAINS, duration=duration, library=lib, **ideal),
+            pairs,
+        )
     return res
 
 
@@ -331,6 +377,10 @@ def main(argv: list[str] | None = None) -> dict:
         "--robots", nargs="+", default=["amber", "cassie"], choices=["amber", "cassie"]
     )
     parser.add_argument("--repeat", type=int, default=3, help="runs per episode (least disturbed)")
+    parser.add_argument(
+        "--pairs", type=int, default=5,
+        help="back-to-back (default, ideal) episode pairs for the hardware model's overhead",
+    )  # fmt: skip
     parser.add_argument("--json", default=None, help="write the figures to this file")
     args = parser.parse_args(argv)
     pinned = hasattr(os, "sched_setaffinity")
@@ -341,7 +391,7 @@ def main(argv: list[str] | None = None) -> dict:
     res: dict = {}
     try:
         for robot in args.robots:
-            res[robot] = runs[robot](args.duration, args.repeat)
+            res[robot] = runs[robot](args.duration, args.repeat, args.pairs)
             _print(robot, res[robot])
     finally:
         if pinned:

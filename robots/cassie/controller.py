@@ -38,7 +38,7 @@ import numba
 import numpy as np
 import pinocchio as pin
 
-from gains_core.errors import InvalidGains
+from gains_core.errors import InvalidConfiguration, InvalidGains
 from robots.cassie import constants as C
 from robots.cassie.dynamics import CassieDynamics
 from robots.cassie.gait_library import Gait, GaitLibrary, clamp
@@ -213,6 +213,7 @@ class CassieController:
 
     def _init_tick(self) -> None:
         """Buffers and per-stance constants of the tick."""
+        self._stance_sole = None  # the last pass's stance, its sole's Jacobian, placement; v
         p = N_OUTPUTS
         legs_q = tuple(self.leg_q[leg] for leg in C.LEGS)
         legs_v = tuple(self.leg_v[leg] for leg in C.LEGS)
@@ -415,16 +416,18 @@ class CassieController:
         p = N_OUTPUTS
         return Y[:p], Y[p : 2 * p], Y[2 * p :]
 
-    def _holonomic_terms(self) -> tuple[np.ndarray, np.ndarray]:
-        """``J_h`` (9, 22) and ``Jdot_h v`` (9,) from the kinematics already in ``data``
-        (buffers of the stance, overwritten by the next call)."""
+    def _holonomic_terms(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``J_h`` (9, 22) and ``Jdot_h v`` (9,) from the kinematics at ``(q, v)`` already
+        in ``data`` (buffers of the stance, overwritten by the next call)."""
         m, d = self.dyn.model, self.dyn.data
         fid = self.sole_frame[C.LEGS[self.stance]]
-        pin.updateFramePlacement(m, d, fid)
+        oMf = pin.updateFramePlacement(m, d, fid)
         J6 = pin.getFrameJacobian(m, d, fid, self._lwa)
         acc = pin.getFrameClassicalAcceleration(m, d, fid, self._lwa)
+        H = oMf.homogeneous
+        self._stance_sole = (self.stance, J6, H, v)
         S5 = self._S5
-        S5[3, 3:] = d.oMf[fid].rotation[:, 1]  # the sole's lateral axis
+        S5[3, 3:] = H[:3, 1]  # the sole's lateral axis
         J, Jdv = self._J_h[self.stance], self._Jdv_h[self.stance]
         np.dot(S5, J6, out=J[:5])
         np.dot(S5, acc.vector, out=Jdv[:5])
@@ -439,8 +442,35 @@ class CassieController:
         m, d = self.dyn.model, self.dyn.data
         pin.forwardKinematics(m, d, q, v, np.zeros(m.nv))
         pin.computeJointJacobians(m, d)
-        J, Jdv = self._holonomic_terms()
+        J, Jdv = self._holonomic_terms(v)
         return J.copy(), Jdv.copy()
+
+    @property
+    def stance_sole(self) -> tuple[np.ndarray, np.ndarray]:
+        """The stance sole centre at the state of the last :meth:`compute` or
+        :meth:`holonomic`: its LOCAL_WORLD_ALIGNED Jacobian ``(6, 22)`` and its placement
+        ``(4, 4)`` (homogeneous, world frame), the arrays the tick computed (no copies)."""
+        if self._stance_sole is None:
+            raise InvalidConfiguration("stance_sole reads the last compute(...): call it first.")
+        return self._stance_sole[1], self._stance_sole[2]
+
+    def sole_kinematics(self, legs: tuple[int, ...], out: np.ndarray) -> None:
+        """The sole centres at the state of the last :meth:`compute` or :meth:`holonomic`
+        (its Pinocchio pass, shared with a state estimator; valid until the next pass, even
+        after a stance switch): ``out[leg] = (LOCAL_WORLD_ALIGNED linear velocity [m/s],
+        world position [m])`` for each leg index in ``legs``; ``out`` is ``(2, 6)``."""
+        if self._stance_sole is None:
+            raise InvalidConfiguration("sole_kinematics reads the last compute(...): call it first.")
+        m, d = self.dyn.model, self.dyn.data
+        for leg in legs:
+            if leg == self._stance_sole[0]:  # that pass's Jacobian and placement
+                _, J6, H, v = self._stance_sole
+                np.dot(J6[:3], v, out=out[leg, :3])
+                out[leg, 3:] = H[:3, 3]
+            else:
+                fid = self.sole_frame[C.LEGS[leg]]
+                out[leg, 3:] = pin.updateFramePlacement(m, d, fid).translation
+                out[leg, :3] = pin.getFrameVelocity(m, d, fid, self._lwa).linear
 
     def qp_input(
         self, t: float, q: np.ndarray, v: np.ndarray, v_world_xy: np.ndarray
@@ -453,7 +483,7 @@ class CassieController:
         tau = self.phase(t)
         st = self.stance
         M_inv, H = self.dyn.compute(q, v)
-        J_h, Jdv_h = self._holonomic_terms()
+        J_h, Jdv_h = self._holonomic_terms(v)
         out = self._evaluate_outputs(q, v)
         p = N_OUTPUTS
         yaw = out.item(0)

@@ -46,6 +46,18 @@ sample of that tick; the MuJoCo sensors the project records come from the previo
 step, i.e. they are the acceleration that carried the state from the previous tick to
 this one, which is what the velocity propagation integrates.
 
+``update`` is :meth:`~FloatingBaseEstimator.predict` (the process step), a Pinocchio pass
+of the legs, then :meth:`~FloatingBaseEstimator.correct` (the measurement step). In the
+control loop (``robots.cassie.simulate``) the filter runs in its prediction form instead
+(the "prediction estimator" of Franklin, Powell & Workman, *Digital Control of Dynamic
+Systems*, against their "current estimator"): the controller acts on the a priori estimate (this
+tick's IMU, the legs' kinematics up to the last tick), and the measurement step reads the
+stance sole from the controller's own Pinocchio pass at that estimate, folded into the
+next tick's ``predict``. So one pass per tick serves the controller and the filter; the
+corrected estimate is the same as ``update``'s to round-off (a test compares them), the
+controller only sees it one tick later (the velocity gain is 1.4 % of the innovation
+per tick).
+
 The default gains (:class:`EstimatorConfig`, 2 kHz) give closed-loop time constants of
 37 ms for the velocity, 1.1 s for the tilt, 2.8 s for the tilt-axis gyro bias and 3 s for
 the vertical accelerometer bias: within a step the tilt follows the gyro and the velocity
@@ -89,6 +101,11 @@ _QUAT, _VEL, _POS, _BG, _BAZ, _REF, _W, _WXR, _VXY, _ANCHOR, _ANCHORED = (
     0, 4, 7, 10, 12, 13, 16, 19, 22, 24, 30,
 )  # fmt: skip
 _STATE_SIZE = 32
+# Layout of the kernels' constants (FloatingBaseEstimator._c): the eight gains (forward
+# v, tilt, bias; lateral v, tilt, bias; vertical v, bias); dt [s]; gravity [m/s^2]; the
+# touchdown gate squared [m^2/s^2]; the anchor relaxation per tick [-]; the IMU's position.
+_C_DT, _C_G, _C_GATE2, _C_ALPHA, _C_R = 8, 9, 10, 11, 12
+_SHAPE_3 = (3,)
 
 
 @dataclass(frozen=True)
@@ -238,13 +255,17 @@ class FloatingBaseEstimator:
         self.dt = float(dt)
         self.gains = steady_state_gains(self.config, self.dt)
         kf, kl, kv = self.gains["forward"], self.gains["lateral"], self.gains["vertical"]
-        self._k_arr = np.array([*kf, *kl, *kv], dtype=float)
         tc = self.config.position_time_constant
-        self._alpha = 0.0 if tc is None else 1.0 - math.exp(-self.dt / tc)
-        self._g = float(self.config.gravity)
         self._window_ticks = int(round(self.config.touchdown_window / self.dt))
-        self._gate2 = float(self.config.touchdown_gate) ** 2
         self._r = np.array(IMU_POSITION, dtype=float)
+        # the kernels' constants (layout: _C_GAINS, _C_DT, ...)
+        self._c = np.array(
+            [
+                *kf, *kl, *kv, self.dt, float(self.config.gravity),
+                float(self.config.touchdown_gate) ** 2,
+                0.0 if tc is None else 1.0 - math.exp(-self.dt / tc), *self._r,
+            ]
+        )  # fmt: skip
         base = (dynamics or CassieDynamics()).model
         m = pin.Model(base)
         sole = sole_geometry()
@@ -269,7 +290,15 @@ class FloatingBaseEstimator:
         self._vp = np.zeros(m.nv)
         self._s = np.zeros(_STATE_SIZE)  # the filter's state (layout: _QUAT, _VEL, ...)
         self._feet = np.zeros((2, 6))  # per leg: sole velocity, sole position (pelvis frame)
+        self._n = m.nv - 6
+        self._joint_shape, self._jacobian_shape = (self._n,), (6, m.nv)
+        self._no_jacobian, self._no_placement = np.zeros((6, m.nv)), np.zeros((4, 4))
         self._ready = False
+        self._pending = False  # predict called, correct not yet
+        self._in_window = False
+        #: The legs whose soles :meth:`correct` reads this tick: the stance leg, and the
+        #: previous one in the touchdown window.
+        self.legs: tuple[int, ...] = ()
 
     # ------------------------------------------------------------------ episode
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -296,6 +325,9 @@ class FloatingBaseEstimator:
         s[_POS : _POS + 3] = q[:3]
         self._stance = -1
         self._window = 0
+        self._pending = False
+        self._in_window = False
+        self.legs = ()
         self._q = q.copy()
         self._v = v.copy()
         R = self.rotation()
@@ -311,7 +343,39 @@ class FloatingBaseEstimator:
         v_joints: np.ndarray,
         stance: int,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """One tick: the IMU sample and the joints -> the estimated Pinocchio state.
+        """One tick on its own: :meth:`predict`, the legs' kinematics from the estimator's
+        own Pinocchio pass, :meth:`correct`. Arguments as :meth:`predict`.
+
+        Returns:
+            the corrected (a posteriori) ``q (23,)``, ``v (22,)``, as :meth:`predict`'s.
+        """
+        self.predict(gyro, accel, q_joints, v_joints, stance)
+        # leg kinematics (base at the identity): the soles relative to the pelvis
+        m, d = self.model, self.data
+        pin.forwardKinematics(m, d, self._qp, self._vp)
+        feet = self._feet
+        for leg in self.legs:
+            feet[leg, :3] = pin.getFrameVelocity(m, d, self._sole[leg], LWA).linear
+            feet[leg, 3:] = pin.updateFramePlacement(m, d, self._sole[leg]).translation
+        _correct(
+            self._s, self._c, feet, False, self._no_jacobian, self._no_placement, False,
+            self._stance, self._in_window, self._q, self._v,
+        )  # fmt: skip
+        self._pending = False
+        return self._q.copy(), self._v.copy()
+
+    def predict(
+        self,
+        gyro: np.ndarray,
+        accel: np.ndarray,
+        q_joints: np.ndarray,
+        v_joints: np.ndarray,
+        stance: int,
+        soles: np.ndarray | None = None,
+        stance_jacobian: np.ndarray | None = None,
+        stance_placement: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The IMU step of one tick: the state propagated to this tick (a priori).
 
         Args:
             gyro: angular velocity in the IMU (pelvis) frame (3,) [rad/s].
@@ -319,60 +383,120 @@ class FloatingBaseEstimator:
             q_joints: joint positions ``q[7:]`` (16,) [rad].
             v_joints: joint velocities ``v[6:]`` (16,) [rad/s].
             stance: the stance leg, 0 left or 1 right (its foot is on the ground).
+            soles, stance_jacobian, stance_placement: the last tick's :meth:`correct`,
+                folded into this call (its arguments; the same result as calling it
+                first, in one compiled call); required when the last predict has not been
+                corrected yet, refused otherwise.
 
         Returns:
             ``q (23,)``, ``v (22,)`` as ``CassieController.compute`` reads them: position
             [m], quaternion ``(x, y, z, w)``, joints; pelvis linear velocity in the pelvis
             frame [m/s], angular velocity in the pelvis frame [rad/s], joint velocities.
 
-        The arithmetic runs in two compiled kernels (:func:`_propagate`, :func:`_correct`);
-        Pinocchio's kinematics of the legs run between them.
+        Then :meth:`correct` with the kinematics of the soles in :attr:`legs` at exactly
+        this state (the controller's Pinocchio pass of this tick), or the next predict
+        with them, or :meth:`update` instead of predict and correct.
         """
         if not self._ready:
             raise InvalidConfiguration("Call FloatingBaseEstimator.reset(q, v) first.")
-        n = self.model.nv - 6
+        if (soles is not None) != self._pending:
+            raise InvalidConfiguration(
+                "FloatingBaseEstimator.predict takes the last tick's correction (soles, "
+                "stance_jacobian, stance_placement) exactly when that predict was not "
+                "corrected yet: call correct(...) after each predict, or pass its "
+                "arguments to the next predict."
+            )
         if (
-            gyro.shape != (3,)
-            or accel.shape != (3,)
-            or q_joints.shape != (n,)
-            or v_joints.shape != (n,)
+            gyro.shape != _SHAPE_3
+            or accel.shape != _SHAPE_3
+            or q_joints.shape != self._joint_shape
+            or v_joints.shape != self._joint_shape
             or stance not in (0, 1)
         ):
+            n = self._n
             raise InvalidConfiguration(
-                f"update needs gyro (3,), accel (3,), q_joints ({n},), v_joints ({n},) and "
+                f"predict needs gyro (3,), accel (3,), q_joints ({n},), v_joints ({n},) and "
                 f"stance 0 or 1; got {gyro.shape}, {accel.shape}, {q_joints.shape}, "
                 f"{v_joints.shape}, {stance!r}."
             )
         s = self._s
-        # velocity of the IMU point in the pelvis frame, gravity from last tick's attitude
-        _propagate(
-            s, gyro, accel, self.dt, self._g, self._r, self._window > 0, q_joints,
-            v_joints, self._qp, self._vp,
-        )  # fmt: skip
+        if soles is None:
+            _predict(
+                s, self._c, gyro, accel, self._window > 0, q_joints, v_joints, self._qp,
+                self._vp, self._q, self._v,
+            )  # fmt: skip
+        else:
+            self._check_correction(soles, stance_jacobian, stance_placement)
+            _correct_and_predict(
+                s, self._c, soles, stance_jacobian, stance_placement, self._stance,
+                self._in_window, gyro, accel, self._window > 0, q_joints, v_joints, self._qp,
+                self._vp, self._q, self._v,
+            )  # fmt: skip
         if stance != self._stance:  # touchdown: the new stance foot gets a new anchor
             self._stance = stance
             s[_ANCHORED + stance] = 0.0
             self._window = self._window_ticks
             s[_REF : _REF + 3] = s[_VEL : _VEL + 3]
-        in_window = self._window > 0
-        if in_window:
+        self._in_window = self._window > 0
+        if self._in_window:
             self._window -= 1
-        # leg kinematics (base at the identity): foot velocity relative to the pelvis
-        m, d = self.model, self.data
-        pin.forwardKinematics(m, d, self._qp, self._vp)
-        feet = self._feet
-        legs = (stance, 1 - stance) if in_window else (stance,)
-        for leg in legs:
-            feet[leg, :3] = pin.getFrameVelocity(m, d, self._sole[leg], LWA).linear
-            feet[leg, 3:] = pin.updateFramePlacement(m, d, self._sole[leg]).translation
-        q_out, v_out = self._q, self._v
+            self.legs = (stance, 1 - stance)
+        else:
+            self.legs = (stance,)
+        self._pending = True
+        return self._q.copy(), self._v.copy()
+
+    def correct(
+        self,
+        soles: np.ndarray,
+        stance_jacobian: np.ndarray | None = None,
+        stance_placement: np.ndarray | None = None,
+    ) -> None:
+        """The leg step of the tick :meth:`predict` began, from the soles' kinematics at the
+        state :meth:`predict` returned.
+
+        Args:
+            soles: ``(2, 6)``; ``soles[leg]`` = (LOCAL_WORLD_ALIGNED linear velocity [m/s],
+                world position [m]) of the sole centre for each leg in :attr:`legs` (other
+                rows are not read).
+            stance_jacobian, stance_placement: instead of the stance leg's row, the stance
+                sole centre's LOCAL_WORLD_ALIGNED Jacobian ``(6, 22)`` (its linear rows
+                first) and placement ``(4, 4)`` at that state (the controller's own arrays;
+                the velocity is the Jacobian times the predicted ``v``).
+        """
+        if not self._pending:
+            raise InvalidConfiguration("Call FloatingBaseEstimator.predict(...) first.")
+        from_jacobian = self._check_correction(soles, stance_jacobian, stance_placement)
+        if not from_jacobian:
+            stance_jacobian, stance_placement = self._no_jacobian, self._no_placement
         _correct(
-            s, self._k_arr, feet, stance, in_window, self._gate2, self.dt, self._alpha,
-            q_joints, v_joints, q_out, v_out,
+            self._s, self._c, soles, True, stance_jacobian, stance_placement, from_jacobian,
+            self._stance, self._in_window, self._q, self._v,
         )  # fmt: skip
-        return q_out.copy(), v_out.copy()
+        self._pending = False
+
+    def _check_correction(self, soles, jac, place) -> bool:
+        """Refuse the wrong shapes; True when the stance sole comes as Jacobian, placement."""
+        if (jac is None) != (place is None) or (
+            jac is not None and (jac.shape != self._jacobian_shape or place.shape != (4, 4))
+        ):
+            raise InvalidConfiguration(
+                f"the correction needs both or neither of stance_jacobian (6, {self._n + 6}) "
+                f"and stance_placement (4, 4); got {None if jac is None else jac.shape}, "
+                f"{None if place is None else place.shape}."
+            )
+        if soles.shape != (2, 6):
+            raise InvalidConfiguration(
+                f"the correction needs the soles' kinematics of shape (2, 6), got {soles.shape}."
+            )
+        return jac is not None
 
     # ------------------------------------------------------------------ read-outs
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """The latest estimate ``q (23,)``, ``v (22,)`` (copies): a priori after
+        :meth:`predict`, corrected after :meth:`correct` or :meth:`update`."""
+        return self._q.copy(), self._v.copy()
+
     @property
     def quaternion(self) -> np.ndarray:
         """Pelvis orientation ``(x, y, z, w)`` (4,)."""
@@ -405,13 +529,65 @@ class FloatingBaseEstimator:
 
 
 @numba.njit(cache=True)
-def _propagate(
-    s, gyro, accel, dt, G, r, with_ref, q_joints, v_joints, q_kin, v_kin
+def _quaternion_step(qw, qx, qy, qz, px, py, pz):  # pragma: no cover - compiled
+    """``q (x) exp(p / 2)`` normalized, for the unit quaternion ``(w, x, y, z)`` and the
+    rotation vector ``p`` (pelvis frame) [rad]."""
+    ang = math.sqrt(px * px + py * py + pz * pz)
+    if ang > 1e-12:
+        sh = math.sin(0.5 * ang) / ang
+        cw = math.cos(0.5 * ang)
+    else:
+        sh, cw = 0.5, 1.0
+    dx, dy, dz = sh * px, sh * py, sh * pz
+    nw = qw * cw - qx * dx - qy * dy - qz * dz
+    nx = qw * dx + qx * cw + qy * dz - qz * dy
+    ny = qw * dy - qx * dz + qy * cw + qz * dx
+    nz = qw * dz + qx * dy - qy * dx + qz * cw
+    n = 1.0 / math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
+    return nw * n, nx * n, ny * n, nz * n
+
+
+@numba.njit(cache=True)
+def _rotation(qw, qx, qy, qz):  # pragma: no cover - compiled
+    """The rotation matrix (pelvis -> world) of a unit quaternion, row by row."""
+    xx, yy, zz = qx * qx, qy * qy, qz * qz
+    xy, xz, yz = qx * qy, qx * qz, qy * qz
+    wx, wy, wz = qw * qx, qw * qy, qw * qz
+    return (
+        1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy),
+        2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx),
+        2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy),
+    )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def _write_state(s, q_joints, v_joints, q_out, v_out):  # pragma: no cover - compiled
+    """The pelvis's world xy velocity into ``s``; the state in Pinocchio's coordinates into
+    ``q_out`` (23,), ``v_out`` (22,); returns the rotation (pelvis -> world)."""
+    qw, qx, qy, qz = s[_QUAT], s[_QUAT + 1], s[_QUAT + 2], s[_QUAT + 3]
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation(qw, qx, qy, qz)
+    ox, oy, oz = s[_VEL] - s[_WXR], s[_VEL + 1] - s[_WXR + 1], s[_VEL + 2] - s[_WXR + 2]
+    s[_VXY] = r00 * ox + r01 * oy + r02 * oz
+    s[_VXY + 1] = r10 * ox + r11 * oy + r12 * oz
+    q_out[0], q_out[1], q_out[2] = s[_POS], s[_POS + 1], s[_POS + 2]
+    q_out[3], q_out[4], q_out[5], q_out[6] = qx, qy, qz, qw
+    q_out[7:] = q_joints
+    v_out[0], v_out[1], v_out[2] = ox, oy, oz
+    v_out[3], v_out[4], v_out[5] = s[_W], s[_W + 1], s[_W + 2]
+    v_out[6:] = v_joints
+
+
+@numba.njit(cache=True)
+def _predict(
+    s, c, gyro, accel, with_ref, q_joints, v_joints, q_kin, v_kin, q_out, v_out
 ):  # pragma: no cover - compiled
-    """The IMU step of :meth:`FloatingBaseEstimator.update`, in place on the state ``s``:
-    the bias-corrected rate, the velocity (and the touchdown reference when ``with_ref``)
-    integrated from the accelerometer with gravity from last tick's attitude, ``w x r``;
-    the legs' kinematics input (base at the identity) into ``q_kin``, ``v_kin``."""
+    """The IMU step of :meth:`FloatingBaseEstimator.predict`, in place on the state ``s``:
+    the bias-corrected rate; the velocity of the IMU point (and the touchdown reference
+    when ``with_ref``) integrated from the accelerometer with gravity from last tick's
+    attitude, ``w x r``; the attitude from the rate; the position from the pelvis origin's
+    velocity. Writes the a priori state into ``q_out``, ``v_out`` and the legs' kinematics
+    input (base at the identity) into ``q_kin``, ``v_kin``; ``c``: the constants."""
+    dt, G = c[_C_DT], c[_C_G]
     g0, g1, g2 = gyro[0], gyro[1], gyro[2]
     a0, a1, a2 = accel[0], accel[1], accel[2]
     wx, wy, wz = g0 - s[_BG], g1 - s[_BG + 1], g2
@@ -421,38 +597,81 @@ def _propagate(
     gx = -G * 2.0 * (qx * qz - qw * qy)
     gy = -G * 2.0 * (qy * qz + qw * qx)
     gz = -G * (1.0 - 2.0 * (qx * qx + qy * qy))
-    s[_VEL] = vx + dt * (a0 + gx - (wy * vz - wz * vy))
-    s[_VEL + 1] = vy + dt * (a1 + gy - (wz * vx - wx * vz))
-    s[_VEL + 2] = vz + dt * (a2 - baz + gz - (wx * vy - wy * vx))
+    vx, vy, vz = (
+        vx + dt * (a0 + gx - (wy * vz - wz * vy)),
+        vy + dt * (a1 + gy - (wz * vx - wx * vz)),
+        vz + dt * (a2 - baz + gz - (wx * vy - wy * vx)),
+    )
+    s[_VEL], s[_VEL + 1], s[_VEL + 2] = vx, vy, vz
     if with_ref:  # the IMU-only reference velocity since touchdown
         tx, ty, tz = s[_REF], s[_REF + 1], s[_REF + 2]
         s[_REF] = tx + dt * (a0 + gx - (wy * tz - wz * ty))
         s[_REF + 1] = ty + dt * (a1 + gy - (wz * tx - wx * tz))
         s[_REF + 2] = tz + dt * (a2 - baz + gz - (wx * ty - wy * tx))
     s[_W], s[_W + 1], s[_W + 2] = wx, wy, wz
+    rx, ry, rz = c[_C_R], c[_C_R + 1], c[_C_R + 2]
+    cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx
+    s[_WXR], s[_WXR + 1], s[_WXR + 2] = cx, cy, cz
+    # attitude: q <- q (x) exp(w dt / 2); position: the pelvis origin's velocity, R (v - w x r)
+    qw, qx, qy, qz = _quaternion_step(qw, qx, qy, qz, wx * dt, wy * dt, wz * dt)
+    s[_QUAT], s[_QUAT + 1], s[_QUAT + 2], s[_QUAT + 3] = qw, qx, qy, qz
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation(qw, qx, qy, qz)
+    ox, oy, oz = vx - cx, vy - cy, vz - cz
+    s[_POS] += dt * (r00 * ox + r01 * oy + r02 * oz)
+    s[_POS + 1] += dt * (r10 * ox + r11 * oy + r12 * oz)
+    s[_POS + 2] += dt * (r20 * ox + r21 * oy + r22 * oz)
+    _write_state(s, q_joints, v_joints, q_out, v_out)
     v_kin[3], v_kin[4], v_kin[5] = wx, wy, wz
     for i in range(q_joints.shape[0]):
         q_kin[7 + i] = q_joints[i]
         v_kin[6 + i] = v_joints[i]
-    rx, ry, rz = r[0], r[1], r[2]
-    s[_WXR] = wy * rz - wz * ry
-    s[_WXR + 1] = wz * rx - wx * rz
-    s[_WXR + 2] = wx * ry - wy * rx
 
 
 @numba.njit(cache=True)
 def _correct(
-    s, k, feet, stance, in_window, gate2, dt, alpha, q_joints, v_joints, q_out, v_out
+    s, c, soles, world, jac, place, from_jacobian, stance, in_window, q_out, v_out
 ):  # pragma: no cover - compiled
-    """The leg correction, attitude and position of :meth:`FloatingBaseEstimator.update`,
-    in place on ``s``; writes the estimated Pinocchio state into ``q_out``, ``v_out``.
+    """The leg step of :meth:`FloatingBaseEstimator.correct`, in place on ``s``: the
+    velocity innovation corrects the velocity, the biases and the tilt; the position
+    integrates the velocity's correction and relaxes toward the stance foot's anchor.
+    Reads the a priori state from ``q_out``, ``v_out`` and writes the corrected one.
 
-    ``feet[leg] = (sole velocity (3,), sole position (3,))`` relative to the pelvis, in its
-    frame (only the stance leg's outside the touchdown window)."""
-    k_vx, k_ty, k_by, k_vy, k_tx, k_bx, k_vz, k_az = k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7]
-    wx, wy, wz = s[_W], s[_W + 1], s[_W + 2]
+    ``soles[leg] = (sole velocity (3,), sole position (3,))``: with ``world`` the sole
+    centre's LOCAL_WORLD_ALIGNED velocity and world position at the a priori state;
+    otherwise relative to the pelvis in its frame (base at the identity, the rate ``w``).
+    Only the stance leg's row is read outside the touchdown window; with ``from_jacobian``
+    not even that: the stance sole's world velocity is ``jac[:3] @ v_out`` (the a priori
+    ``v``) and its position ``place[:3, 3]``."""
+    k_vx, k_ty, k_by, k_vy, k_tx, k_bx, k_vz, k_az = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
+    dt, gate2, alpha = c[_C_DT], c[_C_GATE2], c[_C_ALPHA]
     cx, cy, cz = s[_WXR], s[_WXR + 1], s[_WXR + 2]
     vx, vy, vz = s[_VEL], s[_VEL + 1], s[_VEL + 2]
+    feet = np.empty((2, 6))
+    if world:  # relative to the pelvis at the a priori state: R' (p - p_pelvis), R' v - v_o
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation(
+            q_out[6], q_out[3], q_out[4], q_out[5]
+        )
+        for i in range(2 if in_window else 1):
+            leg = stance if i == 0 else 1 - stance
+            if i == 0 and from_jacobian:
+                a0 = a1 = a2 = 0.0
+                for j in range(v_out.shape[0]):
+                    a0 += jac[0, j] * v_out[j]
+                    a1 += jac[1, j] * v_out[j]
+                    a2 += jac[2, j] * v_out[j]
+                b0, b1, b2 = place[0, 3], place[1, 3], place[2, 3]
+            else:
+                a0, a1, a2 = soles[leg, 0], soles[leg, 1], soles[leg, 2]
+                b0, b1, b2 = soles[leg, 3], soles[leg, 4], soles[leg, 5]
+            b0, b1, b2 = b0 - q_out[0], b1 - q_out[1], b2 - q_out[2]
+            feet[leg, 0] = r00 * a0 + r10 * a1 + r20 * a2 - v_out[0]
+            feet[leg, 1] = r01 * a0 + r11 * a1 + r21 * a2 - v_out[1]
+            feet[leg, 2] = r02 * a0 + r12 * a1 + r22 * a2 - v_out[2]
+            feet[leg, 3] = r00 * b0 + r10 * b1 + r20 * b2
+            feet[leg, 4] = r01 * b0 + r11 * b1 + r21 * b2
+            feet[leg, 5] = r02 * b0 + r12 * b1 + r22 * b2
+    else:
+        feet[:, :] = soles
     ex = ey = ez = 0.0
     if in_window:
         # Just after touchdown the new stance foot may still slide or sink while the old
@@ -472,45 +691,20 @@ def _correct(
         ex = cx - feet[stance, 0] - vx
         ey = cy - feet[stance, 1] - vy
         ez = cz - feet[stance, 2] - vz
-    vx += k_vx * ex
-    vy += k_vy * ey
-    vz += k_vz * ez
-    s[_VEL], s[_VEL + 1], s[_VEL + 2] = vx, vy, vz
+    dvx, dvy, dvz = k_vx * ex, k_vy * ey, k_vz * ez
+    s[_VEL], s[_VEL + 1], s[_VEL + 2] = vx + dvx, vy + dvy, vz + dvz
     s[_BG] += k_bx * ey
     s[_BG + 1] += k_by * ex
     s[_BAZ] += k_az * ez
-    # attitude: q <- q (x) exp((w dt + tilt correction) / 2)
-    qw, qx, qy, qz = s[_QUAT], s[_QUAT + 1], s[_QUAT + 2], s[_QUAT + 3]
-    px, py, pz = wx * dt + k_tx * ey, wy * dt + k_ty * ex, wz * dt
-    ang = math.sqrt(px * px + py * py + pz * pz)
-    if ang > 1e-12:
-        sh = math.sin(0.5 * ang) / ang
-        cw = math.cos(0.5 * ang)
-    else:
-        sh, cw = 0.5, 1.0
-    dx, dy, dz = sh * px, sh * py, sh * pz
-    nw = qw * cw - qx * dx - qy * dy - qz * dz
-    nx = qw * dx + qx * cw + qy * dz - qz * dy
-    ny = qw * dy - qx * dz + qy * cw + qz * dx
-    nz = qw * dz + qx * dy - qy * dx + qz * cw
-    n = 1.0 / math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
-    qw, qx, qy, qz = nw * n, nx * n, ny * n, nz * n
+    # tilt: q <- q (x) exp(tilt correction / 2)
+    qw, qx, qy, qz = _quaternion_step(
+        s[_QUAT], s[_QUAT + 1], s[_QUAT + 2], s[_QUAT + 3], k_tx * ey, k_ty * ex, 0.0
+    )
     s[_QUAT], s[_QUAT + 1], s[_QUAT + 2], s[_QUAT + 3] = qw, qx, qy, qz
-    # rotation matrix (pelvis -> world)
-    xx, yy, zz = qx * qx, qy * qy, qz * qz
-    xy, xz, yz = qx * qy, qx * qz, qy * qz
-    wxq, wyq, wzq = qw * qx, qw * qy, qw * qz
-    r00, r01, r02 = 1.0 - 2.0 * (yy + zz), 2.0 * (xy - wzq), 2.0 * (xz + wyq)
-    r10, r11, r12 = 2.0 * (xy + wzq), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wxq)
-    r20, r21, r22 = 2.0 * (xz - wyq), 2.0 * (yz + wxq), 1.0 - 2.0 * (xx + yy)
-    # pelvis origin velocity (pelvis frame) and position (world)
-    ox, oy, oz = vx - cx, vy - cy, vz - cz
-    s[_VXY] = r00 * ox + r01 * oy + r02 * oz
-    s[_VXY + 1] = r10 * ox + r11 * oy + r12 * oz
-    px, py, pz = s[_POS], s[_POS + 1], s[_POS + 2]
-    px += dt * (r00 * ox + r01 * oy + r02 * oz)
-    py += dt * (r10 * ox + r11 * oy + r12 * oz)
-    pz += dt * (r20 * ox + r21 * oy + r22 * oz)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation(qw, qx, qy, qz)
+    px = s[_POS] + dt * (r00 * dvx + r01 * dvy + r02 * dvz)
+    py = s[_POS + 1] + dt * (r10 * dvx + r11 * dvy + r12 * dvz)
+    pz = s[_POS + 2] + dt * (r20 * dvx + r21 * dvy + r22 * dvz)
     if foot >= 0:  # the planted foot's anchor in the world
         f0, f1, f2 = feet[foot, 3], feet[foot, 4], feet[foot, 5]
         fx = r00 * f0 + r01 * f1 + r02 * f2
@@ -525,9 +719,15 @@ def _correct(
             py += alpha * (s[a + 1] - fy - py)
             pz += alpha * (s[a + 2] - fz - pz)
     s[_POS], s[_POS + 1], s[_POS + 2] = px, py, pz
-    q_out[0], q_out[1], q_out[2] = px, py, pz
-    q_out[3], q_out[4], q_out[5], q_out[6] = qx, qy, qz, qw
-    q_out[7:] = q_joints
-    v_out[0], v_out[1], v_out[2] = ox, oy, oz
-    v_out[3], v_out[4], v_out[5] = wx, wy, wz
-    v_out[6:] = v_joints
+    _write_state(s, q_out[7:], v_out[6:], q_out, v_out)
+
+
+@numba.njit(cache=True)
+def _correct_and_predict(
+    s, c, soles, jac, place, stance, in_window, gyro, accel, with_ref, q_joints, v_joints,
+    q_kin, v_kin, q_out, v_out,
+):  # pragma: no cover - compiled
+    """The last tick's :func:`_correct` (world soles, the stance sole from its Jacobian and
+    placement) then this tick's :func:`_predict`, in one call."""
+    _correct(s, c, soles, True, jac, place, True, stance, in_window, q_out, v_out)
+    _predict(s, c, gyro, accel, with_ref, q_joints, v_joints, q_kin, v_kin, q_out, v_out)

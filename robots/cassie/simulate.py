@@ -120,9 +120,15 @@ def rigid_to_mujoco(dyn: CassieDynamics, q16: np.ndarray, v16: np.ndarray):
 class _Sensing:
     """The controller's view of the robot: encoders, IMU and estimator (or the truth).
 
-    ``read(qpos, qvel, sensordata, stance)`` returns Pinocchio ``(q (23,), v (22,))`` and
+    ``read(qpos, qvel, sensordata, ctrl)`` returns Pinocchio ``(q (23,), v (22,))`` and
     the pelvis's horizontal world velocity (2,); ``pose(qpos)`` the pelvis's xy (2,) and
     heading [rad] as the controller knows them now (the estimate's latest, or the truth).
+
+    With the estimator, ``read(..., ctrl)`` gives the controller the estimator's a priori
+    estimate (this tick's IMU, the legs up to the last tick: the prediction form of the
+    filter), after the last tick's leg step from the kinematics the controller computed
+    at the last estimate: one Pinocchio pass per tick serves both (the estimator's own
+    ``update`` makes a pass of its own and returns the corrected state instead).
     """
 
     def __init__(self, hw: HardwareModel, dyn: CassieDynamics, dt: float, rng, gyro, accel):
@@ -134,8 +140,12 @@ class _Sensing:
         self.estimator = FloatingBaseEstimator(dt=dt, dynamics=dyn) if hw.estimator else None
         self._gyro, self._accel = gyro, accel
         self._started = False
+        self._predicted = False  # the estimator's last predict awaits its leg step
+        self._soles = np.zeros((2, 6))
 
-    def read(self, qpos: np.ndarray, qvel: np.ndarray, sensordata: np.ndarray, stance: int):
+    def read(
+        self, qpos: np.ndarray, qvel: np.ndarray, sensordata: np.ndarray, ctrl: CassieController
+    ):
         q, v = mujoco_to_pinocchio(qpos, qvel)
         qj, vj = self.encoders.measure(q[7:], v[6:])
         est = self.estimator
@@ -150,16 +160,26 @@ class _Sensing:
             q[7:] = qj
             v[6:] = vj
             out_q, out_v = q, v
+        elif not self._predicted:
+            out_q, out_v = est.predict(gyro, accel, qj, vj, ctrl.stance)
+            self._predicted = True
         else:
-            out_q, out_v = est.update(gyro, accel, qj, vj, stance)
-            self._xy = out_q[:2].copy()
+            # the last tick's leg step, from the controller's pass of that tick (its
+            # Pinocchio data holds it until this tick's compute), folded into this predict
+            if len(est.legs) > 1:  # the touchdown window: the other sole as well
+                ctrl.sole_kinematics(est.legs[1:], self._soles)
+            jacobian, placement = ctrl.stance_sole
+            out_q, out_v = est.predict(
+                gyro, accel, qj, vj, ctrl.stance, self._soles, jacobian, placement
+            )
+        self._q_est = out_q  # a fresh array per tick that nothing writes to
         return out_q, out_v, est.velocity_world_xy()
 
     def pose(self, qpos: np.ndarray) -> tuple[np.ndarray, float]:
         if self.estimator is None or not self._started:
             R = quaternion_rotation(qpos[3:7])
             return np.array(qpos[:2], dtype=float), float(np.arctan2(R[1, 0], R[0, 0]))
-        return self._xy, self.estimator.yaw()
+        return self._q_est[:2].copy(), self.estimator.yaw()
 
 
 def plant_model(arena: Arena) -> mujoco.MjModel:
@@ -388,7 +408,7 @@ def simulate(
         t = k * dt
         ctrl.command = command(t)
         t0 = time.perf_counter()
-        q, v, v_xy = sensing.read(qpos, qvel, sensordata, ctrl.stance)
+        q, v, v_xy = sensing.read(qpos, qvel, sensordata, ctrl)
         imu = sensordata[:6].copy()
         u, info = ctrl.compute(t, q, v, v_xy)
         t1 = time.perf_counter()

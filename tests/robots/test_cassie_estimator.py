@@ -250,3 +250,68 @@ def test_bad_input_is_refused(episode):
             EstimatorConfig(**kwargs)
     with pytest.raises(InvalidConfiguration):
         FloatingBaseEstimator(dt=0.0)
+
+
+def test_the_controllers_kinematics_give_the_estimators_own_correction(episode):
+    """In the loop the estimator's leg step reads the soles from the controller's Pinocchio
+    pass at the a priori estimate (world frame), folded into the next tick's predict; alone
+    it makes a pass of its own (pelvis frame). Every way gives the same corrected state,
+    touchdown windows included."""
+    from robots.cassie.controller import CassieController
+    from robots.cassie.gait_library import GaitLibrary
+
+    q, v, stance = episode["q"], episode["v"], episode["stance"]
+    ctrl = CassieController(PAPER_GAINS, GaitLibrary.load())
+    alone, shared = FloatingBaseEstimator(), FloatingBaseEstimator(dynamics=ctrl.dyn)
+    alone.reset(q[0], v[0])
+    shared.reset(q[0], v[0])
+    folded = None  # the last tick's correction, to pass to this tick's predict
+    windows = corrected = 0
+    for k in range(1, 1800):
+        args = (episode["gyro"][k], episode["accel"][k], q[k, 7:], v[k, 6:], stance[k])
+        qa, va = alone.update(*args)
+        qp, vp = shared.predict(*args, *(folded or ()))
+        folded = None
+        windows += len(shared.legs) == 2
+        ctrl.stance = stance[k]
+        ctrl.holonomic(qp, vp)
+        soles = np.zeros((2, 6))
+        if k % 3 == 0:  # every sole from sole_kinematics
+            ctrl.sole_kinematics(shared.legs, soles)
+            shared.correct(soles)
+        elif k % 3 == 1:  # the stance sole from the pass's own Jacobian and placement
+            ctrl.sole_kinematics(shared.legs[1:], soles)
+            shared.correct(soles, *ctrl.stance_sole)
+        else:  # the same, folded into the next predict (the simulation's way)
+            ctrl.sole_kinematics(shared.legs[1:], soles)
+            folded = (soles, *ctrl.stance_sole)
+            continue
+        qs, vs = shared.estimate()
+        assert np.allclose(qs, qa, rtol=0, atol=1e-12) and np.allclose(vs, va, rtol=0, atol=1e-12)
+        corrected += not np.array_equal(vp, vs)
+    assert windows > 200  # touchdown windows with both feet read were compared
+    assert corrected > 1100  # the correction moved the prior (not in gated-out ticks)
+
+
+def test_predict_and_correct_come_in_pairs(episode):
+    q, v = episode["q"], episode["v"]
+    est = FloatingBaseEstimator()
+    est.reset(q[0], v[0])
+    args = (episode["gyro"][1], episode["accel"][1], q[1, 7:], v[1, 6:], episode["stance"][1])
+    est.predict(*args)
+    with pytest.raises(InvalidConfiguration, match="correct"):
+        est.predict(*args)  # the last correction is missing
+    with pytest.raises(InvalidConfiguration, match=r"\(2, 6\)"):
+        est.correct(np.zeros(6))
+    with pytest.raises(InvalidConfiguration, match="both or neither"):
+        est.correct(np.zeros((2, 6)), np.zeros((6, 22)))
+    with pytest.raises(InvalidConfiguration, match=r"\(6, 22\)"):
+        est.correct(np.zeros((2, 6)), np.zeros((3, 22)), np.eye(4))
+    est.correct(np.zeros((2, 6)))
+    with pytest.raises(InvalidConfiguration, match="predict"):
+        est.correct(np.zeros((2, 6)))
+    with pytest.raises(InvalidConfiguration, match="exactly when"):
+        est.predict(*args, np.zeros((2, 6)), np.zeros((6, 22)), np.eye(4))  # nothing to fold
+    est.predict(*args)
+    with pytest.raises(InvalidConfiguration, match=r"\(4, 4\)"):
+        est.predict(*args, np.zeros((2, 6)), np.zeros((6, 22)), np.eye(3))
