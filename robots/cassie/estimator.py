@@ -258,7 +258,7 @@ class FloatingBaseEstimator:
         tc = self.config.position_time_constant
         self._window_ticks = int(round(self.config.touchdown_window / self.dt))
         self._r = np.array(IMU_POSITION, dtype=float)
-        # the kernels' constants (layout: _C_GAINS, _C_DT, ...)
+        # the kernels' constants (layout: the gains, then _C_DT, _C_G, ...)
         self._c = np.array(
             [
                 *kf, *kl, *kv, self.dt, float(self.config.gravity),
@@ -426,11 +426,14 @@ class FloatingBaseEstimator:
                 self._vp, self._q, self._v,
             )  # fmt: skip
         else:
-            self._check_correction(soles, stance_jacobian, stance_placement)
+            jac, place = stance_jacobian, stance_placement
+            from_jacobian = self._check_correction(soles, jac, place)
+            if not from_jacobian:
+                jac, place = self._no_jacobian, self._no_placement
             _correct_and_predict(
-                s, self._c, soles, stance_jacobian, stance_placement, self._stance,
-                self._in_window, gyro, accel, self._window > 0, q_joints, v_joints, self._qp,
-                self._vp, self._q, self._v,
+                s, self._c, soles, jac, place, from_jacobian, self._stance, self._in_window,
+                gyro, accel, self._window > 0, q_joints, v_joints, self._qp, self._vp,
+                self._q, self._v,
             )  # fmt: skip
         if stance != self._stance:  # touchdown: the new stance foot gets a new anchor
             self._stance = stance
@@ -724,10 +727,10 @@ def _correct(
 
 @numba.njit(cache=True)
 def _correct_and_predict(
-    s, c, soles, jac, place, stance, in_window, gyro, accel, with_ref, q_joints, v_joints,
-    q_kin, v_kin, q_out, v_out,
+    s, c, soles, jac, place, from_jacobian, stance, in_window, gyro, accel, with_ref,
+    q_joints, v_joints, q_kin, v_kin, q_out, v_out,
 ):  # pragma: no cover - compiled
-    """The last tick's :func:`_correct` (world soles, the stance sole from its Jacobian and
-    placement) then this tick's :func:`_predict`, in one call."""
-    _correct(s, c, soles, True, jac, place, True, stance, in_window, q_out, v_out)
+    """The last tick's :func:`_correct` (world soles) then this tick's :func:`_predict`,
+    in one call."""
+    _correct(s, c, soles, True, jac, place, from_jacobian, stance, in_window, q_out, v_out)
     _predict(s, c, gyro, accel, with_ref, q_joints, v_joints, q_kin, v_kin, q_out, v_out)

@@ -282,9 +282,13 @@ def test_the_controllers_kinematics_give_the_estimators_own_correction(episode):
         elif k % 3 == 1:  # the stance sole from the pass's own Jacobian and placement
             ctrl.sole_kinematics(shared.legs[1:], soles)
             shared.correct(soles, *ctrl.stance_sole)
-        else:  # the same, folded into the next predict (the simulation's way)
+        elif k % 6 == 2:  # the same, folded into the next predict (the simulation's way)
             ctrl.sole_kinematics(shared.legs[1:], soles)
             folded = (soles, *ctrl.stance_sole)
+            continue
+        else:  # every sole from sole_kinematics, folded into the next predict
+            ctrl.sole_kinematics(shared.legs, soles)
+            folded = (soles,)
             continue
         qs, vs = shared.estimate()
         assert np.allclose(qs, qa, rtol=0, atol=1e-12) and np.allclose(vs, va, rtol=0, atol=1e-12)
