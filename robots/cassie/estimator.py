@@ -426,10 +426,7 @@ class FloatingBaseEstimator:
                 self._vp, self._q, self._v,
             )  # fmt: skip
         else:
-            jac, place = stance_jacobian, stance_placement
-            from_jacobian = self._check_correction(soles, jac, place)
-            if not from_jacobian:
-                jac, place = self._no_jacobian, self._no_placement
+            jac, place, from_jacobian = self._correction(soles, stance_jacobian, stance_placement)
             _correct_and_predict(
                 s, self._c, soles, jac, place, from_jacobian, self._stance, self._in_window,
                 gyro, accel, self._window > 0, q_joints, v_joints, self._qp, self._vp,
@@ -469,17 +466,16 @@ class FloatingBaseEstimator:
         """
         if not self._pending:
             raise InvalidConfiguration("Call FloatingBaseEstimator.predict(...) first.")
-        from_jacobian = self._check_correction(soles, stance_jacobian, stance_placement)
-        if not from_jacobian:
-            stance_jacobian, stance_placement = self._no_jacobian, self._no_placement
+        jac, place, from_jacobian = self._correction(soles, stance_jacobian, stance_placement)
         _correct(
-            self._s, self._c, soles, True, stance_jacobian, stance_placement, from_jacobian,
-            self._stance, self._in_window, self._q, self._v,
+            self._s, self._c, soles, True, jac, place, from_jacobian, self._stance,
+            self._in_window, self._q, self._v,
         )  # fmt: skip
         self._pending = False
 
-    def _check_correction(self, soles, jac, place) -> bool:
-        """Refuse the wrong shapes; True when the stance sole comes as Jacobian, placement."""
+    def _correction(self, soles, jac, place):
+        """The kernels' ``(jac, place, from_jacobian)`` of a correction's arguments (stand-ins
+        when the stance sole comes as a row); the wrong shapes refused."""
         if (jac is None) != (place is None) or (
             jac is not None and (jac.shape != self._jacobian_shape or place.shape != (4, 4))
         ):
@@ -492,7 +488,9 @@ class FloatingBaseEstimator:
             raise InvalidConfiguration(
                 f"the correction needs the soles' kinematics of shape (2, 6), got {soles.shape}."
             )
-        return jac is not None
+        if jac is None:
+            return self._no_jacobian, self._no_placement, False
+        return jac, place, True
 
     # ------------------------------------------------------------------ read-outs
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
