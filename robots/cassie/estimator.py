@@ -236,7 +236,9 @@ class FloatingBaseEstimator:
             estimator adds its sole frames to its own copy.
 
     Call :meth:`reset` with the true initial state (as after the home routine), then
-    :meth:`update` every tick with that tick's IMU sample and joint measurements.
+    :meth:`update` every tick with that tick's IMU sample and joint measurements; or, to
+    share a controller's Pinocchio pass, :meth:`predict` every tick and :meth:`correct`
+    (or the next ``predict``) with the soles' kinematics at the predicted state.
     """
 
     def __init__(
