@@ -564,9 +564,9 @@ def _rotation(qw, qx, qy, qz):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _write_state(s, q_joints, v_joints, q_out, v_out):  # pragma: no cover - compiled
-    """The pelvis's world xy velocity into ``s``; the state in Pinocchio's coordinates into
-    ``q_out`` (23,), ``v_out`` (22,); returns the rotation (pelvis -> world)."""
+def _write_base(s, q_out, v_out):  # pragma: no cover - compiled
+    """The pelvis's world xy velocity into ``s``; the floating base in Pinocchio's
+    coordinates into ``q_out[:7]``, ``v_out[:6]`` (the joints are :func:`_predict`'s)."""
     qw, qx, qy, qz = s[_QUAT], s[_QUAT + 1], s[_QUAT + 2], s[_QUAT + 3]
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation(qw, qx, qy, qz)
     ox, oy, oz = s[_VEL] - s[_WXR], s[_VEL + 1] - s[_WXR + 1], s[_VEL + 2] - s[_WXR + 2]
@@ -574,10 +574,8 @@ def _write_state(s, q_joints, v_joints, q_out, v_out):  # pragma: no cover - com
     s[_VXY + 1] = r10 * ox + r11 * oy + r12 * oz
     q_out[0], q_out[1], q_out[2] = s[_POS], s[_POS + 1], s[_POS + 2]
     q_out[3], q_out[4], q_out[5], q_out[6] = qx, qy, qz, qw
-    q_out[7:] = q_joints
     v_out[0], v_out[1], v_out[2] = ox, oy, oz
     v_out[3], v_out[4], v_out[5] = s[_W], s[_W + 1], s[_W + 2]
-    v_out[6:] = v_joints
 
 
 @numba.njit(cache=True)
@@ -623,11 +621,11 @@ def _predict(
     s[_POS] += dt * (r00 * ox + r01 * oy + r02 * oz)
     s[_POS + 1] += dt * (r10 * ox + r11 * oy + r12 * oz)
     s[_POS + 2] += dt * (r20 * ox + r21 * oy + r22 * oz)
-    _write_state(s, q_joints, v_joints, q_out, v_out)
+    _write_base(s, q_out, v_out)
     v_kin[3], v_kin[4], v_kin[5] = wx, wy, wz
     for i in range(q_joints.shape[0]):
-        q_kin[7 + i] = q_joints[i]
-        v_kin[6 + i] = v_joints[i]
+        q_kin[7 + i] = q_out[7 + i] = q_joints[i]
+        v_kin[6 + i] = v_out[6 + i] = v_joints[i]
 
 
 @numba.njit(cache=True)
@@ -722,7 +720,7 @@ def _correct(
             py += alpha * (s[a + 1] - fy - py)
             pz += alpha * (s[a + 2] - fz - pz)
     s[_POS], s[_POS + 1], s[_POS + 2] = px, py, pz
-    _write_state(s, q_out[7:], v_out[6:], q_out, v_out)
+    _write_base(s, q_out, v_out)
 
 
 @numba.njit(cache=True)
