@@ -14,7 +14,9 @@ Metrics (units):
     variation per second [N m / s]; ``base_drift``: final distance of the pelvis from where
     the commanded velocity would have taken it [m]; ``yaw_drift``: final heading error
     [rad]; ``velocity_error``: RMS of step-average velocity minus command [m/s];
-    ``impact_velocity``: mean swing-foot speed at strike [m/s]; ``fell``: 0/1;
+    ``impact_velocity``: mean swing-foot speed at strike [m/s]; ``landing_speed``: mean
+    downward speed of the swing toe at strike [m/s]; ``strike_phase``: mean step phase at
+    strike [-] (1: when the gait lands; below 1: early); ``fell``: 0/1;
     ``qp_failures``: failed QP ticks; ``walked_time`` [s]; ``walked_fraction``: walked
     time over the episode's duration; ``speed``: average forward speed [m/s]; ``steps``;
     ``recenters``: how often a person would have had to recenter the robot (it wandered
@@ -238,6 +240,10 @@ def cassie_metrics(traj: Trajectory) -> dict[str, float]:
     out["recenters"] = (
         float(recenter_count(traj.t, traj.base[:, :2], _yaw(traj.q), cmd)) if n > 1 else 0.0
     )
+    vz = np.asarray(traj.extra.get("impact_vertical_velocity", np.zeros(0)))
+    out["landing_speed"] = float(np.mean(-vz)) if vz.size else 0.0
+    phase = np.asarray(traj.extra.get("impact_phase", np.zeros(0)))
+    out["strike_phase"] = float(np.mean(phase)) if phase.size else 0.0
     end = float(traj.t[-1]) if n else 0.0
     out.update(push_outcomes(traj.extra.get("pushes", []), end_time=end, fell=bool(traj.fell)))
     out.update(_estimator_errors(traj))

@@ -297,8 +297,8 @@ class _Plant:
         """One MuJoCo step; the link coordinates follow."""
         mujoco.mj_step(self.m, self.d)
         if not self.layout.rigid:
-            np.take(self._plant_q, self.layout.link_q, out=self.qpos)
-            np.take(self._plant_v, self.layout.link_v, out=self.qvel)
+            self._plant_q.take(self.layout.link_q, out=self.qpos)  # (the method: np.take
+            self._plant_v.take(self.layout.link_v, out=self.qvel)  # adds 1.7 us a call)
 
     def diverged(self) -> bool:
         """Whether MuJoCo found a non-finite state at some step (and reset it: the hip then

@@ -43,7 +43,7 @@ from robots.cassie import constants as C
 from robots.cassie.dynamics import CassieDynamics
 from robots.cassie.gait_library import Gait, GaitLibrary, clamp
 from robots.cassie.model import sole_geometry
-from robots.cassie.outputs import N_OUTPUTS, state_output_function
+from robots.cassie.outputs import N_OUTPUTS, state_output_function, state_output_kernels
 from robots.control.bezier import BezierPolynomial
 from robots.control.clf import ResClf
 from robots.control.id_clf_qp import (
@@ -219,7 +219,11 @@ class CassieController:
         legs_v = tuple(self.leg_v[leg] for leg in C.LEGS)
         # The outputs of a Pinocchio state, one CasADi function per stance, evaluated
         # through its buffer interface into [yaw, 0, y, ydot, Jdot_y v, vec(J_y)].
+        # The compiled form of the same functions (robots/cassie/output_kernels.py, the
+        # same floating-point operations) when it was generated for this model's joints.
         self._q_in, self._v_in = np.zeros(self.dyn.model.nq), np.zeros(self.dyn.model.nv)
+        self._state_shapes = (self._q_in.shape, self._v_in.shape)
+        kernels = state_output_kernels(legs_q, legs_v)
         self._out = []
         for st in (0, 1):
             fn = state_output_function(st, legs_q, legs_v)
@@ -229,7 +233,7 @@ class CassieController:
             buf.set_arg(1, memoryview(self._v_in))
             buf.set_res(0, memoryview(res))
             J = res[2 + 3 * p :].reshape(self.dyn.model.nv, p).T  # (9, 22) view
-            self._out.append((fn, buf, run, res, J))
+            self._out.append((fn, buf, run, res, J, None if kernels is None else kernels[st]))
         # holonomic rows: stance foot (5, from the sole frame), springs (2), closures (2)
         nv = self.dyn.model.nv
         self._J_h, self._Jdv_h = [], []
@@ -252,6 +256,8 @@ class CassieController:
             lo[toe] = hi[toe] = 0.0
             self._bounds.append((lo, hi))
         self._ydy = slice(2, 2 + 2 * p)
+        # the node series' nominal torques (stance leg first) in the motors' order, per stance
+        self._u_ff_nodes = (np.arange(2, 12), np.r_[7:12, 2:7])
         self._lam_ref = np.zeros(N_LAMBDA)
         self._zero_qdd = np.zeros(nv)
         self._gait_cache: tuple | None = None
@@ -320,10 +326,18 @@ class CassieController:
     def _evaluate_outputs(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Evaluate the outputs at ``(q, v)``: ``[yaw, 0, y, ydot, Jdot_y v, vec(J_y)]``
         (a view of the stance's buffer, overwritten by the next call)."""
-        self._q_in[:] = q
-        self._v_in[:] = v
-        _, _, run, res, _ = self._out[self.stance]
-        run()
+        _, _, run, res, _, kernel = self._out[self.stance]
+        if kernel is None:
+            self._q_in[:] = q
+            self._v_in[:] = v
+            run()
+        elif (q.shape, v.shape) == self._state_shapes:
+            kernel(q, v, res)
+        else:  # the compiled kernel does not check bounds
+            raise InvalidConfiguration(
+                f"Cassie's outputs need q {self._state_shapes[0]} and v "
+                f"{self._state_shapes[1]}, got {q.shape} and {v.shape}."
+            )
         return res
 
     def outputs(self, q: np.ndarray, v: np.ndarray):
@@ -348,11 +362,6 @@ class CassieController:
             cache = self._gait_cache = (g, curve, nodes, np.diff(nodes, axis=0))
             self._corr_curve = None
         return cache
-
-    def _nodes(self, tau: float) -> np.ndarray:
-        """The gait's node series at phase ``tau`` (linear interpolation): (17,)."""
-        _, _, nodes, steps = self._gait_tables()
-        return _interpolate_nodes(nodes, steps, tau)
 
     def _correction_polynomial(self) -> np.ndarray:
         """The post-impact correction as a cubic in ``sg = tau / correction_phase``:
@@ -383,28 +392,39 @@ class CassieController:
         self._corr_curve = self._gait_tables()[1].plus(K * sb ** -np.arange(4.0))
 
     def _desired(
-        self, tau: float, v_head: tuple[float, float], nodes: np.ndarray, corrected: bool
-    ) -> np.ndarray:
-        """``[y_d, ydot_d, yddot_d]`` (27,) with foot placement (and the post-impact
-        correction when ``corrected``); sets :attr:`offset`."""
-        curve = self._gait_tables()[1]
+        self,
+        tau: float,
+        v_head: tuple[float, float],
+        nodes: np.ndarray | None,
+        corrected: bool,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``([y_d, ydot_d, yddot_d] (27,), nodes)`` with foot placement (and the
+        post-impact correction when ``corrected``); sets :attr:`offset`. ``nodes``: the
+        gait's node series at ``tau``, or None to interpolate them in the
+        same compiled call."""
+        _, curve, table, steps = self._gait_tables()
         cfg = self.cfg
         sb = cfg.correction_phase
         active = corrected and self.correction is not None and tau < sb
         merged = active and tau <= 1.0
         vc = self.command  # (2,), set per tick by the caller
         mx, my = cfg.max_step_offset
+        if nodes is None:
+            nodes = np.empty(table.shape[1])
+            interpolate = True
+        else:
+            interpolate = False
         Y, off_x, off_y = _desired_outputs(
             (self._corr_curve if merged else curve).coefficients, tau, self.gait.step_time,
-            1.0 if self.stance == 0 else -1.0, v_head[0], v_head[1], nodes[0], nodes[1],
-            vc[0], vc[1], self.v_prev_step[0], self.v_prev_step[1], self.integral[0],
-            self.integral[1], cfg.kp_x, cfg.kd_x, cfg.ki_x, cfg.kp_y, cfg.kd_y, cfg.ki_y, mx,
-            my, self.turn, cfg.swing_extension, N_OUTPUTS,
+            1.0 if self.stance == 0 else -1.0, v_head[0], v_head[1], table, steps, nodes,
+            interpolate, vc[0], vc[1], self.v_prev_step[0], self.v_prev_step[1],
+            self.integral[0], self.integral[1], cfg.kp_x, cfg.kd_x, cfg.ki_x, cfg.kp_y,
+            cfg.kd_y, cfg.ki_y, mx, my, self.turn, cfg.swing_extension, N_OUTPUTS,
         )  # fmt: skip
         self.offset = np.array([off_x, off_y])
         if active and not merged:  # a correction longer than the step, past tau = 1
             Y += self._correction_polynomial().dot((tau / sb) ** np.arange(4.0))
-        return Y
+        return Y, nodes
 
     def desired(self, tau: float, v_pelvis: np.ndarray):
         """Desired outputs with foot placement: ``y_d, ydot_d, yddot_d`` (9,) each.
@@ -412,7 +432,7 @@ class CassieController:
         ``v_pelvis``: pelvis velocity in the heading frame (2,) [m/s].
         """
         v_head = (float(v_pelvis[0]), float(v_pelvis[1]))
-        Y = self._desired(tau, v_head, self._nodes(tau), corrected=False)
+        Y, _ = self._desired(tau, v_head, None, corrected=False)
         p = N_OUTPUTS
         return Y[:p], Y[p : 2 * p], Y[2 * p :]
 
@@ -490,16 +510,15 @@ class CassieController:
         c, s = math.cos(yaw), math.sin(yaw)
         vx, vy = float(v_world_xy[0]), float(v_world_xy[1])
         v_head = (c * vx + s * vy, -s * vx + c * vy)
-        nodes = self._nodes(tau)
-        Y = self._desired(tau, v_head, nodes, corrected=True)
+        Y, nodes = self._desired(tau, v_head, None, corrected=True)  # nodes: (17,) at tau
         ydy = out[self._ydy]
         if self.correction is None:
             e = np.clip(ydy[:p] - Y[:p], -0.3, 0.3)
             ed = np.clip(ydy[p:] - Y[p : 2 * p], -3.0, 3.0)
             self._latch_correction(e, ed)
-            Y = self._desired(tau, v_head, nodes, corrected=True)
+            Y, _ = self._desired(tau, v_head, nodes, corrected=True)
         # nominal torques of the gait, stance leg first -> actual legs; nominal foot force
-        u_ff = nodes[2:12] if st == 0 else np.concatenate([nodes[7:12], nodes[2:7]])
+        u_ff = nodes.take(self._u_ff_nodes[st])
         lam_ref = self._lam_ref
         lam_ref[2] = nodes.item(14) + nodes.item(16)
         u_min, u_max = self._bounds[st]
@@ -594,16 +613,14 @@ def euler_rates(pitch: float, roll: float, w: np.ndarray):
 
 
 @numba.njit(cache=True)
-def _interpolate_nodes(nodes, steps, tau):  # pragma: no cover - compiled
+def _interpolate_nodes_into(nodes, steps, tau, out):  # pragma: no cover - compiled
     """``nodes (N + 1, k)`` linearly interpolated at the phase ``tau`` (clamped to
-    [0, 1]), with ``steps = diff(nodes)``: a new array (k,)."""
+    [0, 1]) into ``out`` (k,), with ``steps = diff(nodes)``."""
     n = nodes.shape[0] - 1
     s = min(max(tau, 0.0), 1.0) * n
     i = min(int(s), n - 1)
-    out = np.empty(nodes.shape[1])
     for j in range(nodes.shape[1]):
         out[j] = nodes[i, j] + (s - i) * steps[i, j]
-    return out
 
 
 @numba.njit(cache=True)
@@ -614,8 +631,10 @@ def _desired_outputs(
     sign,
     vhx,
     vhy,
-    node_vx,
-    node_vy,
+    table,
+    steps,
+    nodes,
+    interpolate,
     vcx,
     vcy,
     vpx,
@@ -639,7 +658,12 @@ def _desired_outputs(
     clamped phase, the Raibert-style foot placement offsets (sagittal from the previous
     step's velocity error, its integral and the heading-frame velocity now; lateral
     mirrored by the stance ``sign``) blended in over the step with the heading correction
-    ``turn``, and a late strike's reach for the ground."""
+    ``turn``, and a late strike's reach for the ground. ``nodes`` (k,): the gait's node
+    series at ``tau`` (its pelvis velocity first), interpolated into it from ``table``
+    (N + 1, k) and ``steps`` when ``interpolate``."""
+    if interpolate:
+        _interpolate_nodes_into(table, steps, tau, nodes)
+    node_vx, node_vy = nodes[0], nodes[1]
     ts = min(max(tau, 0.0), 1.0)
     Y = np.empty(coeffs.shape[0])
     for r in range(coeffs.shape[0]):

@@ -21,9 +21,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 import pinocchio as pin
 
+from gains_core.errors import InvalidConfiguration
 from robots.cassie import constants as C
 from robots.cassie.model import MJCF_PATH, joint_name
 
@@ -42,26 +44,35 @@ def quaternion_matrix(w: float, x: float, y: float, z: float) -> np.ndarray:
 
 
 def mujoco_to_pinocchio(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """MuJoCo ``(qpos (23,), qvel (22,))`` -> Pinocchio ``(q (23,), v (22,))``.
+    """MuJoCo ``(qpos (23,), qvel (22,))`` -> Pinocchio ``(q (23,), v (22,))`` (new arrays).
 
     The quaternion is normalized; the linear velocity is rotated into the pelvis frame,
-    ``R' v = v - w t + u x t`` with ``t = 2 u x v`` for the quaternion ``(w, u)`` (scalar
-    arithmetic: this runs at every control tick).
+    ``R' v = v - w t + u x t`` with ``t = 2 u x v`` for the quaternion ``(w, u)`` (one
+    compiled kernel: this runs at every control tick).
     """
     q = np.array(qpos, dtype=float)
-    w, x, y, z = qpos[3:7].tolist()
+    v = np.array(qvel, dtype=float)
+    if q.shape != (23,) or v.shape != (22,):  # the kernel does not check bounds
+        raise InvalidConfiguration(
+            f"Cassie's MuJoCo state is qpos (23,), qvel (22,); got {q.shape}, {v.shape}."
+        )
+    _to_pinocchio(q, v)
+    return q, v
+
+
+@numba.njit(cache=True)
+def _to_pinocchio(q, v):  # pragma: no cover - compiled
+    """In place: MuJoCo's quaternion ``q[3:7] = (w, x, y, z)`` normalized into Pinocchio's
+    ``(x, y, z, w)``; the world linear velocity ``v[:3]`` into the pelvis frame."""
+    w, x, y, z = q[3], q[4], q[5], q[6]
     k = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
     w, x, y, z = w * k, x * k, y * k, z * k
-    q[3:7] = (x, y, z, w)
-    v = np.array(qvel, dtype=float)
-    a, b, c = v[:3].tolist()
+    q[3], q[4], q[5], q[6] = x, y, z, w
+    a, b, c = v[0], v[1], v[2]
     tx, ty, tz = 2.0 * (y * c - z * b), 2.0 * (z * a - x * c), 2.0 * (x * b - y * a)
-    v[:3] = (
-        a - w * tx + (y * tz - z * ty),
-        b - w * ty + (z * tx - x * tz),
-        c - w * tz + (x * ty - y * tx),
-    )
-    return q, v
+    v[0] = a - w * tx + (y * tz - z * ty)
+    v[1] = b - w * ty + (z * tx - x * tz)
+    v[2] = c - w * tz + (x * ty - y * tx)
 
 
 @dataclass

@@ -421,19 +421,45 @@ class FloatingBaseEstimator:
                 f"stance 0 or 1; got {gyro.shape}, {accel.shape}, {q_joints.shape}, "
                 f"{v_joints.shape}, {stance!r}."
             )
-        s = self._s
         if soles is None:
             _predict(
-                s, self._c, gyro, accel, self._window > 0, q_joints, v_joints, self._qp,
+                self._s, self._c, gyro, accel, self._window > 0, q_joints, v_joints, self._qp,
                 self._vp, self._q, self._v,
             )  # fmt: skip
         else:
-            jac, place, from_jacobian = self._correction(soles, stance_jacobian, stance_placement)
-            _correct_and_predict(
-                s, self._c, soles, jac, place, from_jacobian, self._stance, self._in_window,
-                gyro, accel, self._window > 0, q_joints, v_joints, self._qp, self._vp,
-                self._q, self._v,
-            )  # fmt: skip
+            f = self.fold_arguments(soles, stance_jacobian, stance_placement)
+            _correct_and_predict(*f[:8], gyro, accel, f[8], q_joints, v_joints, *f[9:])
+        self.advance(stance)
+        return self._q.copy(), self._v.copy()
+
+    def fold_arguments(
+        self,
+        soles: np.ndarray,
+        stance_jacobian: np.ndarray | None = None,
+        stance_placement: np.ndarray | None = None,
+    ) -> tuple:
+        """The arguments of the compiled folded predict (:func:`_correct_and_predict`)
+        other than the IMU and joint readings, for a caller that compiles its own tick
+        around it: ``(s, c, soles, jac, place, from_jacobian, stance, in_window)``, then
+        ``with_ref``, then ``(q_kin, v_kin, q_out, v_out)``; the same checks as
+        :meth:`predict` with a correction to fold. Call :meth:`advance` after the kernel."""
+        if not self._ready or not self._pending:
+            raise InvalidConfiguration(
+                "fold_arguments folds the last predict's correction: call reset(q, v) and "
+                "predict(...) first."
+            )
+        jac, place, from_jacobian = self._correction(soles, stance_jacobian, stance_placement)
+        return (
+            self._s, self._c, soles, jac, place, from_jacobian, self._stance, self._in_window,
+            self._window > 0, self._qp, self._vp, self._q, self._v,
+        )  # fmt: skip
+
+    def advance(self, stance: int) -> None:
+        """After a predict's kernel: the stance leg of this tick (0 or 1; a touchdown gives
+        the new stance foot a new anchor and opens the touchdown window)."""
+        if stance not in (0, 1):
+            raise InvalidConfiguration(f"stance must be 0 or 1, got {stance!r}.")
+        s = self._s
         if stance != self._stance:  # touchdown: the new stance foot gets a new anchor
             self._stance = stance
             s[_ANCHORED + stance] = 0.0
@@ -446,7 +472,6 @@ class FloatingBaseEstimator:
         else:
             self.legs = (stance,)
         self._pending = True
-        return self._q.copy(), self._v.copy()
 
     def correct(
         self,

@@ -296,12 +296,7 @@ class Encoders:
                 f"Encoders.measure needs q and v of shape {out.shape}, got {q.shape}, {v.shape}."
             )
         filtered = self._filtered
-        steady = filtered and self._started
-        _measure(
-            q, v, out, vel, self._step, self._inv, self._measured, self._quantized,
-            self._heel_rows, C.TARSUS_OFFSET, steady, self._passive, self._state,
-            self._ba, self._half_rate, self._q_prev, self._q_prev2,
-        )  # fmt: skip
+        _measure(q, v, *self._arguments(filtered and self._started))
         if filtered and not self._started:
             # the filters start settled on the initial motion
             np.copyto(vel, v)
@@ -316,6 +311,24 @@ class Encoders:
             self._q_prev, self._q_prev2 = self._q_prev2, self._q_prev
             np.copyto(self._q_prev, out)
         return out, vel
+
+    def _arguments(self, steady: bool) -> tuple:
+        return (
+            self._q, self._v, self._step, self._inv, self._measured, self._quantized,
+            self._heel_rows, C.TARSUS_OFFSET, steady, self._passive, self._state, self._ba,
+            self._half_rate, self._q_prev, self._q_prev2,
+        )  # fmt: skip
+
+    def kernel_arguments(self) -> tuple:
+        """The arguments of the compiled :func:`_measure` after the true ``q, v``, for a
+        caller that compiles its own tick around it (the measured ``q, v`` are the first
+        two, overwritten in place); only after the first :meth:`measure` of an episode
+        (which settles the filters)."""
+        if not self._started:
+            raise InvalidConfiguration(
+                "Encoders.kernel_arguments: call measure(q, v) once first (it starts the filters)."
+            )
+        return self._arguments(self._filtered)
 
 
 @numba.njit(cache=True)

@@ -199,6 +199,7 @@ class Imu:
         self._initial = np.repeat([m.gyro_bias_initial, m.accel_bias_initial], 3)
         self._noisy = m.noisy
         self._lo = np.array([-(m.gyro_range or np.inf)] * 3 + [-(m.accel_range or np.inf)] * 3)
+        self._hi = -self._lo
         self._clip = m.gyro_range is not None or m.accel_range is not None
         self._out = np.zeros(6)
         self.reset()
@@ -249,5 +250,6 @@ class Imu:
             out += self._offsets[self._i]
             self._i += 1
         if self._clip:
-            np.clip(out, self._lo, -self._lo, out=out)
+            np.maximum(out, self._lo, out=out)  # the ufuncs: np.clip's wrapper costs 2 us
+            np.minimum(out, self._hi, out=out)
         return out[:3], out[3:]

@@ -21,14 +21,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
+import numba
 import numpy as np
 
 from gains_core.errors import InvalidConfiguration
 from robots.arenas import FLAT, Arena, compile_model, ground_geoms
 from robots.cassie import constants as C
 from robots.cassie.controller import CassieController, ControllerConfig
-from robots.cassie.dynamics import CassieDynamics, mujoco_to_pinocchio
-from robots.cassie.estimator import FloatingBaseEstimator
+from robots.cassie.dynamics import CassieDynamics, _to_pinocchio, mujoco_to_pinocchio
+from robots.cassie.estimator import FloatingBaseEstimator, _correct_and_predict
 from robots.cassie.gait_library import GaitLibrary, clamp
 from robots.cassie.hardware import (
     LAB,
@@ -38,6 +39,7 @@ from robots.cassie.hardware import (
     apply_plant,
     controller_dynamics,
 )
+from robots.cassie.hardware import _measure as _encoders
 from robots.cassie.imu import Imu
 from robots.cassie.model import IMU_SENSORS, actuator_name, joint_name, load_mujoco
 from robots.cassie.outputs import OUTPUT_NAMES, TUNED
@@ -142,10 +144,13 @@ class _Sensing:
         self._started = False
         self._predicted = False  # the estimator's last predict awaits its leg step
         self._soles = np.zeros((2, 6))
+        self._q, self._v = np.zeros(dyn.model.nq), np.zeros(dyn.model.nv)  # _sense's buffers
 
     def read(
         self, qpos: np.ndarray, qvel: np.ndarray, sensordata: np.ndarray, ctrl: CassieController
     ):
+        if self._predicted:
+            return self._read_folded(qpos, qvel, sensordata, ctrl)
         q, v = mujoco_to_pinocchio(qpos, qvel)
         qj, vj = self.encoders.measure(q[7:], v[6:])
         est = self.estimator
@@ -160,19 +165,30 @@ class _Sensing:
             q[7:] = qj
             v[6:] = vj
             out_q, out_v = q, v
-        elif not self._predicted:
+        else:
             out_q, out_v = est.predict(gyro, accel, qj, vj, ctrl.stance)
             self._predicted = True
-        else:
-            # the last tick's leg step, from the controller's pass of that tick (its
-            # Pinocchio data holds it until this tick's compute), folded into this predict
-            if len(est.legs) > 1:  # the touchdown window: the other sole as well
-                ctrl.sole_kinematics(est.legs[1:], self._soles)
-            jacobian, placement = ctrl.stance_sole
-            out_q, out_v = est.predict(
-                gyro, accel, qj, vj, ctrl.stance, self._soles, jacobian, placement
-            )
         self._q_est = out_q  # a fresh array per tick that nothing writes to
+        return out_q, out_v, est.velocity_world_xy()
+
+    def _read_folded(self, qpos, qvel, sensordata, ctrl: CassieController):
+        """The steady tick of :meth:`read` with the estimator: the last tick's leg step
+        (from the controller's pass of that tick, its Pinocchio data holding it until this
+        tick's compute) folded into this tick's predict, the state conversion and the
+        encoders before it, in one compiled call (:func:`_sense`; the same arithmetic as
+        ``mujoco_to_pinocchio``, ``Encoders.measure`` and ``predict`` one after another)."""
+        est = self.estimator
+        gyro, accel = self.imu.measure(sensordata[self._gyro], sensordata[self._accel])
+        if len(est.legs) > 1:  # the touchdown window: the other sole as well
+            ctrl.sole_kinematics(est.legs[1:], self._soles)
+        jacobian, placement = ctrl.stance_sole
+        f = est.fold_arguments(self._soles, jacobian, placement)
+        _sense(
+            qpos, qvel, self._q, self._v, gyro, accel, *self.encoders.kernel_arguments(), *f
+        )
+        est.advance(ctrl.stance)
+        out_q, out_v = est.estimate()
+        self._q_est = out_q
         return out_q, out_v, est.velocity_world_xy()
 
     def pose(self, qpos: np.ndarray) -> tuple[np.ndarray, float]:
@@ -180,6 +196,32 @@ class _Sensing:
             R = quaternion_rotation(qpos[3:7])
             return np.array(qpos[:2], dtype=float), float(np.arctan2(R[1, 0], R[0, 0]))
         return self._q_est[:2].copy(), self.estimator.yaw()
+
+
+@numba.njit(cache=True)
+def _sense(
+    qpos, qvel, q, v, gyro, accel, q_meas, v_meas, step, inv, measured, quantized, heel_rows,
+    tarsus_offset, steady, passive, state, ba, half_rate, q_prev, q_prev2, s, c, soles, jac,
+    place, from_jacobian, stance, in_window, with_ref, q_kin, v_kin, q_out, v_out,
+):  # pragma: no cover - compiled
+    """MuJoCo's state into Pinocchio's (``q``, ``v``), the encoders' readings of its
+    joints (``q_meas``, ``v_meas``), then the estimator's folded predict from them and the
+    IMU's ``gyro``, ``accel`` into ``q_out``, ``v_out``: the kernels of
+    ``mujoco_to_pinocchio``, ``Encoders.measure`` and ``FloatingBaseEstimator.predict``
+    (their arguments after the readings, in their order), one after another."""
+    for i in range(q.shape[0]):
+        q[i] = qpos[i]
+    for i in range(v.shape[0]):
+        v[i] = qvel[i]
+    _to_pinocchio(q, v)
+    _encoders(
+        q[7:], v[6:], q_meas, v_meas, step, inv, measured, quantized, heel_rows,
+        tarsus_offset, steady, passive, state, ba, half_rate, q_prev, q_prev2,
+    )  # fmt: skip
+    _correct_and_predict(
+        s, c, soles, jac, place, from_jacobian, stance, in_window, gyro, accel, with_ref,
+        q_meas, v_meas, q_kin, v_kin, q_out, v_out,
+    )  # fmt: skip
 
 
 def plant_model(arena: Arena) -> mujoco.MjModel:
@@ -279,8 +321,10 @@ class _StepEvents:
     divergence, with their times.
 
     Attributes:
-        impacts: strike times [s]; ``impact_v`` the swing toe's speed before each [m/s];
-            ``step_v`` the controller's step velocity at each (2,) [m/s].
+        impacts: strike times [s]; ``impact_v`` the swing toe's speed before each [m/s],
+            ``impact_vz`` its vertical velocity [m/s] (negative: down), ``impact_phase``
+            the step phase of each [-]; ``step_v`` the controller's step velocity at each
+            (2,) [m/s].
         scuffs: times a swing sole touched the ground before ``min_swing_phase`` [s].
         fell, diverged, reason: whether and why the episode ended early.
     """
@@ -293,6 +337,8 @@ class _StepEvents:
         self.soles = frozenset(plant.sole)
         self.impacts: list[float] = []
         self.impact_v: list[float] = []
+        self.impact_vz: list[float] = []
+        self.impact_phase: list[float] = []
         self.step_v: list[np.ndarray] = []
         self.scuffs: list[float] = []
         self.swing_touching = True  # the episode starts with both soles down
@@ -343,6 +389,8 @@ class _StepEvents:
             vel6 = self._vel6
             self.impacts.append(t_next)
             self.impact_v.append(math.sqrt(vel6[3] ** 2 + vel6[4] ** 2 + vel6[5] ** 2))
+            self.impact_vz.append(float(vel6[5]))
+            self.impact_phase.append(float(tau))
             ctrl.switch_stance(t_next, *sensing.pose(qpos))
             self.step_v.append(ctrl.v_prev_step.copy())
             self.swing_touching = True  # the new swing sole leaves the ground from here
@@ -440,7 +488,8 @@ def simulate(
             break
     return _trajectory(
         rec.arrays(), m, ctrl, duration, plant.motor_dof,
-        impacts=events.impacts, impact_v=events.impact_v, step_v=events.step_v,
+        impacts=events.impacts, impact_v=events.impact_v, impact_vz=events.impact_vz,
+        impact_phase=events.impact_phase, step_v=events.step_v,
         fell=events.fell, diverged=events.diverged, reason=events.reason, timing=timing,
         pushes=pushes, hw=hw, scuffs=events.scuffs, arena=terrain,
     )  # fmt: skip
@@ -475,6 +524,9 @@ def _trajectory(arr, m, ctrl, duration, motor_dof, **ep) -> Trajectory:
         # the stance sole's toe after each step, xy [m] (slips), and the scuffs' times [s]
         "stance_foot_xy": arr["stance_foot"].reshape(-1, 2),
         "scuff_times": np.asarray(ep["scuffs"]),
+        # each strike's swing-toe vertical velocity before it [m/s] and step phase [-]
+        "impact_vertical_velocity": np.asarray(ep["impact_vz"]),
+        "impact_phase": np.asarray(ep["impact_phase"]),
         "arena": ep["arena"].as_dict(),
     }
     return Trajectory(

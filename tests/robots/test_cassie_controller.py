@@ -110,8 +110,9 @@ def test_post_impact_correction_is_the_cubic_hermite_fade(setup):
     L = sb * ctrl.gait.step_time
     v_head = (0.0, 0.0)
     for tau in (0.0, 0.1, 0.3, 0.49, 0.6):
-        nodes = ctrl._nodes(tau)
-        diff = ctrl._desired(tau, v_head, nodes, True) - ctrl._desired(tau, v_head, nodes, False)
+        with_fade, nodes = ctrl._desired(tau, v_head, None, True)
+        without, _ = ctrl._desired(tau, v_head, nodes, False)
+        diff = with_fade - without
         s = min(tau / sb, 1.0)
         h0, h1 = 1 - 3 * s**2 + 2 * s**3, s - 2 * s**2 + s**3
         dh0, dh1 = (-6 * s + 6 * s**2) / L, (1 - 4 * s + 3 * s**2) / L

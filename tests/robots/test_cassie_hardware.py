@@ -79,6 +79,8 @@ def test_presets_are_named_and_validated():
 
 def test_encoders_quantize_through_the_gears_and_compute_the_heel_spring():
     enc = Encoders(LAB, DT, ORDER)
+    with pytest.raises(InvalidConfiguration, match="measure"):
+        enc.kernel_arguments()  # the filters start at the first measure
     rng = np.random.default_rng(0)
     q = rng.uniform(-1, 1, 16)
     q[[6, 14]] = q[[3, 11]] + q[[4, 12]] + q[[5, 13]] - C.TARSUS_OFFSET + 0.01  # heel

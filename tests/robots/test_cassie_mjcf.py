@@ -358,12 +358,13 @@ def test_episode_gives_the_golden_metrics(hardware):
     (the file's text is compared); the metrics guard against library drift. Rounding
     differs between CPUs (libm and BLAS kernels), and the ``lab`` walk's closed loop with
     sensor noise amplifies it: on another x86-64 machine the ``ideal`` metrics moved by
-    4e-9 relative and the ``lab`` ones by up to 2.7e-3 (``yaw_drift``) in 1.5 s."""
+    4e-9 relative and the ``lab`` ones by up to 2.7e-3 (``yaw_drift``) in 1.5 s; on an AMD
+    EPYC the ``lab`` ones moved by up to 1.5e-2 (``rms_swing_hip_roll``, a 8 mrad figure)."""
     assert MJCF_PATH.read_text() == build_mjcf()  # the environments load this file
     golden = json.loads(GOLDEN_METRICS.read_text())[hardware]
     metrics = _episode_metrics(hardware)
     assert set(golden) <= set(metrics)  # metrics added later are not part of the check
-    rel = {"ideal": 1e-7, "lab": 1e-2}[hardware]
+    rel = {"ideal": 1e-7, "lab": 5e-2}[hardware]
     for name, value in golden.items():
         assert float(metrics[name]) == pytest.approx(value, rel=rel, abs=1e-12), name
 

@@ -11,8 +11,11 @@ import pytest
 import robots.amber.hardware as amber_hardware
 import robots.amber.outputs as amber_outputs
 import robots.cassie.controller as cassie_controller
+import robots.cassie.dynamics as cassie_dynamics
 import robots.cassie.estimator as cassie_estimator
 import robots.cassie.hardware as cassie_hardware
+import robots.cassie.output_kernels as cassie_output_kernels
+import robots.cassie.simulate as cassie_simulate
 import robots.control.clf_qp as clf_qp
 import robots.control.id_clf_qp as id_clf_qp
 from gains_core.errors import InvalidConfiguration
@@ -27,16 +30,20 @@ KERNELS = [
     (cassie_estimator, "_predict"),
     (cassie_estimator, "_correct"),
     (cassie_estimator, "_correct_and_predict"),
-    (cassie_controller, "_interpolate_nodes"),
+    (cassie_dynamics, "_to_pinocchio"),
     (cassie_controller, "_desired_outputs"),
+    (cassie_simulate, "_sense"),
+    (cassie_output_kernels, "state_outputs_0"),
+    (cassie_output_kernels, "state_outputs_1"),
     (id_clf_qp, "_build"),
     (id_clf_qp, "_recover"),
 ]
 
 
 def _close(a, b) -> bool:
-    if isinstance(a, np.ndarray):
-        return a.shape == b.shape and np.allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True)
+    if isinstance(a, np.ndarray):  # round-off relative to the array's scale (cancellation)
+        scale = float(np.nanmax(np.abs(b), initial=1.0))
+        return a.shape == b.shape and np.allclose(a, b, rtol=1e-9, atol=1e-9 * scale, equal_nan=True)
     if isinstance(a, tuple):
         return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b, strict=True))
     if isinstance(a, float):
@@ -78,7 +85,16 @@ def test_compiled_kernels_compute_what_their_python_source_does(twinned):
 
     calls, mismatches = twinned
     amber_simulate(np.array([750.0, 100.0, 300.0, 100.0, 0.125, 2.0]), SimulationConfig(0.3))
-    cassie_simulate(PAPER_GAINS, duration=0.3)  # the lab hardware: encoders, estimator
+    tr = cassie_simulate(PAPER_GAINS, duration=0.5)  # lab: encoders, estimator; a switch
+    # the estimator's own kernels outside the loop's compiled tick: update, then the fold
+    est = cassie_estimator.FloatingBaseEstimator()
+    q, v = tr.extra["controller_q"], tr.extra["controller_v"]
+    est.reset(q[0], v[0])
+    gyro, accel = tr.extra["imu_gyro"], tr.extra["imu_accel"]
+    for k in range(1, 4):
+        est.update(gyro[k], accel[k], q[k, 7:], v[k, 6:], 0)
+    est.predict(gyro[4], accel[4], q[4, 7:], v[4, 6:], 0)
+    est.predict(gyro[5], accel[5], q[5, 7:], v[5, 6:], 0, np.zeros((2, 6)))
     assert not mismatches, sorted(set(mismatches))
     for module, name in KERNELS:
         assert calls.get(f"{module.__name__}.{name}", 0) > 0, name

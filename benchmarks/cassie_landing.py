@@ -1,0 +1,113 @@
+"""How Cassie's swing foot lands with a gait library: strike speed and phase, chatter.
+
+For a gait library (``--library``, default the package's), the paper's learned gains and
+the corners of its box walk ``--duration`` s at constant commands (``--commands``, m/s),
+with the hardware model (``lab``) and without it (``ideal``), seed ``--seed``. Per episode:
+the outcome (:func:`gains_gym.envs.cassie.cassie_outcome`), the swing toe's downward speed
+at strike (``landing_speed``, mean over the strikes after the first two), the step phase
+of the strikes (``strike_phase``: 1 is when the gait lands, below 1 early), torque chatter,
+the fraction of time a motor is at its bound and the tuned-output RMS.
+
+A library with soft landings comes from the gait optimizer's options, e.g. a sub-grid
+around the commands (about 4 minutes on one core)::
+
+    python -m robots.cassie.gait_library generate --vx-min -0.2 --vx-max 0.6 \\
+        --vx-step 0.2 --vy-max 0.2 --vy-step 0.2 --landing-speed 0.3 \\
+        --landing-fraction 0.15 --clearance-profile sine2 --out soft.npz \\
+        --checkpoint soft_checkpoints
+
+Run (``--workers``: episodes in parallel processes)::
+
+    python benchmarks/cassie_landing.py [--library soft.npz] [--duration 5] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+COMMANDS = ("0,0", "0.5,0", "0,0.2")
+
+
+def episode(library: str | None, gains: str, hardware: str, command, duration, seed) -> dict:
+    """One episode's landing figures (``gains``: ``learned``, ``low`` or ``high``)."""
+    import numpy as np
+
+    from gains_core.spaces import cassie_space
+    from gains_gym.envs.cassie import PAPER_GAINS_IN_BOX, cassie_metrics, cassie_outcome
+    from robots.cassie.gait_library import GaitLibrary
+    from robots.cassie.hardware import IDEAL, LAB
+    from robots.cassie.simulate import simulate
+
+    space = cassie_space()
+    g = {"learned": PAPER_GAINS_IN_BOX, "low": space.low, "high": space.high}[gains]
+    lib = GaitLibrary.load(library) if library else GaitLibrary.load()
+    hw = {"lab": LAB, "ideal": IDEAL}[hardware]
+    tr = simulate(g, duration=duration, command=command, hardware=hw, seed=seed, library=lib)
+    m = cassie_metrics(tr)
+    vz = np.asarray(tr.extra["impact_vertical_velocity"])[2:]
+    phase = np.asarray(tr.extra["impact_phase"])[2:]
+    return {
+        "gains": gains,
+        "hardware": hardware,
+        "command": list(command),
+        "outcome": cassie_outcome(m),
+        "landing_speed": float(np.mean(-vz)) if vz.size else float("nan"),
+        "strike_phase": float(np.mean(phase)) if phase.size else float("nan"),
+        "torque_chatter": m["torque_chatter"],
+        "saturation_fraction": m["saturation_fraction"],
+        "tuned_rms_mrad": 1e3 * m["tuned_rms"],
+    }
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--library", default=None, help="a gait library .npz (default: the package's)")
+    parser.add_argument("--commands", nargs="+", default=list(COMMANDS), help="vx,vy [m/s]")
+    parser.add_argument("--gains", nargs="+", default=["learned", "low", "high"])
+    parser.add_argument("--hardware", nargs="+", default=["lab", "ideal"])
+    parser.add_argument("--duration", type=float, default=5.0)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--json", default=None)
+    args = parser.parse_args(argv)
+    commands = [tuple(float(x) for x in c.split(",")) for c in args.commands]
+    jobs = [
+        (args.library, g, h, c, args.duration, args.seed)
+        for h in args.hardware
+        for c in commands
+        for g in args.gains
+    ]
+    if args.workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(args.workers) as pool:
+            rows = list(pool.map(episode, *zip(*jobs, strict=True)))
+    else:
+        rows = [episode(*j) for j in jobs]
+    print(f"landings with {args.library or 'the package gait library'}, {args.duration:g} s")
+    print(
+        f"  {'hardware':<8} {'command':<10} {'gains':<8} {'outcome':<8} {'landing':>8} "
+        f"{'phase':>6} {'chatter':>8} {'at bound':>9} {'RMS':>6}"
+    )
+    for r in rows:
+        cmd = ",".join(f"{x:g}" for x in r["command"])
+        print(
+            f"  {r['hardware']:<8} {cmd:<10} {r['gains']:<8} {r['outcome']:<8} "
+            f"{r['landing_speed']:>6.2f} m/s {r['strike_phase']:>5.2f} "
+            f"{r['torque_chatter']:>6.2f} Nm {100 * r['saturation_fraction']:>7.1f} % "
+            f"{r['tuned_rms_mrad']:>5.1f}"
+        )
+    print("  (landing: the swing toe's mean downward speed at strike; RMS: tuned outputs, mrad)")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(rows, fh, indent=1)
+    return rows
+
+
+if __name__ == "__main__":
+    main()
