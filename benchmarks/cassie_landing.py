@@ -5,8 +5,11 @@ the corners of its box walk ``--duration`` s at constant commands (``--commands`
 with the hardware model (``lab``) and without it (``ideal``), seed ``--seed``. Per episode:
 the outcome (:func:`gains_gym.envs.cassie.cassie_outcome`), the swing toe's downward speed
 at strike (``landing_speed``, mean over the strikes after the first two), the step phase
-of the strikes (``strike_phase``: 1 is when the gait lands, below 1 early), torque chatter,
-the fraction of time a motor is at its bound and the tuned-output RMS.
+of the strikes (``strike_phase``: 1 is when the gait lands, below 1 early), how much of the
+landing speed is the pelvis coming down (``pelvis_descent``, its downward speed at strike;
+the rest is the swing leg's own motion), torque chatter, the fraction of time a motor is at
+its bound and the tuned-output RMS. ``--spring-compensation K`` walks with the controller's
+stance-spring compensation (``ControllerConfig.spring_compensation``, off by default).
 
 A library with soft landings comes from the gait optimizer's options, e.g. a sub-grid
 around the commands (about 4 minutes on one core)::
@@ -19,6 +22,7 @@ around the commands (about 4 minutes on one core)::
 Run (``--workers``: episodes in parallel processes)::
 
     python benchmarks/cassie_landing.py [--library soft.npz] [--duration 5] [--json out.json]
+                                        [--spring-compensation 0.5]
 """
 
 from __future__ import annotations
@@ -33,12 +37,21 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 COMMANDS = ("0,0", "0.5,0", "0,0.2")
 
 
-def episode(library: str | None, gains: str, hardware: str, command, duration, seed) -> dict:
+def episode(
+    library: str | None,
+    gains: str,
+    hardware: str,
+    command,
+    duration,
+    seed,
+    spring_compensation: float = 0.0,
+) -> dict:
     """One episode's landing figures (``gains``: ``learned``, ``low`` or ``high``)."""
     import numpy as np
 
     from gains_core.spaces import cassie_space
     from gains_gym.envs.cassie import PAPER_GAINS_IN_BOX, cassie_metrics, cassie_outcome
+    from robots.cassie.controller import ControllerConfig
     from robots.cassie.gait_library import GaitLibrary
     from robots.cassie.hardware import IDEAL, LAB
     from robots.cassie.simulate import simulate
@@ -47,10 +60,14 @@ def episode(library: str | None, gains: str, hardware: str, command, duration, s
     g = {"learned": PAPER_GAINS_IN_BOX, "low": space.low, "high": space.high}[gains]
     lib = GaitLibrary.load(library) if library else GaitLibrary.load()
     hw = {"lab": LAB, "ideal": IDEAL}[hardware]
-    tr = simulate(g, duration=duration, command=command, hardware=hw, seed=seed, library=lib)
+    config = ControllerConfig(spring_compensation=spring_compensation)
+    tr = simulate(
+        g, duration=duration, command=command, hardware=hw, seed=seed, library=lib, config=config
+    )
     m = cassie_metrics(tr)
     vz = np.asarray(tr.extra["impact_vertical_velocity"])[2:]
     phase = np.asarray(tr.extra["impact_phase"])[2:]
+    pelvis = np.asarray(tr.extra["impact_pelvis_vertical_velocity"])[2:]
     return {
         "gains": gains,
         "hardware": hardware,
@@ -58,6 +75,7 @@ def episode(library: str | None, gains: str, hardware: str, command, duration, s
         "outcome": cassie_outcome(m),
         "landing_speed": float(np.mean(-vz)) if vz.size else float("nan"),
         "strike_phase": float(np.mean(phase)) if phase.size else float("nan"),
+        "pelvis_descent": float(np.mean(-pelvis)) if pelvis.size else float("nan"),
         "torque_chatter": m["torque_chatter"],
         "saturation_fraction": m["saturation_fraction"],
         "tuned_rms_mrad": 1e3 * m["tuned_rms"],
@@ -73,11 +91,12 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--duration", type=float, default=5.0)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--spring-compensation", type=float, default=0.0)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     commands = [tuple(float(x) for x in c.split(",")) for c in args.commands]
     jobs = [
-        (args.library, g, h, c, args.duration, args.seed)
+        (args.library, g, h, c, args.duration, args.seed, args.spring_compensation)
         for h in args.hardware
         for c in commands
         for g in args.gains
@@ -89,20 +108,25 @@ def main(argv: list[str] | None = None) -> list[dict]:
             rows = list(pool.map(episode, *zip(*jobs, strict=True)))
     else:
         rows = [episode(*j) for j in jobs]
-    print(f"landings with {args.library or 'the package gait library'}, {args.duration:g} s")
+    comp = f", spring compensation {args.spring_compensation:g}" if args.spring_compensation else ""
+    print(f"landings with {args.library or 'the package gait library'}, {args.duration:g} s{comp}")
     print(
         f"  {'hardware':<8} {'command':<10} {'gains':<8} {'outcome':<8} {'landing':>8} "
-        f"{'phase':>6} {'chatter':>8} {'at bound':>9} {'RMS':>6}"
+        f"{'pelvis':>10} {'phase':>6} {'chatter':>8} {'at bound':>9} {'RMS':>6}"
     )
     for r in rows:
         cmd = ",".join(f"{x:g}" for x in r["command"])
         print(
             f"  {r['hardware']:<8} {cmd:<10} {r['gains']:<8} {r['outcome']:<8} "
-            f"{r['landing_speed']:>6.2f} m/s {r['strike_phase']:>5.2f} "
+            f"{r['landing_speed']:>6.2f} m/s {r['pelvis_descent']:>6.2f} m/s "
+            f"{r['strike_phase']:>5.2f} "
             f"{r['torque_chatter']:>6.2f} Nm {100 * r['saturation_fraction']:>7.1f} % "
             f"{r['tuned_rms_mrad']:>5.1f}"
         )
-    print("  (landing: the swing toe's mean downward speed at strike; RMS: tuned outputs, mrad)")
+    print(
+        "  (landing: the swing toe's mean downward speed at strike; pelvis: the pelvis's part"
+        " of it; RMS: tuned outputs, mrad)"
+    )
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=1)

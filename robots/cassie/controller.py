@@ -107,6 +107,18 @@ class ControllerConfig:
         command_blend: the next gait is interpolated at ``v + b (v_cmd - v)``, ``v`` the
             walked average velocity of the previous step (0: the paper's rule).
         strike_force: swing-foot normal force that counts as a strike [N].
+        swing_extension: a late strike's reach: past phase 1 the swing leg lengthens by
+            this much per step time [m].
+        spring_compensation, spring_compensation_time: an option beyond the paper, off by
+            default: the desired stance leg length is raised by this fraction of the
+            stance springs' measured shortening of the leg (the outputs take the leg
+            rigid; the springs shorten it by 10 to 35 mm over a step, so the pelvis rides
+            lower than the gait and the swing foot strikes early), low-passed with this
+            time constant [s]. Measured (``python benchmarks/cassie_landing.py
+            --spring-compensation 0.5``): the strikes come on time (phase 0.97 to 1.01
+            under ``lab``, against 0.94 to 0.98) but the toe lands harder (1.45 to 1.7 m/s
+            against 1.2 to 1.5), the pelvis coming down twice as fast (0.3 to 0.5 m/s);
+            1.0 makes ``lab`` walks fall or chatter.
     """
 
     epsilon: float = 0.1
@@ -130,6 +142,8 @@ class ControllerConfig:
     swing_extension: float = 0.3
     correction_phase: float = 0.5
     command_blend: float = 0.0
+    spring_compensation: float = 0.0
+    spring_compensation_time: float = 0.2
 
 
 class CassieController:
@@ -256,6 +270,10 @@ class CassieController:
             lo[toe] = hi[toe] = 0.0
             self._bounds.append((lo, hi))
         self._ydy = slice(2, 2 + 2 * p)
+        m = self.dyn.model
+        self._leg_ends = tuple(
+            (m.getJointId(f"{leg}_hip_pitch"), m.getJointId(f"{leg}_foot")) for leg in C.LEGS
+        )
         # the node series' nominal torques (stance leg first) in the motors' order, per stance
         self._u_ff_nodes = (np.arange(2, 12), np.r_[7:12, 2:7])
         self._lam_ref = np.zeros(N_LAMBDA)
@@ -291,6 +309,7 @@ class CassieController:
         self.heading = 0.0
         self.integral = np.zeros(2)
         self.correction = None  # (dy, dydot) at the start of the step
+        self._shortening = (None, t, stance)  # filtered stance-spring shortening, time, stance
         if self.qp is not None:
             self.qp.reset()
 
@@ -492,6 +511,21 @@ class CassieController:
                 out[leg, 3:] = pin.updateFramePlacement(m, d, fid).translation
                 out[leg, :3] = pin.getFrameVelocity(m, d, fid, self._lwa).linear
 
+    def _stance_shortening(self, t: float, rigid_length: float) -> float:
+        """How much the stance leg's springs shorten it [m], low-passed over
+        ``spring_compensation_time``: the rigid leg length of the outputs (springs at rest)
+        minus the hip-pitch-to-foot distance of the last Pinocchio pass (springs as the
+        encoders read them). The filter restarts at each stance switch."""
+        hp, ft = self._leg_ends[self.stance]
+        oMi = self.dyn.data.oMi
+        now = rigid_length - float(np.linalg.norm(oMi[ft].translation - oMi[hp].translation))
+        prev, t_prev, stance = self._shortening
+        T = self.cfg.spring_compensation_time
+        if prev is not None and stance == self.stance and T > 0.0:
+            now = prev + min(1.0, (t - t_prev) / T) * (now - prev)
+        self._shortening = (now, t, self.stance)
+        return now
+
     def qp_input(
         self, t: float, q: np.ndarray, v: np.ndarray, v_world_xy: np.ndarray
     ) -> tuple[IdClfQpInput, np.ndarray]:
@@ -512,11 +546,17 @@ class CassieController:
         v_head = (c * vx + s * vy, -s * vx + c * vy)
         Y, nodes = self._desired(tau, v_head, None, corrected=True)  # nodes: (17,) at tau
         ydy = out[self._ydy]
+        k = self.cfg.spring_compensation
+        if k:
+            shortening = k * self._stance_shortening(t, ydy.item(2))
+            Y[2] += shortening
         if self.correction is None:
             e = np.clip(ydy[:p] - Y[:p], -0.3, 0.3)
             ed = np.clip(ydy[p:] - Y[p : 2 * p], -3.0, 3.0)
             self._latch_correction(e, ed)
             Y, _ = self._desired(tau, v_head, nodes, corrected=True)
+            if k:
+                Y[2] += shortening
         # nominal torques of the gait, stance leg first -> actual legs; nominal foot force
         u_ff = nodes.take(self._u_ff_nodes[st])
         lam_ref = self._lam_ref

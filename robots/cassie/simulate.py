@@ -322,7 +322,8 @@ class _StepEvents:
 
     Attributes:
         impacts: strike times [s]; ``impact_v`` the swing toe's speed before each [m/s],
-            ``impact_vz`` its vertical velocity [m/s] (negative: down), ``impact_phase``
+            ``impact_vz`` its vertical velocity [m/s] (negative: down), ``impact_pelvis_vz``
+            the pelvis's vertical velocity then [m/s], ``impact_phase``
             the step phase of each [-]; ``step_v`` the controller's step velocity at each
             (2,) [m/s].
         scuffs: times a swing sole touched the ground before ``min_swing_phase`` [s].
@@ -339,6 +340,8 @@ class _StepEvents:
         self.impact_v: list[float] = []
         self.impact_vz: list[float] = []
         self.impact_phase: list[float] = []
+        self.impact_pelvis_vz: list[float] = []
+        self._pelvis_vz = 0.0
         self.step_v: list[np.ndarray] = []
         self.scuffs: list[float] = []
         self.swing_touching = True  # the episode starts with both soles down
@@ -352,6 +355,7 @@ class _StepEvents:
         mujoco.mj_objectVelocity(
             p.m, p.d, mujoco.mjtObj.mjOBJ_SITE, p.sole_site[swing][0], self._vel6, 0
         )
+        self._pelvis_vz = p.d.qvel[2]  # the free joint's world linear velocity
 
     def after_step(
         self,
@@ -391,6 +395,7 @@ class _StepEvents:
             self.impact_v.append(math.sqrt(vel6[3] ** 2 + vel6[4] ** 2 + vel6[5] ** 2))
             self.impact_vz.append(float(vel6[5]))
             self.impact_phase.append(float(tau))
+            self.impact_pelvis_vz.append(float(self._pelvis_vz))
             ctrl.switch_stance(t_next, *sensing.pose(qpos))
             self.step_v.append(ctrl.v_prev_step.copy())
             self.swing_touching = True  # the new swing sole leaves the ground from here
@@ -489,7 +494,8 @@ def simulate(
     return _trajectory(
         rec.arrays(), m, ctrl, duration, plant.motor_dof,
         impacts=events.impacts, impact_v=events.impact_v, impact_vz=events.impact_vz,
-        impact_phase=events.impact_phase, step_v=events.step_v,
+        impact_phase=events.impact_phase, impact_pelvis_vz=events.impact_pelvis_vz,
+        step_v=events.step_v,
         fell=events.fell, diverged=events.diverged, reason=events.reason, timing=timing,
         pushes=pushes, hw=hw, scuffs=events.scuffs, arena=terrain,
     )  # fmt: skip
@@ -527,6 +533,7 @@ def _trajectory(arr, m, ctrl, duration, motor_dof, **ep) -> Trajectory:
         # each strike's swing-toe vertical velocity before it [m/s] and step phase [-]
         "impact_vertical_velocity": np.asarray(ep["impact_vz"]),
         "impact_phase": np.asarray(ep["impact_phase"]),
+        "impact_pelvis_vertical_velocity": np.asarray(ep["impact_pelvis_vz"]),
         "arena": ep["arena"].as_dict(),
     }
     return Trajectory(

@@ -141,3 +141,36 @@ def test_full_and_condensed_qp_ticks_agree(setup):
     assert i_c["V"] == pytest.approx(i_f["V"], rel=1e-12)
     assert i_c["Vdot"] == pytest.approx(i_f["Vdot"], rel=1e-6, abs=1e-6)
     np.testing.assert_array_equal(i_c["y"], i_f["y"])
+
+
+def test_spring_compensation_raises_the_stance_leg_by_the_springs_shortening(setup):
+    """Off (the default) the desired stance leg length is the gait's; on, it is moved by
+    the measured shortening of the stance leg (rigid length minus the springs-read
+    hip-to-foot distance): zero with the springs at rest, millimetres with the knee spring
+    bent. Read after the post-impact correction has faded (it starts each step at the
+    actual outputs, the compensation included)."""
+    from dataclasses import replace
+
+    ctrl0, q, v, qvel = setup
+    ctrl = CassieController(
+        PAPER_GAINS, ctrl0.lib, replace(ctrl0.cfg, spring_compensation=1.0,
+                                        spring_compensation_time=0.0)
+    )  # fmt: skip
+    shin = ctrl.dyn.q_index("left", "shin")
+    t_late = 0.9 * ctrl0.gait.step_time  # past correction_phase
+    for deflection in (0.0, -0.05):
+        qs = q.copy()
+        qs[shin] = deflection
+        desired = []
+        for c in (ctrl0, ctrl):
+            c.reset(0, 0.0, (0.0, 0.0))
+            c.qp_input(0.001, qs, v, qvel[:2])  # latches the correction
+            inp, _ = c.qp_input(t_late, qs, v, qvel[:2])
+            desired.append(c.outputs(qs, v)[0][2] - inp.eta[2])  # y_d = y - eta
+        rise = desired[1] - desired[0]
+        assert rise == pytest.approx(ctrl._shortening[0], rel=1e-9, abs=1e-12)
+        if deflection:
+            assert 0.001 < rise < 0.05  # the bent knee spring shortens the leg: raised
+        else:
+            assert abs(rise) < 1e-9
+    ctrl0.reset(0, 0.0, (0.0, 0.0))
