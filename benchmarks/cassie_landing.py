@@ -8,8 +8,10 @@ at strike (``landing_speed``, mean over the strikes after the first two), the st
 of the strikes (``strike_phase``: 1 is when the gait lands, below 1 early), how much of the
 landing speed is the pelvis coming down (``pelvis_descent``, its downward speed at strike;
 the rest is the swing leg's own motion), torque chatter, the fraction of time a motor is at
-its bound and the tuned-output RMS. ``--spring-compensation K`` walks with the controller's
-stance-spring compensation (``ControllerConfig.spring_compensation``, off by default).
+its bound and the tuned-output RMS. ``--spring-compensation K`` and ``--swing-compensation K``
+walk with the controller's stance-spring compensations (``ControllerConfig``, off by
+default: the desired stance leg raised, the swing leg shortened by K times the stance
+springs' measured shortening of the leg).
 
 A library with soft landings comes from the gait optimizer's options, e.g. a sub-grid
 around the commands (about 4 minutes on one core)::
@@ -22,7 +24,7 @@ around the commands (about 4 minutes on one core)::
 Run (``--workers``: episodes in parallel processes)::
 
     python benchmarks/cassie_landing.py [--library soft.npz] [--duration 5] [--json out.json]
-                                        [--spring-compensation 0.5]
+                                        [--spring-compensation 0.5] [--swing-compensation 1]
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ def episode(
     duration,
     seed,
     spring_compensation: float = 0.0,
+    swing_compensation: float = 0.0,
 ) -> dict:
     """One episode's landing figures (``gains``: ``learned``, ``low`` or ``high``)."""
     import numpy as np
@@ -60,7 +63,9 @@ def episode(
     g = {"learned": PAPER_GAINS_IN_BOX, "low": space.low, "high": space.high}[gains]
     lib = GaitLibrary.load(library) if library else GaitLibrary.load()
     hw = {"lab": LAB, "ideal": IDEAL}[hardware]
-    config = ControllerConfig(spring_compensation=spring_compensation)
+    config = ControllerConfig(
+        spring_compensation=spring_compensation, swing_compensation=swing_compensation
+    )
     tr = simulate(
         g, duration=duration, command=command, hardware=hw, seed=seed, library=lib, config=config
     )
@@ -92,11 +97,13 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--spring-compensation", type=float, default=0.0)
+    parser.add_argument("--swing-compensation", type=float, default=0.0)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     commands = [tuple(float(x) for x in c.split(",")) for c in args.commands]
     jobs = [
-        (args.library, g, h, c, args.duration, args.seed, args.spring_compensation)
+        (args.library, g, h, c, args.duration, args.seed, args.spring_compensation,
+         args.swing_compensation)
         for h in args.hardware
         for c in commands
         for g in args.gains

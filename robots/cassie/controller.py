@@ -107,18 +107,32 @@ class ControllerConfig:
         command_blend: the next gait is interpolated at ``v + b (v_cmd - v)``, ``v`` the
             walked average velocity of the previous step (0: the paper's rule).
         strike_force: swing-foot normal force that counts as a strike [N].
-        swing_extension: a late strike's reach: past phase 1 the swing leg lengthens by
-            this much per step time [m].
-        spring_compensation, spring_compensation_time: an option beyond the paper, off by
-            default: the desired stance leg length is raised by this fraction of the
-            stance springs' measured shortening of the leg (the outputs take the leg
-            rigid; the springs shorten it by 10 to 35 mm over a step, so the pelvis rides
-            lower than the gait and the swing foot strikes early), low-passed with this
-            time constant [s]. Measured (``python benchmarks/cassie_landing.py
-            --spring-compensation 0.5``): the strikes come on time (phase 0.97 to 1.01
-            under ``lab``, against 0.94 to 0.98) but the toe lands harder (1.45 to 1.7 m/s
-            against 1.2 to 1.5), the pelvis coming down twice as fast (0.3 to 0.5 m/s);
-            1.0 makes ``lab`` walks fall or chatter.
+        swing_extension: a late strike's reach: past phase 1 the swing leg keeps
+            lengthening at the gait's touchdown rate plus this much per step time [m]
+            (the other outputs hold their touchdown values, rates zero).
+        spring_compensation, swing_compensation, spring_compensation_time: options beyond
+            the paper, off by default. The outputs take the legs rigid, but the stance
+            springs shorten the stance leg by 10 to 35 mm over a step, so the pelvis rides
+            lower than the gait and the swing foot strikes early (phase 0.94 to 0.98
+            under ``lab``). The stance springs' measured shortening (the rigid length
+            minus the hip-to-foot distance the encoders give), low-passed with the time
+            constant [s] and restarted at each strike, raises the desired stance leg length
+            by ``spring_compensation`` times it, and shortens the desired swing leg length
+            by ``swing_compensation`` times it (so that the foot's height over the ground
+            follows the gait). Measured with ``python benchmarks/cassie_landing.py``
+            (``--spring-compensation``, ``--swing-compensation``, ``--library``; seed 1,
+            5 s), learned gains and the
+            all-low corner, three commands: ``spring_compensation = 0.5`` brings the
+            strikes on time (0.97 to 1.01 under ``lab``) but the toe lands harder (1.45 to
+            1.7 m/s against 1.2 to 1.5), the pelvis coming down twice as fast; 1.0 makes
+            ``lab`` walks fall or chatter. ``swing_compensation = 1`` brings them on time
+            (0.97 to 1.01 under ``lab``, 0.97 under ``ideal``), every one of the 12
+            episodes walks under both presets, the landings are unchanged (1.45 to 1.6 m/s
+            under ``lab``: the swing leg's own extension, faster than the gait's); with a
+            gait library designed to come down at 0.3 m/s (the sub-grid of that
+            benchmark's docstring), it lands at 0.6 to 0.8 m/s
+            under ``lab`` with less chatter, but under ``ideal`` the pelvis drops at each
+            strike (0.5 m/s) and the motors saturate 9 to 15 % of the time.
     """
 
     epsilon: float = 0.1
@@ -139,11 +153,12 @@ class ControllerConfig:
     solver: str = DEFAULT_SOLVER
     min_swing_phase: float = 0.5
     strike_force: float = 30.0
-    swing_extension: float = 0.3
+    swing_extension: float = 0.0
     correction_phase: float = 0.5
     command_blend: float = 0.0
     spring_compensation: float = 0.0
     spring_compensation_time: float = 0.2
+    swing_compensation: float = 0.0
 
 
 class CassieController:
@@ -546,17 +561,19 @@ class CassieController:
         v_head = (c * vx + s * vy, -s * vx + c * vy)
         Y, nodes = self._desired(tau, v_head, None, corrected=True)  # nodes: (17,) at tau
         ydy = out[self._ydy]
-        k = self.cfg.spring_compensation
-        if k:
-            shortening = k * self._stance_shortening(t, ydy.item(2))
-            Y[2] += shortening
+        k, ks = self.cfg.spring_compensation, self.cfg.swing_compensation
+        if k or ks:
+            shortening = self._stance_shortening(t, ydy.item(2))
+            Y[2] += k * shortening
+            Y[3] -= ks * shortening
         if self.correction is None:
             e = np.clip(ydy[:p] - Y[:p], -0.3, 0.3)
             ed = np.clip(ydy[p:] - Y[p : 2 * p], -3.0, 3.0)
             self._latch_correction(e, ed)
             Y, _ = self._desired(tau, v_head, nodes, corrected=True)
-            if k:
-                Y[2] += shortening
+            if k or ks:
+                Y[2] += k * shortening
+                Y[3] -= ks * shortening
         # nominal torques of the gait, stance leg first -> actual legs; nominal foot force
         u_ff = nodes.take(self._u_ff_nodes[st])
         lam_ref = self._lam_ref
@@ -726,11 +743,10 @@ def _desired_outputs(
         Y[k * p + 4] += b * off_x
         Y[k * p + 5] += b * off_y
         Y[k * p + 6] += b * turn
-    if tau > 1.0:  # late strike: keep reaching for the ground
-        Y[3] += swing_extension * (tau - 1.0)
-        Y[p + 3] += swing_extension / T
-        for r in range(p, p + 3):
+    if tau > 1.0:  # late strike: the swing leg keeps reaching for the ground
+        rate = Y[p + 3] + swing_extension / T  # the gait's touchdown rate, plus the option
+        Y[3] += rate * T * (tau - 1.0)
+        for r in range(p, 3 * p):  # the other outputs hold their touchdown values
             Y[r] = 0.0
-        for r in range(2 * p, 3 * p):
-            Y[r] = 0.0
+        Y[p + 3] = rate
     return Y, off_x, off_y

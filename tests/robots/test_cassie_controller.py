@@ -143,18 +143,18 @@ def test_full_and_condensed_qp_ticks_agree(setup):
     np.testing.assert_array_equal(i_c["y"], i_f["y"])
 
 
-def test_spring_compensation_raises_the_stance_leg_by_the_springs_shortening(setup):
-    """Off (the default) the desired stance leg length is the gait's; on, it is moved by
-    the measured shortening of the stance leg (rigid length minus the springs-read
-    hip-to-foot distance): zero with the springs at rest, millimetres with the knee spring
-    bent. Read after the post-impact correction has faded (it starts each step at the
-    actual outputs, the compensation included)."""
+def test_spring_compensation_moves_the_leg_lengths_by_the_springs_shortening(setup):
+    """Off (the default) the desired leg lengths are the gait's; on, the stance leg's is
+    raised and the swing leg's lowered by the measured shortening of the stance leg (rigid
+    length minus the springs-read hip-to-foot distance): zero with the springs at rest,
+    millimetres with the knee spring bent. Read after the post-impact correction has faded
+    (it starts each step at the actual outputs, the compensation included)."""
     from dataclasses import replace
 
     ctrl0, q, v, qvel = setup
     ctrl = CassieController(
         PAPER_GAINS, ctrl0.lib, replace(ctrl0.cfg, spring_compensation=1.0,
-                                        spring_compensation_time=0.0)
+                                        swing_compensation=0.5, spring_compensation_time=0.0)
     )  # fmt: skip
     shin = ctrl.dyn.q_index("left", "shin")
     t_late = 0.9 * ctrl0.gait.step_time  # past correction_phase
@@ -166,11 +166,37 @@ def test_spring_compensation_raises_the_stance_leg_by_the_springs_shortening(set
             c.reset(0, 0.0, (0.0, 0.0))
             c.qp_input(0.001, qs, v, qvel[:2])  # latches the correction
             inp, _ = c.qp_input(t_late, qs, v, qvel[:2])
-            desired.append(c.outputs(qs, v)[0][2] - inp.eta[2])  # y_d = y - eta
-        rise = desired[1] - desired[0]
-        assert rise == pytest.approx(ctrl._shortening[0], rel=1e-9, abs=1e-12)
+            desired.append(c.outputs(qs, v)[0][2:4] - inp.eta[2:4])  # y_d = y - eta
+        stance_rise, swing_rise = desired[1] - desired[0]
+        assert stance_rise == pytest.approx(ctrl._shortening[0], rel=1e-9, abs=1e-12)
+        assert swing_rise == pytest.approx(-0.5 * stance_rise, rel=1e-9, abs=1e-12)
         if deflection:
-            assert 0.001 < rise < 0.05  # the bent knee spring shortens the leg: raised
+            assert 0.001 < stance_rise < 0.05  # the bent knee spring shortens the leg
         else:
-            assert abs(rise) < 1e-9
+            assert abs(stance_rise) < 1e-9
     ctrl0.reset(0, 0.0, (0.0, 0.0))
+
+
+@pytest.mark.parametrize("extension", [0.0, 0.3])
+def test_a_late_strike_keeps_the_swing_leg_reaching_with_consistent_rates(setup, extension):
+    """Past phase 1 the swing leg lengthens at the gait's touchdown rate (plus
+    ``swing_extension`` per step time), the desired rate is that position's derivative and
+    the other outputs are held (rates and accelerations zero)."""
+    from dataclasses import replace
+
+    ctrl0 = setup[0]
+    ctrl = CassieController(
+        PAPER_GAINS, ctrl0.lib, replace(ctrl0.cfg, swing_extension=extension)
+    )
+    ctrl.reset(0, 0.0, (0.0, 0.0))
+    T = ctrl.gait.step_time
+    v = np.zeros(2)
+    y1, yd1, _ = ctrl.desired(1.0, v)
+    ya, yda, ydda = ctrl.desired(1.02, v)
+    yb, _, _ = ctrl.desired(1.06, v)
+    rate = yd1[3] + extension / T
+    assert yda[3] == pytest.approx(rate, rel=1e-12)
+    assert (yb[3] - ya[3]) / (0.04 * T) == pytest.approx(rate, rel=1e-9)
+    others = np.r_[0:3, 4:9]
+    assert np.allclose(ya[others], y1[others], atol=1e-12)
+    assert np.all(yda[others] == 0.0) and np.all(ydda == 0.0)
