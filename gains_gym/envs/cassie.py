@@ -95,9 +95,9 @@ DEFAULT_UTILITY_WEIGHTS: dict[str, float] = {
 #: The synthetic operator's ordinal thresholds for this utility, calibrated on the
 #: landscape under the default hardware (``python benchmarks/cassie_landscape.py``, seed 0:
 #: 116 actions of the box, 10 s on :data:`DEFAULT_COMMAND`): "very bad" below -10 (about
-#: the worst quarter: falls, heavy chatter and saturation), "very good" above -3 (the top
-#: cluster, about 6 % of the box: walking without chatter; the paper's gains -2.1, the
-#: next action below the cluster -3.5, the median -8.3).
+#: the worst third: falls, heavy chatter and saturation), "very good" above -3 (the top
+#: cluster, about 5 % of the box: walking without chatter; the paper's gains -2.1, the
+#: next action below the cluster -3.9, the median -8.2).
 DEFAULT_LABEL_THRESHOLDS = (-10.0, -3.0)
 
 #: The default reward: the same named terms plus the untracked outputs and QP failures
