@@ -121,18 +121,17 @@ class ControllerConfig:
             by ``swing_compensation`` times it (so that the foot's height over the ground
             follows the gait). Measured with ``python benchmarks/cassie_landing.py``
             (``--spring-compensation``, ``--swing-compensation``, ``--library``; seed 1,
-            5 s), learned gains and the
-            all-low corner, three commands: ``spring_compensation = 0.5`` brings the
-            strikes on time (0.97 to 1.01 under ``lab``) but the toe lands harder (1.45 to
-            1.7 m/s against 1.2 to 1.5), the pelvis coming down twice as fast; 1.0 makes
-            ``lab`` walks fall or chatter. ``swing_compensation = 1`` brings them on time
-            (0.97 to 1.01 under ``lab``, 0.97 under ``ideal``), every one of the 12
-            episodes walks under both presets, the landings are unchanged (1.45 to 1.6 m/s
-            under ``lab``: the swing leg's own extension, faster than the gait's); with a
-            gait library designed to come down at 0.3 m/s (the sub-grid of that
-            benchmark's docstring), it lands at 0.6 to 0.8 m/s
-            under ``lab`` with less chatter, but under ``ideal`` the pelvis drops at each
-            strike (0.5 m/s) and the motors saturate 9 to 15 % of the time.
+            5 s), learned gains and the all-low corner, three commands:
+            ``spring_compensation = 0.5`` brings the strikes on time (0.97 to 1.01 under
+            ``lab``) but the toe lands harder (1.45 to 1.7 m/s against 1.2 to 1.5), the
+            pelvis coming down twice as fast; 1.0 makes ``lab`` walks fall or chatter.
+            ``swing_compensation = 1`` brings them on time (0.97 to 1.01 under ``lab``,
+            0.97 under ``ideal``), every one of the 12 episodes walks under both presets,
+            the landings are unchanged (1.45 to 1.6 m/s under ``lab``: the swing leg's own
+            extension, faster than the gait's); with a gait library designed to come down
+            at 0.3 m/s (the sub-grid of that benchmark's docstring) it lands at 0.6 to
+            0.8 m/s under ``lab`` with less chatter, but under ``ideal`` the pelvis drops
+            at each strike (0.5 m/s) and the motors saturate 9 to 15 % of the time.
     """
 
     epsilon: float = 0.1

@@ -530,7 +530,8 @@ def _trajectory(arr, m, ctrl, duration, motor_dof, **ep) -> Trajectory:
         # the stance sole's toe after each step, xy [m] (slips), and the scuffs' times [s]
         "stance_foot_xy": arr["stance_foot"].reshape(-1, 2),
         "scuff_times": np.asarray(ep["scuffs"]),
-        # each strike's swing-toe vertical velocity before it [m/s] and step phase [-]
+        # each strike's swing-toe vertical velocity before it [m/s], step phase [-] and
+        # pelvis vertical velocity before it [m/s]
         "impact_vertical_velocity": np.asarray(ep["impact_vz"]),
         "impact_phase": np.asarray(ep["impact_phase"]),
         "impact_pelvis_vertical_velocity": np.asarray(ep["impact_pelvis_vz"]),
