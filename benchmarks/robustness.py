@@ -12,7 +12,10 @@ For ``--robot cassie`` or ``amber``, under the default hardware model (``--hardw
   episode's seed in 2.5-3.5 s (a whole step, so that the push meets every phase of the
   gait) of a 6 s episode (Cassie walking in place, AMBER walking), ``--push-seeds`` seeds:
   the fraction survived (no fall within 2 s of the push, or at all for impulse 0) by the
-  learned gains and by the all-low corner, per direction and over all directions.
+  learned gains and by the all-low corner, per direction and over all directions, and
+  paired (the same push on both, from the same seed): the pushes only the learned gains
+  survived against those only the corner survived, and the mean paired difference of the
+  survival with its standard error.
 
 Prints the tables and writes JSON (``--json``). Run::
 
@@ -100,6 +103,25 @@ def _push(args):
     return {"survived": bool(m["push_survival"] == 1.0 and not m["fell"])}
 
 
+def paired_survival(first: list[bool], second: list[bool]) -> dict:
+    """Paired push outcomes (the same pushes, in the same order): how many only ``first``
+    survived, how many only ``second``, and the mean difference of survival (1/0) with its
+    standard error (``nan`` for fewer than two pushes)."""
+    import numpy as np
+
+    if len(first) != len(second):
+        raise ValueError(f"paired outcomes need equal lengths, got {len(first)} and {len(second)}")
+    d = np.asarray(first, dtype=float) - np.asarray(second, dtype=float)
+    se = float(d.std(ddof=1) / np.sqrt(d.size)) if d.size > 1 else float("nan")
+    return {
+        "only_first": int(np.sum(d > 0)),
+        "only_second": int(np.sum(d < 0)),
+        "pushes": int(d.size),
+        "mean_difference": float(d.mean()) if d.size else float("nan"),
+        "se": se,
+    }
+
+
 def _map(fn, jobs, workers):
     from benchmarks._parallel import parallel_map
 
@@ -149,6 +171,7 @@ def main(argv: list[str] | None = None) -> dict:
             },
         }
     push_table: dict = {n: {} for n in names}
+    survived: dict = {n: {} for n in names}  # per impulse, over directions and seeds
     it = iter(pushes)
     for n in names:
         for i in impulses:
@@ -157,6 +180,12 @@ def main(argv: list[str] | None = None) -> dict:
                 push_table[n].setdefault(f"{i:g}", {})[f"{dr:g}"] = (
                     sum(r["survived"] for r in rows) / len(rows) if rows else float("nan")
                 )
+                survived[n].setdefault(f"{i:g}", []).extend(r["survived"] for r in rows)
+    paired = {
+        f"{i:g}": paired_survival(survived[names[0]][f"{i:g}"], survived[names[1]][f"{i:g}"])
+        for i in impulses
+        if i > 0
+    }
     overall = {
         n: {f"{i:g}": sum(push_table[n][f"{i:g}"].values()) / len(directions) for i in impulses}
         for n in names
@@ -185,8 +214,15 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"  {'':16s}over all directions: " + ", ".join(
             f"{i} N s {v:.2f}" for i, v in overall[n].items()))  # fmt: skip
         print(f"  {'':16s}largest survived in every seed: {largest[n]}")
+    print(f"  paired, the same pushes: {names[0]} - {names[1]}")
+    for i, p in paired.items():
+        print(
+            f"  {'':16s}{i:>4s} N s: only {names[0]} survived {p['only_first']}, only "
+            f"{names[1]} {p['only_second']} of {p['pushes']}; survival difference "
+            f"{p['mean_difference']:+.2f} ± {p['se']:.2f}"
+        )
     out = {"robot": args.robot, "hardware": args.hardware, "seeds": seeds, "walks": walk_table,
-           "pushes": push_table, "push_survival_overall": overall,
+           "pushes": push_table, "push_survival_overall": overall, "paired": paired,
            "largest_survived": largest, "wall_s": wall}  # fmt: skip
     if args.json:
         with open(args.json, "w") as fh:
