@@ -13,7 +13,11 @@ the caches), as medians over ``--calls`` calls:
 * ``solve``: the condensed QP's PIQP solve (``CondensedIdClfQp.solve``).
 
 The ratio cold / warm is the factor by which the tick's parts exceed their bare times in
-``python -m benchmarks.tick_cost``. Run::
+``python -m benchmarks.tick_cost``. Beside them, the cost of calling a compiled kernel at
+all (``dispatch``): numba's dispatch of a kernel that does nothing, with one array argument
+and with 36 (as many as the sensing kernel's), warm.
+
+Run::
 
     python benchmarks/cache_penalty.py [--touch 256 1024 16384] [--calls 2000] [--json out.json]
 """
@@ -40,6 +44,32 @@ def _median_us(fn, calls: int, touch=None) -> float:
         fn()
         times[i] = time.perf_counter() - t0
     return 1e6 * float(np.median(times))
+
+
+def _noop_1(a):  # compiled in _dispatch_us
+    a[0] += 1.0
+
+
+def _noop_36(
+    a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11, a12, a13, a14, a15, a16, a17, a18,
+    a19, a20, a21, a22, a23, a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35,
+):  # compiled in _dispatch_us
+    a0[0] += 1.0
+
+
+def _dispatch_us(calls: int) -> dict[str, float]:
+    """Median call times [us] of compiled kernels that do nothing: one and 36 arrays."""
+    import numba
+    import numpy as np
+
+    one, many = numba.njit(_noop_1), numba.njit(_noop_36)
+    arrays = [np.zeros(8) for _ in range(36)]
+    out = {}
+    for name, fn in (("1 array", lambda: one(arrays[0])), ("36 arrays", lambda: many(*arrays))):
+        for _ in range(100):
+            fn()  # compiles at the first call
+        out[name] = _median_us(fn, calls)
+    return out
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -86,6 +116,11 @@ def main(argv: list[str] | None = None) -> dict:
         report["calls"][name] = {"warm_us": warm, "after_touch_us": cold}
         cells = "".join(f"{c:>9.2f} ({c / warm:.1f}x)" for c in cold)
         print(f"  {name:<10}{warm:>8.2f}{cells}")
+    report["dispatch_us"] = _dispatch_us(args.calls)
+    print(
+        "  numba dispatch of a kernel doing nothing: "
+        + ", ".join(f"{n} {t:.2f}" for n, t in report["dispatch_us"].items())
+    )
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(report, fh, indent=1)
