@@ -161,3 +161,20 @@ def test_bad_imu_arguments_are_refused():
         Imu(VN100, 0.0, rng)
     with pytest.raises(InvalidConfiguration):
         Imu("vn100", DT, rng)
+
+
+def test_a_reading_is_the_exact_value_plus_its_offset_clipped_and_keeps_nan():
+    """A reading is the exact value plus the drawn offset (white noise and bias), then the
+    range; a NaN (a diverging plant) stays NaN instead of being clipped into the range."""
+    model = ImuModel(gyro_noise_density=1e-3, accel_noise_density=1e-2, rate=None,
+                     gyro_range=2.0, accel_range=20.0)  # fmt: skip
+    imu = Imu(model, 0.0005, np.random.default_rng(5))
+    rng = np.random.default_rng(6)
+    for _ in range(50):
+        g, a = rng.normal(0.0, 3.0, 3), rng.normal(0.0, 30.0, 3)
+        gm, am = imu.measure(g, a)
+        off = imu._offsets[imu._i - 1]  # the row this reading used
+        expect = np.minimum(np.maximum(np.r_[g, a] + off, imu._lo), imu._hi)
+        assert np.array_equal(np.r_[gm, am], expect)
+    gm, _ = imu.measure(np.array([np.nan, 0.0, 0.0]), np.zeros(3))
+    assert math.isnan(gm[0]) and abs(gm[1]) <= 2.0
