@@ -50,11 +50,13 @@ def _noop_1(a):  # compiled in _dispatch_us
     a[0] += 1.0
 
 
+# fmt: off
 def _noop_36(
     a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11, a12, a13, a14, a15, a16, a17, a18,
     a19, a20, a21, a22, a23, a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35,
 ):  # compiled in _dispatch_us
     a0[0] += 1.0
+# fmt: on
 
 
 def _dispatch_us(calls: int) -> dict[str, float]:

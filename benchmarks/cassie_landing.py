@@ -89,7 +89,9 @@ def episode(
 
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--library", default=None, help="a gait library .npz (default: the package's)")
+    parser.add_argument(
+        "--library", default=None, help="a gait library .npz (default: the package's)"
+    )
     parser.add_argument("--commands", nargs="+", default=list(COMMANDS), help="vx,vy [m/s]")
     parser.add_argument("--gains", nargs="+", default=["learned", "low", "high"])
     parser.add_argument("--hardware", nargs="+", default=["lab", "ideal"])
@@ -102,8 +104,16 @@ def main(argv: list[str] | None = None) -> list[dict]:
     args = parser.parse_args(argv)
     commands = [tuple(float(x) for x in c.split(",")) for c in args.commands]
     jobs = [
-        (args.library, g, h, c, args.duration, args.seed, args.spring_compensation,
-         args.swing_compensation)
+        (
+            args.library,
+            g,
+            h,
+            c,
+            args.duration,
+            args.seed,
+            args.spring_compensation,
+            args.swing_compensation,
+        )
         for h in args.hardware
         for c in commands
         for g in args.gains

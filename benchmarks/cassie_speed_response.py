@@ -7,8 +7,8 @@ Per step, the pelvis's true forward speed averaged over the step (the distance b
 its positions at two strikes over their interval); per episode, the overshoot (the largest
 step speed during the forward segment over its command, minus 1), the largest backward
 step speed after the return to 0 (the undershoot) and, after each change, the steps until
-the step speed stays within 0.05 m/s of the new command for the rest of the segment. Prints the table and the step
-speeds of the first seed; writes JSON (``--json``). Run::
+the step speed stays within 0.05 m/s of the new command for the rest of the segment.
+Prints the table and the step speeds of the first seed; writes JSON (``--json``). Run::
 
     python benchmarks/cassie_speed_response.py [--seeds 4] [--hardware lab] [--json out.json]
 """
@@ -40,18 +40,19 @@ def episode(gains: str, hardware: str, seed: int) -> dict:
     import numpy as np
 
     from gains_core.spaces import cassie_space
-    from gains_gym.envs.cassie import DEFAULT_COMMAND, PAPER_GAINS_IN_BOX, cassie_outcome
-    from gains_gym.envs.cassie import cassie_metrics
+    from gains_gym.envs.cassie import (
+        DEFAULT_COMMAND,
+        PAPER_GAINS_IN_BOX,
+        cassie_metrics,
+        cassie_outcome,
+    )
     from robots.cassie.hardware import PRESETS
-    from robots.cassie.simulate import VelocitySchedule, simulate
+    from robots.cassie.simulate import simulate
 
     space = cassie_space()
     g = {"learned": PAPER_GAINS_IN_BOX, "low": space.low, "high": space.high}[gains]
     _, (t_fwd, v_fwd, _), (t_back, v_back, _) = DEFAULT_COMMAND
-    schedule = VelocitySchedule(
-        tuple(c[0] for c in DEFAULT_COMMAND), tuple((c[1], c[2]) for c in DEFAULT_COMMAND)
-    )
-    tr = simulate(g, duration=10.0, command=schedule, hardware=PRESETS[hardware], seed=seed)
+    tr = simulate(g, duration=10.0, command=DEFAULT_COMMAND, hardware=PRESETS[hardware], seed=seed)
     t, x = np.asarray(tr.t), np.asarray(tr.base)[:, 0]
     strikes = np.asarray(tr.impacts)
     xs = np.interp(strikes, t, x)
@@ -75,7 +76,9 @@ def episode(gains: str, hardware: str, seed: int) -> dict:
 
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--gains", nargs="+", default=["learned"], choices=("learned", "low", "high"))
+    parser.add_argument(
+        "--gains", nargs="+", default=["learned"], choices=("learned", "low", "high")
+    )
     parser.add_argument("--hardware", default="lab")
     parser.add_argument("--seeds", type=int, default=4)
     parser.add_argument("--first-seed", type=int, default=100)
@@ -96,13 +99,15 @@ def main(argv: list[str] | None = None) -> list[dict]:
             rows = list(pool.map(episode, *zip(*jobs, strict=True)))
     else:
         rows = [episode(*j) for j in jobs]
-    print(f"speed response on the default schedule (0 -> 0.3 m/s at 2 s -> 0 at 6 s), {args.hardware}")
+    print(
+        f"speed response on the default schedule (0 -> 0.3 m/s at 2 s -> 0 at 6 s), {args.hardware}"
+    )
     print(f"  {'gains':<8} {'seed':>4} {'outcome':<8} {'overshoot':>9} {'undershoot':>10} "
           f"{'settle fwd':>10} {'settle back':>11}")  # fmt: skip
     for r in rows:
         print(
             f"  {r['gains']:<8} {r['seed']:>4} {r['outcome']:<8} {100 * r['overshoot']:>7.0f} % "
-            f"{r['undershoot']:>6.2f} m/s {str(r['settle_forward']):>10} {str(r['settle_back']):>11}"
+            f"{r['undershoot']:>6.2f} m/s {r['settle_forward']!s:>10} {r['settle_back']!s:>11}"
         )
     first = rows[0]
     print(f"  step speeds [m/s] of {first['gains']}, seed {first['seed']}: "

@@ -390,7 +390,7 @@ class CassieGainsEnv(GainsEnv):
                 f"duration must be a positive number of seconds, got {duration}."
             )
         self.duration = float(duration)
-        self.command = _schedule(command, VelocitySchedule)
+        self.command = VelocitySchedule.of(command)
         self.library = GaitLibrary.load(library or LIBRARY_PATH)
         self.hardware = dataclass_option(hardware, HardwareModel, "hardware", PRESETS)
         self.pushes = as_push_plan(pushes, body="pelvis", directions=(0.0, 90.0, 180.0, 270.0))
@@ -442,18 +442,3 @@ class CassieGainsEnv(GainsEnv):
                 renderer.update_scene(d, camera="track")
                 frames.append(renderer.render().copy())
         return frames
-
-
-def _schedule(command: Any, cls):
-    if isinstance(command, cls):
-        return command
-    if isinstance(command, Mapping):
-        raise InvalidConfiguration("command must be (vx, vy), a VelocitySchedule or segments.")
-    arr = np.asarray(command, dtype=float)
-    if arr.shape == (2,):
-        return cls.constant(float(arr[0]), float(arr[1]))
-    if arr.ndim == 2 and arr.shape[1] == 3:
-        return cls(tuple(arr[:, 0]), tuple(map(tuple, arr[:, 1:])))
-    raise InvalidConfiguration(
-        f"command must be (vx, vy) or rows of (t_start, vx, vy); got shape {arr.shape}."
-    )

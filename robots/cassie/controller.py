@@ -513,7 +513,9 @@ class CassieController:
         after a stance switch): ``out[leg] = (LOCAL_WORLD_ALIGNED linear velocity [m/s],
         world position [m])`` for each leg index in ``legs``; ``out`` is ``(2, 6)``."""
         if self._stance_sole is None:
-            raise InvalidConfiguration("sole_kinematics reads the last compute(...): call it first.")
+            raise InvalidConfiguration(
+                "sole_kinematics reads the last compute(...): call it first."
+            )
         m, d = self.dyn.model, self.dyn.data
         for leg in legs:
             if leg == self._stance_sole[0]:  # that pass's Jacobian and placement

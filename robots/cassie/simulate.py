@@ -17,7 +17,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -88,6 +88,31 @@ class VelocitySchedule:
     @classmethod
     def constant(cls, vx: float, vy: float = 0.0) -> VelocitySchedule:
         return cls((0.0,), ((float(vx), float(vy)),))
+
+    @classmethod
+    def of(cls, command) -> VelocitySchedule:
+        """A schedule from a schedule, a constant ``(vx, vy)`` [m/s] or rows of
+        ``(t_start [s], vx, vy)`` (the environments' form)."""
+        if isinstance(command, cls):
+            return command
+        if isinstance(command, Mapping) or isinstance(command, str):
+            raise InvalidConfiguration(
+                f"A velocity command is (vx, vy), rows of (t_start, vx, vy) or a "
+                f"VelocitySchedule; got {command!r}."
+            )
+        try:
+            arr = np.asarray(command, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidConfiguration(
+                f"A velocity command is (vx, vy) or rows of (t_start, vx, vy); got {command!r}."
+            ) from exc
+        if arr.shape == (2,):
+            return cls.constant(float(arr[0]), float(arr[1]))
+        if arr.ndim == 2 and arr.shape[1] == 3:
+            return cls(tuple(arr[:, 0]), tuple(map(tuple, arr[:, 1:])))
+        raise InvalidConfiguration(
+            f"A velocity command is (vx, vy) or rows of (t_start, vx, vy); got shape {arr.shape}."
+        )
 
     def __call__(self, t: float) -> np.ndarray:
         i = int(np.searchsorted(np.asarray(self.times), t, side="right") - 1)
@@ -183,9 +208,7 @@ class _Sensing:
             ctrl.sole_kinematics(est.legs[1:], self._soles)
         jacobian, placement = ctrl.stance_sole
         f = est.fold_arguments(self._soles, jacobian, placement)
-        _sense(
-            qpos, qvel, self._q, self._v, gyro, accel, *self.encoders.kernel_arguments(), *f
-        )
+        _sense(qpos, qvel, self._q, self._v, gyro, accel, *self.encoders.kernel_arguments(), *f)
         est.advance(ctrl.stance)
         out_q, out_v = est.estimate()
         self._q_est = out_q
@@ -200,9 +223,40 @@ class _Sensing:
 
 @numba.njit(cache=True)
 def _sense(
-    qpos, qvel, q, v, gyro, accel, q_meas, v_meas, step, inv, measured, quantized, heel_rows,
-    tarsus_offset, steady, passive, state, ba, half_rate, q_prev, q_prev2, s, c, soles, jac,
-    place, from_jacobian, stance, in_window, with_ref, q_kin, v_kin, q_out, v_out,
+    qpos,
+    qvel,
+    q,
+    v,
+    gyro,
+    accel,
+    q_meas,
+    v_meas,
+    step,
+    inv,
+    measured,
+    quantized,
+    heel_rows,
+    tarsus_offset,
+    steady,
+    passive,
+    state,
+    ba,
+    half_rate,
+    q_prev,
+    q_prev2,
+    s,
+    c,
+    soles,
+    jac,
+    place,
+    from_jacobian,
+    stance,
+    in_window,
+    with_ref,
+    q_kin,
+    v_kin,
+    q_out,
+    v_out,
 ):  # pragma: no cover - compiled
     """MuJoCo's state into Pinocchio's (``q``, ``v``), the encoders' readings of its
     joints (``q_meas``, ``v_meas``), then the estimator's folded predict from them and the
@@ -423,7 +477,8 @@ def simulate(
     """Walk Cassie for ``duration`` seconds under ``gains`` (12 tuned Q entries).
 
     Args:
-        command: velocity schedule (default: walk in place).
+        command: velocity schedule, (vx, vy) [m/s] or rows of (t_start [s], vx, vy) (default:
+            walk in place).
         model: a MuJoCo model to copy (the plant's deviations are applied to the copy).
         hardware: sensing, actuation and plant deviations (default
             :data:`robots.cassie.hardware.LAB`; ``IDEAL``: the exact-state controller).
@@ -434,10 +489,7 @@ def simulate(
     """
     if not np.isfinite(duration) or duration <= 0:
         raise InvalidConfiguration(f"duration must be positive, got {duration}.")
-    if command is None:
-        command = VelocitySchedule()
-    elif not isinstance(command, VelocitySchedule):
-        command = VelocitySchedule.constant(*command)
+    command = VelocitySchedule() if command is None else VelocitySchedule.of(command)
     hw = LAB if hardware is None else hardware
     lib = library or GaitLibrary.load()
     terrain = arena or FLAT

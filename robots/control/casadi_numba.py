@@ -66,11 +66,15 @@ _UNARY = {
     ca.OP_TANH: "math.tanh({})",
 }
 #: CasADi operation codes that :func:`numba_source` translates.
-SUPPORTED_OPERATIONS = frozenset(_BINARY) | frozenset(_UNARY) | {
-    ca.OP_INPUT,
-    ca.OP_OUTPUT,
-    ca.OP_CONST,
-}
+SUPPORTED_OPERATIONS = (
+    frozenset(_BINARY)
+    | frozenset(_UNARY)
+    | {
+        ca.OP_INPUT,
+        ca.OP_OUTPUT,
+        ca.OP_CONST,
+    }
+)
 _NAMES = {getattr(ca, n): n for n in dir(ca) if n.startswith("OP_")}
 
 

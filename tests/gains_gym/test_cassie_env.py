@@ -10,6 +10,7 @@ from gymnasium.utils.env_checker import check_env
 import gains_gym  # noqa: F401
 from gains_core.errors import InvalidConfiguration, InvalidGains
 from gains_gym.envs.cassie import (
+    DEFAULT_COMMAND,
     DEFAULT_UTILITY_WEIGHTS,
     PAPER_GAINS_IN_BOX,
     CassieGainsEnv,
@@ -65,6 +66,19 @@ def test_velocity_schedule_validation():
     assert np.allclose(s(1.0), [0, 0]) and np.allclose(s(3.0), [0.5, 0])
     with pytest.raises(InvalidConfiguration):
         VelocitySchedule((1.0,), ((0.0, 0.0),))
+
+
+def test_a_velocity_schedule_of_segments_constants_and_bad_input():
+    """``VelocitySchedule.of`` (what the environment and ``simulate`` accept): rows of
+    ``(t_start, vx, vy)``, a constant ``(vx, vy)``, a schedule; anything else refused with
+    the forms in the message."""
+    s = VelocitySchedule.of(DEFAULT_COMMAND)
+    assert s.times == (0.0, 2.0, 6.0) and np.allclose(s(3.0), [0.3, 0.0])
+    assert np.allclose(VelocitySchedule.of((0.5, 0.1))(9.0), [0.5, 0.1])
+    assert VelocitySchedule.of(s) is s
+    for bad in ({"vx": 0.5}, "fast", (1.0, 2.0, 3.0), [[0.0, 1.0]], [("a", 1, 2)]):
+        with pytest.raises(InvalidConfiguration, match="t_start, vx, vy"):
+            VelocitySchedule.of(bad)
 
 
 @pytest.mark.slow

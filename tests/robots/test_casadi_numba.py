@@ -78,16 +78,17 @@ def test_cassies_generated_output_kernels_are_current_and_exact(cassie_outputs):
     from robots.cassie.outputs import KERNEL_MODULE, kernel_module_source
 
     ctrl = cassie_outputs
-    legs = tuple(ctrl.leg_q[leg] for leg in ("left", "right")), tuple(
-        ctrl.leg_v[leg] for leg in ("left", "right")
+    legs = (
+        tuple(ctrl.leg_q[leg] for leg in ("left", "right")),
+        tuple(ctrl.leg_v[leg] for leg in ("left", "right")),
     )
     if f"(CasADi {ca.__version__})" in KERNEL_MODULE.read_text():
         # regenerate with `python -m robots.cassie.outputs` after changing the outputs
         assert kernel_module_source(*legs) == KERNEL_MODULE.read_text()
     rng = np.random.default_rng(1)
     q0 = ctrl.lib.gait(0.0, 0.0).q0
-    from robots.cassie.simulate import rigid_to_mujoco
     from robots.cassie.dynamics import mujoco_to_pinocchio
+    from robots.cassie.simulate import rigid_to_mujoco
 
     q_ref, v_ref = mujoco_to_pinocchio(*rigid_to_mujoco(ctrl.dyn, q0, np.zeros_like(q0)))
     for stance, kernel in enumerate(

@@ -185,9 +185,7 @@ def test_a_late_strike_keeps_the_swing_leg_reaching_with_consistent_rates(setup,
     from dataclasses import replace
 
     ctrl0 = setup[0]
-    ctrl = CassieController(
-        PAPER_GAINS, ctrl0.lib, replace(ctrl0.cfg, swing_extension=extension)
-    )
+    ctrl = CassieController(PAPER_GAINS, ctrl0.lib, replace(ctrl0.cfg, swing_extension=extension))
     ctrl.reset(0, 0.0, (0.0, 0.0))
     T = ctrl.gait.step_time
     v = np.zeros(2)

@@ -43,7 +43,9 @@ KERNELS = [
 def _close(a, b) -> bool:
     if isinstance(a, np.ndarray):  # round-off relative to the array's scale (cancellation)
         scale = float(np.nanmax(np.abs(b), initial=1.0))
-        return a.shape == b.shape and np.allclose(a, b, rtol=1e-9, atol=1e-9 * scale, equal_nan=True)
+        return a.shape == b.shape and np.allclose(
+            a, b, rtol=1e-9, atol=1e-9 * scale, equal_nan=True
+        )
     if isinstance(a, tuple):
         return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b, strict=True))
     if isinstance(a, float):
