@@ -748,26 +748,13 @@ def _correct(
     _write_base(s, q_out, v_out)
 
 
+# fmt: off
 @numba.njit(cache=True)
 def _correct_and_predict(
-    s,
-    c,
-    soles,
-    jac,
-    place,
-    from_jacobian,
-    stance,
-    in_window,
-    gyro,
-    accel,
-    with_ref,
-    q_joints,
-    v_joints,
-    q_kin,
-    v_kin,
-    q_out,
-    v_out,
+    s, c, soles, jac, place, from_jacobian, stance, in_window, gyro, accel, with_ref,
+    q_joints, v_joints, q_kin, v_kin, q_out, v_out,
 ):  # pragma: no cover - compiled
+    # fmt: on
     """The last tick's :func:`_correct` (world soles) then this tick's :func:`_predict`,
     in one call."""
     _correct(s, c, soles, True, jac, place, from_jacobian, stance, in_window, q_out, v_out)

@@ -221,43 +221,14 @@ class _Sensing:
         return self._q_est[:2].copy(), self.estimator.yaw()
 
 
+# fmt: off
 @numba.njit(cache=True)
 def _sense(
-    qpos,
-    qvel,
-    q,
-    v,
-    gyro,
-    accel,
-    q_meas,
-    v_meas,
-    step,
-    inv,
-    measured,
-    quantized,
-    heel_rows,
-    tarsus_offset,
-    steady,
-    passive,
-    state,
-    ba,
-    half_rate,
-    q_prev,
-    q_prev2,
-    s,
-    c,
-    soles,
-    jac,
-    place,
-    from_jacobian,
-    stance,
-    in_window,
-    with_ref,
-    q_kin,
-    v_kin,
-    q_out,
-    v_out,
+    qpos, qvel, q, v, gyro, accel, q_meas, v_meas, step, inv, measured, quantized, heel_rows,
+    tarsus_offset, steady, passive, state, ba, half_rate, q_prev, q_prev2, s, c, soles, jac,
+    place, from_jacobian, stance, in_window, with_ref, q_kin, v_kin, q_out, v_out,
 ):  # pragma: no cover - compiled
+    # fmt: on
     """MuJoCo's state into Pinocchio's (``q``, ``v``), the encoders' readings of its
     joints (``q_meas``, ``v_meas``), then the estimator's folded predict from them and the
     IMU's ``gyro``, ``accel`` into ``q_out``, ``v_out``: the kernels of
