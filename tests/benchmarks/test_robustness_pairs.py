@@ -19,3 +19,19 @@ def test_paired_survival_counts_discordant_pushes_and_the_mean_difference():
 def test_paired_survival_refuses_unpaired_outcomes():
     with pytest.raises(ValueError, match="equal lengths"):
         paired_survival([True], [True, False])
+
+
+def test_a_tiny_amber_run_pairs_the_same_pushes(tmp_path):
+    from benchmarks.robustness import main
+
+    out = main(
+        ["--robot", "amber", "--seeds", "1", "--duration", "1", "--push-seeds", "2",
+         "--impulses", "0", "5", "--directions", "0", "--workers", "1",
+         "--json", str(tmp_path / "r.json")]
+    )  # fmt: skip
+    p = out["paired"]["5"]
+    assert set(out["paired"]) == {"5"} and p["pushes"] == 2  # no pairs for the baseline
+    assert p["only_first"] + p["only_second"] <= 2
+    learned, corner = (out["pushes"][n]["5"]["0"] for n in ("learned", "all-low corner"))
+    assert p["mean_difference"] == pytest.approx(learned - corner)  # one direction
+    assert (tmp_path / "r.json").exists()
