@@ -15,7 +15,9 @@ For ``--robot cassie`` or ``amber``, under the default hardware model (``--hardw
   learned gains and by the all-low corner, per direction and over all directions, and
   paired (the same push on both, from the same seed): the pushes only the learned gains
   survived against those only the corner survived, and the mean paired difference of the
-  survival with its standard error.
+  survival with its standard error. ``--push-seeds`` defaults to 20 (80 pushes a size over
+  four directions, a standard error of about 0.06 on the difference): 6 seeds gave
+  +0.25 +- 0.11 at 20 N s on Cassie where 20 seeds give -0.09 +- 0.06.
 
 Prints the tables and writes JSON (``--json``). Run::
 
@@ -138,7 +140,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--impulses", type=float, nargs="+", default=None)
     parser.add_argument("--directions", type=float, nargs="+", default=None)
-    parser.add_argument("--push-seeds", type=int, default=6)
+    parser.add_argument("--push-seeds", type=int, default=20)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
