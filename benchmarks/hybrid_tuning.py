@@ -21,12 +21,23 @@ and labels flipped).
   as ``iterations + 1``), how many runs end walking, the final utility, and paired
   differences ``hybrid - other`` of both iteration counts.
 
+  A best guess "walks" when it walks in a majority of ``--judge-episodes`` (default 5)
+  episodes of its own, seeded apart from every tuning episode (sensor noise, the
+  experiment's start; :func:`judge_best_guesses`). The experiment's single reference
+  episode is one draw of the sensor noise under ``lab``: marginal gains walk in one draw and
+  chatter in another, and nearby gains share a draw's luck, so one reference episode can
+  call a whole region of walking gains "chatter" for a whole run (seen on tuning seeds: a
+  run whose sampled actions walked 37 times out of 50 never had a "walking" best guess).
+  The single-reference counts are reported beside (``reference``); ``--judge-episodes 0``
+  uses them alone.
+
 Writes ``hybrid_tuning.json`` into ``--out``; finished check cells are kept in
 ``sweep_hybrid-checks.sqlite`` and AMBER runs in ``cells/`` there (an interrupted run
 resumes). Run::
 
     python -m benchmarks.hybrid_tuning [--part checks amber] [--check-seeds 40]
                                        [--amber-seeds 10] [--first-seed 0] [--workers 2]
+                                       [--judge-episodes 5]
                                        [--tuners hybrid ordinal preference metric-bo]
                                        [--out results/hybrid]
 """
@@ -34,6 +45,7 @@ resumes). Run::
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import sys
@@ -49,6 +61,9 @@ CHECKS = ("check-6", "metric-6-blind", "metric-6-misleading")
 ITERATIONS = 50
 OPERATOR = {"flip_probability": 0.1}
 AMBER_OPTIONS = {"duration": 10.0, "hardware": "lab"}
+#: Episode index of the first judging episode of a best guess (episodes of the ``amber``
+#: problem of seed 0; the tuning runs use indices below ``ITERATIONS`` of their own seeds).
+JUDGE_START = 10_000
 
 
 def _check_spec(seeds, iterations: int, tuners=TUNERS):
@@ -119,10 +134,14 @@ def run_checks(seeds, iterations: int, workers: int, out: Path, tuners=TUNERS) -
     return report
 
 
-def walk_iterations(run: dict, iterations: int) -> tuple[int, int]:
+def walk_iterations(run: dict, iterations: int, walks=None) -> tuple[int, int]:
     """``(first walk, walks from)``: the first 1-based iteration whose best guess walks, and
-    the one from which every best guess walks to the end (``iterations + 1``: never)."""
-    walks = [e.get("best_outcome") == "walk" for e in run["iterations"]]
+    the one from which every best guess walks to the end (``iterations + 1``: never).
+
+    ``walks``: whether each iteration's best guess walks (default: its reference episode's
+    ``best_outcome`` is ``"walk"``)."""
+    if walks is None:
+        walks = [e.get("best_outcome") == "walk" for e in run["iterations"]]
     first = next((i + 1 for i, w in enumerate(walks) if w), iterations + 1)
     since = iterations + 1
     for i in range(len(walks) - 1, -1, -1):
@@ -132,10 +151,77 @@ def walk_iterations(run: dict, iterations: int) -> tuple[int, int]:
     return first, since
 
 
+def judge_best_guesses(
+    runs: dict, episodes: int, duration: float, workers: int, out: Path
+) -> dict[tuple[float, ...], list[str]]:
+    """``{gains: [outcome of each judging episode]}`` for every distinct best guess of
+    ``runs`` (``{tuner: [run]}``): ``episodes`` episodes of the ``amber`` problem of seed 0
+    (indices ``JUDGE_START ...``, the experiment's start, ``lab`` sensor noise), the same
+    ones for every gain vector and tuner. Kept in ``judged.json`` in ``out``, under the
+    preset, the duration and what kept runs depend on (the preset's values, the gait)."""
+    from benchmarks._amber_runs import PRELOAD, run_start
+    from benchmarks._parallel import parallel_map
+
+    if episodes == 0:
+        return {}
+    file = out / "judged.json"
+    kept: dict = json.loads(file.read_text()) if file.exists() else {}
+    from benchmarks.amber_experiment import _fingerprint
+
+    preset = AMBER_OPTIONS["hardware"]
+    print_tag = json.dumps(_fingerprint(preset), sort_keys=True)
+    tag = f"{preset}-{duration:g}s-{hashlib.sha1(print_tag.encode()).hexdigest()[:12]}"
+    table: dict[str, list] = kept.get(tag, {})
+    distinct = sorted(
+        {tuple(float(g) for g in e["best"]) for rs in runs.values() for r in rs
+         for e in r["iterations"] if e.get("best") is not None}
+    )  # fmt: skip
+    jobs = [
+        {"gains": list(g), "start": JUDGE_START + k, "duration": duration,
+         "preset": AMBER_OPTIONS["hardware"], "position_noise": 0.0, "velocity_noise": 0.0}
+        for g in distinct for k in range(episodes)
+        if len(table.get(json.dumps(list(g)), [])) <= k
+    ]  # fmt: skip
+    if jobs:
+        print(f"{len(jobs)} judging episodes ({len(distinct)} distinct best guesses)", flush=True)
+        for r in parallel_map(run_start, jobs, workers=workers, preload=PRELOAD):
+            key = json.dumps([float(g) for g in r["gains"]])
+            table.setdefault(key, []).append([r["start"], r["outcome"]])
+        kept[tag] = table
+        file.write_text(json.dumps(kept))
+    out_table = {}
+    for g in distinct:
+        rows = sorted(table[json.dumps(list(g))])[:episodes]
+        out_table[g] = [o for _, o in rows]
+    return out_table
+
+
+def judged_walks(run: dict, judged: dict[tuple[float, ...], list[str]]) -> list[bool]:
+    """Whether each iteration's best guess of ``run`` walks in a strict majority of its
+    judging episodes (``judged``: :func:`judge_best_guesses`); no best guess: ``False``."""
+    out = []
+    for e in run["iterations"]:
+        outcomes = None if e.get("best") is None else judged[tuple(float(g) for g in e["best"])]
+        out.append(bool(outcomes) and 2 * outcomes.count("walk") > len(outcomes))
+    return out
+
+
+def _mean_se(x) -> list[float]:
+    """``[mean, standard error]`` of ``x`` ``(seeds,)``."""
+    return [float(x.mean()), float(x.std(ddof=1) / len(x) ** 0.5)]
+
+
 def run_amber(
-    seeds, iterations: int, duration: float, workers: int, out: Path, tuners=TUNERS
+    seeds,
+    iterations: int,
+    duration: float,
+    workers: int,
+    out: Path,
+    tuners=TUNERS,
+    judge_episodes: int = 5,
 ) -> dict:
-    """The AMBER part: per tuner the iteration counts and the paired differences."""
+    """The AMBER part: per tuner the iteration counts and the paired differences (judged
+    on ``judge_episodes`` episodes per best guess, and on the single reference episode)."""
     import numpy as np
 
     from benchmarks.amber_experiment import _run_cells
@@ -143,31 +229,49 @@ def run_amber(
     spec = _amber_spec(seeds, iterations, duration, tuners)
     args = argparse.Namespace(preset=AMBER_OPTIONS["hardware"], fresh=False, workers=workers)
     runs = _run_cells(spec, args, out)
-    report: dict = {"tuners": {}}
-    first, since = {}, {}
+    judged = judge_best_guesses(runs, judge_episodes, duration, workers, out)
+
+    report: dict = {"judge_episodes": judge_episodes, "tuners": {}}
+    counts_by: dict[str, dict] = {"judged": {}, "reference": {}}
     for tuner, by_seed in runs.items():
-        counts = np.array([walk_iterations(r, iterations) for r in by_seed])
-        first[tuner], since[tuner] = counts[:, 0], counts[:, 1]
+        reference = np.array([walk_iterations(r, iterations) for r in by_seed])
+        counts_by["reference"][tuner] = reference
+        counts = reference
+        if judge_episodes:
+            counts = np.array(
+                [walk_iterations(r, iterations, judged_walks(r, judged)) for r in by_seed]
+            )
+            counts_by["judged"][tuner] = counts
         final = np.array([r["iterations"][-1]["best_utility"] for r in by_seed])
-        k = len(by_seed)
-        report["tuners"][tuner] = {
+
+        entry = {
             "seeds": [r["seed"] for r in by_seed],
             "first_walk": counts[:, 0].tolist(),
             "walks_from": counts[:, 1].tolist(),
-            "first_walk_mean": [
-                float(counts[:, 0].mean()),
-                float(counts[:, 0].std(ddof=1) / k**0.5),
-            ],
-            "walks_from_mean": [
-                float(counts[:, 1].mean()),
-                float(counts[:, 1].std(ddof=1) / k**0.5),
-            ],
+            "first_walk_mean": _mean_se(counts[:, 0]),
+            "walks_from_mean": _mean_se(counts[:, 1]),
             "ends_walking": int(np.sum(counts[:, 1] <= iterations)),
-            "final_utility": [float(final.mean()), float(final.std(ddof=1) / k**0.5)],
+            "reference": {
+                "first_walk": reference[:, 0].tolist(),
+                "first_walk_mean": _mean_se(reference[:, 0]),
+                "walks_from_mean": _mean_se(reference[:, 1]),
+                "ends_walking": int(np.sum(reference[:, 1] <= iterations)),
+            },
+            "final_utility": _mean_se(final),
             "wall_seconds": [float(r["wall_seconds"]) for r in by_seed],
         }
-    report["paired_first_walk"] = _paired_against(first)
-    report["paired_walks_from"] = _paired_against(since)
+        if judge_episodes:
+            last = [
+                judged[tuple(float(g) for g in r["iterations"][-1]["best"])].count("walk")
+                for r in by_seed
+            ]
+            entry["final_best_walk_episodes"] = last
+        report["tuners"][tuner] = entry
+    chosen = counts_by["judged"] if judge_episodes else counts_by["reference"]
+    report["paired_first_walk"] = _paired_against({t: c[:, 0] for t, c in chosen.items()})
+    report["paired_walks_from"] = _paired_against({t: c[:, 1] for t, c in chosen.items()})
+    ref = counts_by["reference"]
+    report["reference_paired_first_walk"] = _paired_against({t: c[:, 0] for t, c in ref.items()})
     return report
 
 
@@ -199,27 +303,32 @@ def format_report(report: dict) -> str:
                     )
     if "amber" in report:
         a = report["amber"]
+        judge = a.get("judge_episodes", 0)
+        rule = f"in a majority of {judge} judging episodes" if judge else "in its reference episode"
         lines.append(
             f"\nAMBER ({len(report['amber_seeds'])} seeds, lab, "
             f"{report['amber_options']['duration']:g} s): iterations until the best guess "
-            f"walks ({n + 1} = never)"
+            f"walks {rule} ({n + 1} = never)"
         )
         lines.append(
             f"  {'tuner':<12}{'first walk':>16}{'walks from':>16}{'ends walking':>14}"
-            f"{'final utility':>20}"
+            f"{'final utility':>20}{'reference: first walk':>26}"
         )
         for t, e in a["tuners"].items():
             (fm, fse), (sm, sse) = e["first_walk_mean"], e["walks_from_mean"]
             um, use = e["final_utility"]
+            rm, rse = e["reference"]["first_walk_mean"]
             lines.append(
                 f"  {t:<12}{fm:>9.1f} ± {fse:<4.1f}{sm:>11.1f} ± {sse:<4.1f}"
                 f"{e['ends_walking']:>8}/{len(e['seeds'])}{um:>13.3f} ± {use:.3f}"
+                f"{rm:>17.1f} ± {rse:.1f}"
             )
-        for what in ("first_walk", "walks_from"):
-            for other, p in a[f"paired_{what}"].items():
+        for what in ("paired_first_walk", "paired_walks_from", "reference_paired_first_walk"):
+            for other, p in a[what].items():
                 lines.append(
-                    f"  hybrid - {other:<11}{what:<12}{p['mean_difference']:>+7.1f} ± "
-                    f"{p['se']:.1f}   wins/losses {p['wins']}/{p['losses']}"
+                    f"  hybrid - {other:<11}{what.replace('paired_', ''):<22}"
+                    f"{p['mean_difference']:>+7.1f} ± {p['se']:.1f}   wins/losses "
+                    f"{p['wins']}/{p['losses']}"
                 )
     return "\n".join(lines)
 
@@ -239,9 +348,17 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument(
         "--duration", type=float, default=AMBER_OPTIONS["duration"], help="AMBER episode length [s]"
     )
+    parser.add_argument(
+        "--judge-episodes",
+        type=int,
+        default=5,
+        help="episodes each AMBER best guess is judged on (0: its reference episode only)",
+    )
     parser.add_argument("--workers", type=int, default=2, choices=(1, 2))
     parser.add_argument("--out", default="results/hybrid")
     args = parser.parse_args(argv)
+    if args.judge_episodes < 0:
+        parser.error("--judge-episodes must be >= 0")
     if args.check_seeds < 2 or args.amber_seeds < 2:
         parser.error("--check-seeds and --amber-seeds must be >= 2 (paired standard errors)")
     out = Path(args.out)
@@ -265,7 +382,13 @@ def main(argv: list[str] | None = None) -> dict:
         report["amber_seeds"] = list(seeds)
         report["amber_options"] = {**AMBER_OPTIONS, "duration": args.duration}
         report["amber"] = run_amber(
-            seeds, args.iterations, args.duration, args.workers, out, args.tuners
+            seeds,
+            args.iterations,
+            args.duration,
+            args.workers,
+            out,
+            args.tuners,
+            args.judge_episodes,
         )
     report["wall_seconds"] = time.perf_counter() - t0
     (out / "hybrid_tuning.json").write_text(json.dumps(report, indent=1))

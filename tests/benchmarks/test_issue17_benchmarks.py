@@ -19,6 +19,15 @@ def test_walk_iterations_reads_the_best_guess_outcomes():
     assert hybrid_tuning.walk_iterations(run(["fall"] * 3), 3) == (4, 4)
 
 
+def test_a_best_guess_walks_when_most_of_its_judging_episodes_walk():
+    run = {"iterations": [{"best": None}, {"best": [1.0, 2.0]}, {"best": [3.0, 4.0]}]}
+    judged = {(1.0, 2.0): ["walk", "chatter", "walk"], (3.0, 4.0): ["walk", "fall"]}
+    walks = hybrid_tuning.judged_walks(run, judged)
+    assert walks == [False, True, False]  # 2 of 3 is a majority, 1 of 2 is not
+    assert hybrid_tuning.walk_iterations(run, 3, walks) == (2, 4)
+    assert hybrid_tuning.walk_iterations(run, 3) == (4, 4)  # no reference outcomes recorded
+
+
 def test_a_tiny_hybrid_check_run_reports_every_tuner_and_problem(tmp_path):
     report = hybrid_tuning.main(
         ["--part", "checks", "--check-seeds", "2", "--iterations", "6", "--out", str(tmp_path)]
@@ -73,3 +82,20 @@ def test_a_tiny_kway_run_reports_every_rule_per_iteration_and_per_answer(tmp_pat
     assert summary["answers"] == 3  # 9 episodes of 3-round: 3 answers
     assert set(summary["paired"]) == {*kw.PER_EPISODE, *kw.ROUNDS} - {"previous"}
     assert (tmp_path / "kway_questions_6.png").stat().st_size > 0
+
+
+def test_a_tiny_hybrid_amber_run_judges_every_best_guess(tmp_path):
+    report = hybrid_tuning.main(
+        ["--part", "amber", "--amber-seeds", "2", "--iterations", "2", "--duration", "0.3",
+         "--tuners", "hybrid", "metric-bo", "--judge-episodes", "3", "--workers", "1",
+         "--out", str(tmp_path)]
+    )  # fmt: skip
+    amber = report["amber"]
+    assert amber["judge_episodes"] == 3 and set(amber["tuners"]) == {"hybrid", "metric-bo"}
+    ((tag, judged),) = json.loads((tmp_path / "judged.json").read_text()).items()
+    assert tag.startswith("lab-0.3s-")
+    assert judged and all(len(rows) == 3 for rows in judged.values())
+    for entry in amber["tuners"].values():
+        assert all(1 <= f <= 3 for f in entry["first_walk"])  # 3 = never, in 2 iterations
+        assert len(entry["final_best_walk_episodes"]) == 2
+    assert set(amber["paired_first_walk"]) == {"metric-bo"}
