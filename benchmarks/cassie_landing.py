@@ -32,9 +32,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
+from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+if not __package__:  # run as a file: make `benchmarks.` importable
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 COMMANDS = ("0,0", "0.5,0", "0,0.2")
 
@@ -87,6 +91,11 @@ def episode(
     }
 
 
+def _episode_job(job: tuple) -> dict:
+    """:func:`episode` of one job's arguments (picklable for the workers)."""
+    return episode(*job)
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -118,13 +127,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
         for c in commands
         for g in args.gains
     ]
-    if args.workers > 1:
-        from concurrent.futures import ProcessPoolExecutor
+    from benchmarks._parallel import parallel_map
 
-        with ProcessPoolExecutor(args.workers) as pool:
-            rows = list(pool.map(episode, *zip(*jobs, strict=True)))
-    else:
-        rows = [episode(*j) for j in jobs]
+    rows = parallel_map(_episode_job, jobs, workers=args.workers)
     comp = f", spring compensation {args.spring_compensation:g}" if args.spring_compensation else ""
     print(f"landings with {args.library or 'the package gait library'}, {args.duration:g} s{comp}")
     print(

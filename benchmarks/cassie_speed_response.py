@@ -18,9 +18,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
+from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+if not __package__:  # run as a file: make `benchmarks.` importable
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 TOLERANCE = 0.05  # [m/s] a step speed this close to the command has settled
 
@@ -74,6 +78,11 @@ def episode(gains: str, hardware: str, seed: int) -> dict:
     }
 
 
+def _episode_job(job: tuple) -> dict:
+    """:func:`episode` of one job's arguments (picklable for the workers)."""
+    return episode(*job)
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -92,13 +101,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
         for g in args.gains
         for s in range(args.first_seed, args.first_seed + args.seeds)
     ]
-    if args.workers > 1:
-        from concurrent.futures import ProcessPoolExecutor
+    from benchmarks._parallel import parallel_map
 
-        with ProcessPoolExecutor(args.workers) as pool:
-            rows = list(pool.map(episode, *zip(*jobs, strict=True)))
-    else:
-        rows = [episode(*j) for j in jobs]
+    rows = parallel_map(_episode_job, jobs, workers=args.workers)
     print(
         f"speed response on the default schedule (0 -> 0.3 m/s at 2 s -> 0 at 6 s), {args.hardware}"
     )
