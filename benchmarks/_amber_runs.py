@@ -39,36 +39,51 @@ __all__ = [
 LEVEL_NAMES = {1: "very bad", 2: "neutral", 3: "very good"}
 
 
-def _iteration_entry(record: Any, best_metrics: Mapping[str, float] | None) -> dict[str, Any]:
-    """One :class:`~gains_gym.experiment.IterationRecord` as the JSON of this benchmark
-    (``iteration`` 1-based); ``best_metrics``: those of the best guess's reference episode."""
+def outcome_function(problem: str):
+    """The episode classifier of a robot problem: ``amber_outcome`` or ``cassie_outcome``."""
+    if problem == "cassie":
+        from gains_gym.envs.cassie import cassie_outcome
+
+        return cassie_outcome
     from gains_gym.envs.amber import amber_outcome
 
+    return amber_outcome
+
+
+def _iteration_entry(
+    record: Any, best_metrics: Mapping[str, float] | None, outcome=None
+) -> dict[str, Any]:
+    """One :class:`~gains_gym.experiment.IterationRecord` as the JSON of this benchmark
+    (``iteration`` 1-based); ``best_metrics``: those of the best guess's reference episode;
+    ``outcome``: the episode classifier (default AMBER's)."""
+    classify = outcome or outcome_function("amber")
     feedback = record.feedback
     ordinal = feedback.get("ordinal")
     preference = feedback.get("preference")
     return {
         "iteration": record.iteration + 1,
         "gains": [float(g) for g in record.gains],
-        "outcome": amber_outcome(record.metrics),
+        "outcome": classify(record.metrics),
         "metrics": {k: float(v) for k, v in record.metrics.items()},
         "label": None if ordinal is None else int(ordinal["level"]),
         "preference": None if preference is None else int(preference["outcome"]),
         "utility": float(record.utility),
         "best": [float(g) for g in record.best],
         "best_utility": float(record.best_utility),
-        "best_outcome": amber_outcome(best_metrics) if best_metrics else None,
+        "best_outcome": classify(best_metrics) if best_metrics else None,
         "seconds": {k: float(v) for k, v in record.timings.items()},
     }
 
 
 def run_tuning_cell(config: Mapping[str, Any]) -> dict[str, Any]:
-    """Run one experiment (an :class:`~gains_gym.experiment.ExperimentConfig` as a dict).
+    """Run one experiment (an :class:`~gains_gym.experiment.ExperimentConfig` as a dict; its
+    problem ``amber`` or ``cassie``, whose classifier names the outcomes).
 
     Returns:
         ``{"seed", "tuner", "iterations": [per-iteration entries], "wall_seconds"}``; an
-        entry has ``iteration`` (1-based), ``gains``, ``outcome`` (walk / chatter / trip /
-        fall), ``metrics``, ``label`` (1 very bad, 2 neutral, 3 very good), ``preference``
+        entry has ``iteration`` (1-based), ``gains``, ``outcome`` (AMBER: walk / chatter /
+        stall / trip / fall; Cassie: walk / chatter / wander / fall), ``metrics``,
+        ``label`` (1 very bad, 2 neutral, 3 very good), ``preference``
         (+1: this action preferred to the previous one, -1: the previous, 0: none; ``None``
         on the first), ``utility`` (the operator's hidden utility), ``best`` (the tuner's
         best guess after it), ``best_utility`` (its utility on the reference episode),
@@ -78,11 +93,14 @@ def run_tuning_cell(config: Mapping[str, Any]) -> dict[str, Any]:
     from gains_gym.experiment import Experiment, ExperimentConfig
 
     t0 = time.perf_counter()
+    outcome = outcome_function(str(config["problem"]))
     experiment = Experiment.from_config(ExperimentConfig.from_dict(config))
     try:
         history = experiment.run()
         iterations = [
-            _iteration_entry(r, None if r.best is None else experiment.reference_metrics(r.best))
+            _iteration_entry(
+                r, None if r.best is None else experiment.reference_metrics(r.best), outcome
+            )
             for r in history.records
         ]
     finally:

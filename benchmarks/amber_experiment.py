@@ -177,11 +177,15 @@ def _spec(args: argparse.Namespace):
     )
 
 
-def _fingerprint(preset: str) -> dict[str, Any]:
-    """What a kept run depends on beyond its configuration: the preset's values and the
-    gait file."""
-    from robots.amber.gait import GAIT_PATH
-    from robots.amber.hardware import PRESETS
+def _fingerprint(preset: str, robot: str = "amber") -> dict[str, Any]:
+    """What a kept run depends on beyond its configuration: the robot's preset's values and
+    its gait file (AMBER's gait, Cassie's gait library)."""
+    if robot == "cassie":
+        from robots.cassie.gait_library import LIBRARY_PATH as GAIT_PATH
+        from robots.cassie.hardware import PRESETS
+    else:
+        from robots.amber.gait import GAIT_PATH
+        from robots.amber.hardware import PRESETS
 
     return {
         "hardware": asdict(PRESETS[preset]),
@@ -195,13 +199,15 @@ def _cell_file(folder: Path, cell, fingerprint: Mapping[str, Any]) -> Path:
 
 
 def _run_cells(spec, args: argparse.Namespace, out: Path) -> dict[str, list[dict]]:
-    """Every tuner x seed run (kept ones read back): ``{tuner label: [runs by seed]}``."""
+    """Every tuner x seed run (kept ones read back): ``{tuner label: [runs by seed]}``
+    (the spec's one problem, ``amber`` or ``cassie``)."""
     from benchmarks._amber_runs import PRELOAD, run_tuning_cell
     from benchmarks._parallel import parallel_map
 
     folder = out / "cells"
     folder.mkdir(parents=True, exist_ok=True)
-    fingerprint = _fingerprint(args.preset)
+    (robot,) = spec.problems
+    fingerprint = _fingerprint(args.preset, robot)
     cells = spec.cells()
     files = [_cell_file(folder, c, fingerprint) for c in cells]
     runs: dict[int, dict] = {}

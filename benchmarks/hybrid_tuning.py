@@ -30,14 +30,18 @@ and labels flipped).
   run whose sampled actions walked 37 times out of 50 never had a "walking" best guess).
   The single-reference counts are reported beside (``reference``); ``--judge-episodes 0``
   uses them alone.
+* ``cassie``: the same on Cassie (``cassie`` problem, ``lab`` hardware, 10 s episodes,
+  ``--cassie-iterations`` iterations, default the paper's 100), ``--cassie-seeds`` seeds,
+  classed by :func:`gains_gym.envs.cassie.cassie_outcome` (walk / chatter / wander / fall).
 
 Writes ``hybrid_tuning.json`` into ``--out``; finished check cells are kept in
-``sweep_hybrid-checks.sqlite`` and AMBER runs in ``cells/`` there (an interrupted run
-resumes). Run::
+``sweep_hybrid-checks.sqlite``, robot runs in ``cells/`` and judging episodes in
+``judged.json`` there (an interrupted run resumes). Run::
 
-    python -m benchmarks.hybrid_tuning [--part checks amber] [--check-seeds 40]
-                                       [--amber-seeds 10] [--first-seed 0] [--workers 2]
-                                       [--judge-episodes 5]
+    python -m benchmarks.hybrid_tuning [--part checks amber cassie] [--check-seeds 40]
+                                       [--amber-seeds 10] [--cassie-seeds 6]
+                                       [--cassie-iterations 100] [--first-seed 0]
+                                       [--workers 2] [--judge-episodes 5]
                                        [--tuners hybrid ordinal preference metric-bo]
                                        [--out results/hybrid]
 """
@@ -61,8 +65,13 @@ CHECKS = ("check-6", "metric-6-blind", "metric-6-misleading")
 ITERATIONS = 50
 OPERATOR = {"flip_probability": 0.1}
 AMBER_OPTIONS = {"duration": 10.0, "hardware": "lab"}
-#: Episode index of the first judging episode of a best guess (episodes of the ``amber``
-#: problem of seed 0; the tuning runs use indices below ``ITERATIONS`` of their own seeds).
+#: The robot parts: their iterations (the paper's: 50 on AMBER, 100 on Cassie) and options.
+ROBOTS = {
+    "amber": {"iterations": 50, "options": AMBER_OPTIONS},
+    "cassie": {"iterations": 100, "options": {"duration": 10.0, "hardware": "lab"}},
+}
+#: Episode index of the first judging episode of a best guess (episodes of the robot's
+#: problem of seed 0; the tuning runs use indices below their iterations, of their own seeds).
 JUDGE_START = 10_000
 
 
@@ -78,16 +87,16 @@ def _check_spec(seeds, iterations: int, tuners=TUNERS):
     )
 
 
-def _amber_spec(seeds, iterations: int, duration: float, tuners=TUNERS):
+def _robot_spec(robot: str, seeds, iterations: int, duration: float, tuners=TUNERS):
     from gains_gym.sweep import SweepSpec, Variant
 
     return SweepSpec(
-        problems=["amber"],
+        problems=[robot],
         tuners=[Variant(t, t, {}) for t in tuners],
         operators=[Variant("synthetic", "synthetic", OPERATOR)],
         seeds=list(seeds),
         iterations=iterations,
-        problem_options={**AMBER_OPTIONS, "duration": duration},
+        problem_options={**ROBOTS[robot]["options"], "duration": duration},
     )
 
 
@@ -151,42 +160,63 @@ def walk_iterations(run: dict, iterations: int, walks=None) -> tuple[int, int]:
     return first, since
 
 
+def judge_episode(job: dict) -> dict:
+    """One judging episode: ``job["gains"]`` on the ``job["robot"]`` problem of seed 0,
+    episode ``job["episode"]`` (its seed's sensor noise, the experiment's start), ``job``'s
+    duration [s] and hardware; returns the job's gains and episode with the ``outcome``."""
+    import numpy as np
+
+    from benchmarks._amber_runs import outcome_function
+    from gains_gym.problems import make_problem
+
+    problem = make_problem(
+        job["robot"], seed=0, duration=float(job["duration"]), hardware=job["hardware"]
+    )
+    try:
+        evaluation = problem.evaluate(
+            np.asarray(job["gains"], dtype=float), iteration=job["episode"]
+        )
+    finally:
+        problem.close()
+    outcome = outcome_function(job["robot"])(evaluation.metrics)
+    return {"gains": job["gains"], "episode": job["episode"], "outcome": outcome}
+
+
 def judge_best_guesses(
-    runs: dict, episodes: int, duration: float, workers: int, out: Path
+    robot: str, runs: dict, episodes: int, duration: float, workers: int, out: Path
 ) -> dict[tuple[float, ...], list[str]]:
     """``{gains: [outcome of each judging episode]}`` for every distinct best guess of
-    ``runs`` (``{tuner: [run]}``): ``episodes`` episodes of the ``amber`` problem of seed 0
-    (indices ``JUDGE_START ...``, the experiment's start, ``lab`` sensor noise), the same
-    ones for every gain vector and tuner. Kept in ``judged.json`` in ``out``, under the
-    preset, the duration and what kept runs depend on (the preset's values, the gait)."""
-    from benchmarks._amber_runs import PRELOAD, run_start
+    ``runs`` (``{tuner: [run]}``): ``episodes`` episodes of the ``robot`` problem of seed 0
+    (:func:`judge_episode`, indices ``JUDGE_START ...``), the same ones for every gain vector
+    and tuner. Kept in ``judged.json`` in ``out``, under the robot, its preset, the duration
+    and what kept runs depend on (the preset's values, the gait)."""
+    from benchmarks._amber_runs import PRELOAD
     from benchmarks._parallel import parallel_map
+    from benchmarks.amber_experiment import _fingerprint
 
     if episodes == 0:
         return {}
     file = out / "judged.json"
     kept: dict = json.loads(file.read_text()) if file.exists() else {}
-    from benchmarks.amber_experiment import _fingerprint
-
-    preset = AMBER_OPTIONS["hardware"]
-    print_tag = json.dumps(_fingerprint(preset), sort_keys=True)
-    tag = f"{preset}-{duration:g}s-{hashlib.sha1(print_tag.encode()).hexdigest()[:12]}"
+    preset = ROBOTS[robot]["options"]["hardware"]
+    print_tag = json.dumps(_fingerprint(preset, robot), sort_keys=True)
+    tag = f"{robot}-{preset}-{duration:g}s-{hashlib.sha1(print_tag.encode()).hexdigest()[:12]}"
     table: dict[str, list] = kept.get(tag, {})
     distinct = sorted(
         {tuple(float(g) for g in e["best"]) for rs in runs.values() for r in rs
          for e in r["iterations"] if e.get("best") is not None}
     )  # fmt: skip
     jobs = [
-        {"gains": list(g), "start": JUDGE_START + k, "duration": duration,
-         "preset": AMBER_OPTIONS["hardware"], "position_noise": 0.0, "velocity_noise": 0.0}
+        {"robot": robot, "gains": list(g), "episode": JUDGE_START + k, "duration": duration,
+         "hardware": preset}
         for g in distinct for k in range(episodes)
         if len(table.get(json.dumps(list(g)), [])) <= k
     ]  # fmt: skip
     if jobs:
         print(f"{len(jobs)} judging episodes ({len(distinct)} distinct best guesses)", flush=True)
-        for r in parallel_map(run_start, jobs, workers=workers, preload=PRELOAD):
+        for r in parallel_map(judge_episode, jobs, workers=workers, preload=PRELOAD):
             key = json.dumps([float(g) for g in r["gains"]])
-            table.setdefault(key, []).append([r["start"], r["outcome"]])
+            table.setdefault(key, []).append([r["episode"], r["outcome"]])
         kept[tag] = table
         file.write_text(json.dumps(kept))
     out_table = {}
@@ -211,7 +241,8 @@ def _mean_se(x) -> list[float]:
     return [float(x.mean()), float(x.std(ddof=1) / len(x) ** 0.5)]
 
 
-def run_amber(
+def run_robot(
+    robot: str,
     seeds,
     iterations: int,
     duration: float,
@@ -220,18 +251,20 @@ def run_amber(
     tuners=TUNERS,
     judge_episodes: int = 5,
 ) -> dict:
-    """The AMBER part: per tuner the iteration counts and the paired differences (judged
-    on ``judge_episodes`` episodes per best guess, and on the single reference episode)."""
+    """A robot part (``amber`` or ``cassie``): per tuner the iteration counts and the paired
+    differences (judged on ``judge_episodes`` episodes per best guess, and on the single
+    reference episode)."""
     import numpy as np
 
     from benchmarks.amber_experiment import _run_cells
 
-    spec = _amber_spec(seeds, iterations, duration, tuners)
-    args = argparse.Namespace(preset=AMBER_OPTIONS["hardware"], fresh=False, workers=workers)
+    spec = _robot_spec(robot, seeds, iterations, duration, tuners)
+    preset = ROBOTS[robot]["options"]["hardware"]
+    args = argparse.Namespace(preset=preset, fresh=False, workers=workers)
     runs = _run_cells(spec, args, out)
-    judged = judge_best_guesses(runs, judge_episodes, duration, workers, out)
+    judged = judge_best_guesses(robot, runs, judge_episodes, duration, workers, out)
 
-    report: dict = {"judge_episodes": judge_episodes, "tuners": {}}
+    report: dict = {"iterations": iterations, "judge_episodes": judge_episodes, "tuners": {}}
     counts_by: dict[str, dict] = {"judged": {}, "reference": {}}
     for tuner, by_seed in runs.items():
         reference = np.array([walk_iterations(r, iterations) for r in by_seed])
@@ -275,6 +308,37 @@ def run_amber(
     return report
 
 
+def _format_robot(robot: str, report: dict) -> list[str]:
+    a = report[robot]
+    n = a.get("iterations", report["iterations"])
+    judge = a.get("judge_episodes", 0)
+    rule = f"in a majority of {judge} judging episodes" if judge else "in its reference episode"
+    lines = [
+        f"\n{robot} ({len(report[robot + '_seeds'])} seeds, "
+        f"{report[robot + '_options']['hardware']}, {report[robot + '_options']['duration']:g} s, "
+        f"{n} iterations): iterations until the best guess walks {rule} ({n + 1} = never)",
+        f"  {'tuner':<12}{'first walk':>16}{'walks from':>16}{'ends walking':>14}"
+        f"{'final utility':>20}{'reference: first walk':>26}",
+    ]
+    for t, e in a["tuners"].items():
+        (fm, fse), (sm, sse) = e["first_walk_mean"], e["walks_from_mean"]
+        um, use = e["final_utility"]
+        rm, rse = e["reference"]["first_walk_mean"]
+        lines.append(
+            f"  {t:<12}{fm:>9.1f} ± {fse:<4.1f}{sm:>11.1f} ± {sse:<4.1f}"
+            f"{e['ends_walking']:>8}/{len(e['seeds'])}{um:>13.3f} ± {use:.3f}"
+            f"{rm:>17.1f} ± {rse:.1f}"
+        )
+    for what in ("paired_first_walk", "paired_walks_from", "reference_paired_first_walk"):
+        for other, p in a[what].items():
+            lines.append(
+                f"  hybrid - {other:<11}{what.replace('paired_', ''):<22}"
+                f"{p['mean_difference']:>+7.1f} ± {p['se']:.1f}   wins/losses "
+                f"{p['wins']}/{p['losses']}"
+            )
+    return lines
+
+
 def format_report(report: dict) -> str:
     n = report["iterations"]
     lines = [f"hybrid tuning, 90%-correct operator, {n} iterations"]
@@ -301,71 +365,49 @@ def format_report(report: dict) -> str:
                         f"  hybrid - {other:<11}{what:<6}{p['mean_difference']:>+8.3f} ± "
                         f"{p['se']:.3f}   wins/losses {p['wins']}/{p['losses']}"
                     )
-    if "amber" in report:
-        a = report["amber"]
-        judge = a.get("judge_episodes", 0)
-        rule = f"in a majority of {judge} judging episodes" if judge else "in its reference episode"
-        lines.append(
-            f"\nAMBER ({len(report['amber_seeds'])} seeds, lab, "
-            f"{report['amber_options']['duration']:g} s): iterations until the best guess "
-            f"walks {rule} ({n + 1} = never)"
-        )
-        lines.append(
-            f"  {'tuner':<12}{'first walk':>16}{'walks from':>16}{'ends walking':>14}"
-            f"{'final utility':>20}{'reference: first walk':>26}"
-        )
-        for t, e in a["tuners"].items():
-            (fm, fse), (sm, sse) = e["first_walk_mean"], e["walks_from_mean"]
-            um, use = e["final_utility"]
-            rm, rse = e["reference"]["first_walk_mean"]
-            lines.append(
-                f"  {t:<12}{fm:>9.1f} ± {fse:<4.1f}{sm:>11.1f} ± {sse:<4.1f}"
-                f"{e['ends_walking']:>8}/{len(e['seeds'])}{um:>13.3f} ± {use:.3f}"
-                f"{rm:>17.1f} ± {rse:.1f}"
-            )
-        for what in ("paired_first_walk", "paired_walks_from", "reference_paired_first_walk"):
-            for other, p in a[what].items():
-                lines.append(
-                    f"  hybrid - {other:<11}{what.replace('paired_', ''):<22}"
-                    f"{p['mean_difference']:>+7.1f} ± {p['se']:.1f}   wins/losses "
-                    f"{p['wins']}/{p['losses']}"
-                )
+    for robot in ROBOTS:
+        if robot in report:
+            lines.extend(_format_robot(robot, report))
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--part", nargs="+", default=["checks", "amber"], choices=["checks", "amber"]
+        "--part", nargs="+", default=["checks", "amber"], choices=["checks", *ROBOTS]
     )
     parser.add_argument("--check-seeds", type=int, default=40)
     parser.add_argument("--amber-seeds", type=int, default=10)
+    parser.add_argument("--cassie-seeds", type=int, default=6)
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument(
         "--tuners", nargs="+", default=list(TUNERS), choices=TUNERS, help="hybrid and others"
     )
-    parser.add_argument("--iterations", type=int, default=ITERATIONS)
     parser.add_argument(
-        "--duration", type=float, default=AMBER_OPTIONS["duration"], help="AMBER episode length [s]"
+        "--iterations", type=int, default=ITERATIONS, help="of the checks and of AMBER"
+    )
+    parser.add_argument("--cassie-iterations", type=int, default=ROBOTS["cassie"]["iterations"])
+    parser.add_argument(
+        "--duration", type=float, default=AMBER_OPTIONS["duration"], help="episode length [s]"
     )
     parser.add_argument(
         "--judge-episodes",
         type=int,
         default=5,
-        help="episodes each AMBER best guess is judged on (0: its reference episode only)",
+        help="episodes each robot best guess is judged on (0: its reference episode only)",
     )
     parser.add_argument("--workers", type=int, default=2, choices=(1, 2))
     parser.add_argument("--out", default="results/hybrid")
     args = parser.parse_args(argv)
     if args.judge_episodes < 0:
         parser.error("--judge-episodes must be >= 0")
-    if args.check_seeds < 2 or args.amber_seeds < 2:
-        parser.error("--check-seeds and --amber-seeds must be >= 2 (paired standard errors)")
+    if min(args.check_seeds, args.amber_seeds, args.cassie_seeds) < 2:
+        parser.error("--check-seeds, --amber-seeds and --cassie-seeds must be >= 2 (paired SEs)")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    if args.iterations < 1 or not args.duration > 0:
-        parser.error("--iterations must be >= 1 and --duration > 0")
+    if min(args.iterations, args.cassie_iterations) < 1 or not args.duration > 0:
+        parser.error("--iterations and --cassie-iterations must be >= 1, --duration > 0")
     if "hybrid" not in args.tuners or len(set(args.tuners)) < 2:
         parser.error("--tuners must name hybrid and at least one other")
     report: dict = {
@@ -377,13 +419,18 @@ def main(argv: list[str] | None = None) -> dict:
         seeds = range(args.first_seed, args.first_seed + args.check_seeds)
         report["check_seeds"] = list(seeds)
         report["checks"] = run_checks(seeds, args.iterations, args.workers, out, args.tuners)
-    if "amber" in args.part:
-        seeds = range(args.first_seed, args.first_seed + args.amber_seeds)
-        report["amber_seeds"] = list(seeds)
-        report["amber_options"] = {**AMBER_OPTIONS, "duration": args.duration}
-        report["amber"] = run_amber(
+    for robot in ROBOTS:
+        if robot not in args.part:
+            continue
+        count = getattr(args, f"{robot}_seeds")
+        iterations = args.cassie_iterations if robot == "cassie" else args.iterations
+        seeds = range(args.first_seed, args.first_seed + count)
+        report[f"{robot}_seeds"] = list(seeds)
+        report[f"{robot}_options"] = {**ROBOTS[robot]["options"], "duration": args.duration}
+        report[robot] = run_robot(
+            robot,
             seeds,
-            args.iterations,
+            iterations,
             args.duration,
             args.workers,
             out,

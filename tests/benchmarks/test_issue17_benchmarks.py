@@ -93,9 +93,25 @@ def test_a_tiny_hybrid_amber_run_judges_every_best_guess(tmp_path):
     amber = report["amber"]
     assert amber["judge_episodes"] == 3 and set(amber["tuners"]) == {"hybrid", "metric-bo"}
     ((tag, judged),) = json.loads((tmp_path / "judged.json").read_text()).items()
-    assert tag.startswith("lab-0.3s-")
+    assert tag.startswith("amber-lab-0.3s-")
     assert judged and all(len(rows) == 3 for rows in judged.values())
     for entry in amber["tuners"].values():
         assert all(1 <= f <= 3 for f in entry["first_walk"])  # 3 = never, in 2 iterations
         assert len(entry["final_best_walk_episodes"]) == 2
     assert set(amber["paired_first_walk"]) == {"metric-bo"}
+
+
+def test_a_tiny_hybrid_cassie_run_classes_cassie_outcomes(tmp_path):
+    from gains_gym.envs.cassie import OUTCOMES
+
+    report = hybrid_tuning.main(
+        ["--part", "cassie", "--cassie-seeds", "2", "--cassie-iterations", "2", "--duration",
+         "0.3", "--tuners", "hybrid", "preference", "--judge-episodes", "1", "--workers", "1",
+         "--out", str(tmp_path)]
+    )  # fmt: skip
+    cassie = report["cassie"]
+    assert cassie["iterations"] == 2 and set(cassie["tuners"]) == {"hybrid", "preference"}
+    ((tag, judged),) = json.loads((tmp_path / "judged.json").read_text()).items()
+    assert tag.startswith("cassie-lab-0.3s-")
+    assert all(len(rows) == 1 and rows[0][1] in OUTCOMES for rows in judged.values())
+    assert "cassie (2 seeds, lab, 0.3 s, 2 iterations)" in hybrid_tuning.format_report(report)
