@@ -160,26 +160,29 @@ def walk_iterations(run: dict, iterations: int, walks=None) -> tuple[int, int]:
     return first, since
 
 
-def judge_episode(job: dict) -> dict:
-    """One judging episode: ``job["gains"]`` on the ``job["robot"]`` problem of seed 0,
-    episode ``job["episode"]`` (its seed's sensor noise, the experiment's start), ``job``'s
-    duration [s] and hardware; returns the job's gains and episode with the ``outcome``."""
+def judge_episodes(job: dict) -> list[dict]:
+    """The judging episodes of one gain vector: ``job["gains"]`` on one ``job["robot"]``
+    problem of seed 0, each episode of ``job["episodes"]`` (its seed's sensor noise, the
+    experiment's start), ``job``'s duration [s] and hardware; returns
+    ``[{"gains", "episode", "outcome"}]`` in that order."""
     import numpy as np
 
     from benchmarks._amber_runs import outcome_function
     from gains_gym.problems import make_problem
 
+    classify = outcome_function(job["robot"])
+    gains = np.asarray(job["gains"], dtype=float)
     problem = make_problem(
         job["robot"], seed=0, duration=float(job["duration"]), hardware=job["hardware"]
     )
     try:
-        evaluation = problem.evaluate(
-            np.asarray(job["gains"], dtype=float), iteration=job["episode"]
-        )
+        return [
+            {"gains": job["gains"], "episode": k,
+             "outcome": classify(problem.evaluate(gains, iteration=k).metrics)}
+            for k in job["episodes"]
+        ]  # fmt: skip
     finally:
         problem.close()
-    outcome = outcome_function(job["robot"])(evaluation.metrics)
-    return {"gains": job["gains"], "episode": job["episode"], "outcome": outcome}
 
 
 def judge_best_guesses(
@@ -187,7 +190,7 @@ def judge_best_guesses(
 ) -> dict[tuple[float, ...], list[str]]:
     """``{gains: [outcome of each judging episode]}`` for every distinct best guess of
     ``runs`` (``{tuner: [run]}``): ``episodes`` episodes of the ``robot`` problem of seed 0
-    (:func:`judge_episode`, indices ``JUDGE_START ...``), the same ones for every gain vector
+    (:func:`judge_episodes`, indices ``JUDGE_START ...``), the same ones for every gain vector
     and tuner. Kept in ``judged.json`` in ``out``, under the robot, its preset, the duration
     and what kept runs depend on (the preset's values, the gait)."""
     from benchmarks._amber_runs import PRELOAD
@@ -206,17 +209,21 @@ def judge_best_guesses(
         {tuple(float(g) for g in e["best"]) for rs in runs.values() for r in rs
          for e in r["iterations"] if e.get("best") is not None}
     )  # fmt: skip
-    jobs = [
-        {"robot": robot, "gains": list(g), "episode": JUDGE_START + k, "duration": duration,
-         "hardware": preset}
-        for g in distinct for k in range(episodes)
-        if len(table.get(json.dumps(list(g)), [])) <= k
-    ]  # fmt: skip
+    jobs = []
+    for g in distinct:
+        done = len(table.get(json.dumps(list(g)), []))
+        if done < episodes:
+            jobs.append(
+                {"robot": robot, "gains": list(g), "duration": duration, "hardware": preset,
+                 "episodes": [JUDGE_START + k for k in range(done, episodes)]}
+            )  # fmt: skip
     if jobs:
-        print(f"{len(jobs)} judging episodes ({len(distinct)} distinct best guesses)", flush=True)
-        for r in parallel_map(judge_episode, jobs, workers=workers, preload=PRELOAD):
-            key = json.dumps([float(g) for g in r["gains"]])
-            table.setdefault(key, []).append([r["episode"], r["outcome"]])
+        count = sum(len(job["episodes"]) for job in jobs)
+        print(f"{count} judging episodes ({len(jobs)} best guesses to judge)", flush=True)
+        for rows in parallel_map(judge_episodes, jobs, workers=workers, preload=PRELOAD):
+            for r in rows:
+                key = json.dumps([float(g) for g in r["gains"]])
+                table.setdefault(key, []).append([r["episode"], r["outcome"]])
         kept[tag] = table
         file.write_text(json.dumps(kept))
     out_table = {}
@@ -237,8 +244,12 @@ def judged_walks(run: dict, judged: dict[tuple[float, ...], list[str]]) -> list[
 
 
 def _mean_se(x) -> list[float]:
-    """``[mean, standard error]`` of ``x`` ``(seeds,)``."""
-    return [float(x.mean()), float(x.std(ddof=1) / len(x) ** 0.5)]
+    """``[mean, standard error]`` of ``x`` ``(seeds,)`` (:func:`benchmarks._amber_summary.
+    mean_se` as a pair)."""
+    from benchmarks._amber_summary import mean_se
+
+    m = mean_se(x)
+    return [m["mean"], m["se"]]
 
 
 def run_robot(
