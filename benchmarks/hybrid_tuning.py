@@ -29,7 +29,9 @@ and labels flipped).
   call a whole region of walking gains "chatter" for a whole run (seen on tuning seeds: a
   run whose sampled actions walked 37 times out of 50 never had a "walking" best guess).
   The single-reference counts are reported beside (``reference``); ``--judge-episodes 0``
-  uses them alone.
+  uses them alone. Only the best guesses the two counts depend on are judged (those up to
+  the first walking one and those from the end back to the last non-walking one,
+  :func:`walk_counts`), in rounds; the counts are those of judging every best guess.
 * ``cassie``: the same on Cassie (``cassie`` problem, ``lab`` hardware, 10 s episodes,
   ``--cassie-iterations`` iterations, default the paper's 100), ``--cassie-seeds`` seeds,
   classed by :func:`gains_gym.envs.cassie.cassie_outcome` (walk / chatter / wander / fall).
@@ -151,13 +153,8 @@ def walk_iterations(run: dict, iterations: int, walks=None) -> tuple[int, int]:
     ``best_outcome`` is ``"walk"``)."""
     if walks is None:
         walks = [e.get("best_outcome") == "walk" for e in run["iterations"]]
-    first = next((i + 1 for i, w in enumerate(walks) if w), iterations + 1)
-    since = iterations + 1
-    for i in range(len(walks) - 1, -1, -1):
-        if not walks[i]:
-            break
-        since = i + 1
-    return first, since
+    counts, _ = walk_counts(list(range(len(walks))), lambda i: bool(walks[i]), iterations)
+    return counts
 
 
 def judge_episodes(job: dict) -> list[dict]:
@@ -185,13 +182,57 @@ def judge_episodes(job: dict) -> list[dict]:
         problem.close()
 
 
+def majority_walks(outcomes: list[str]) -> bool:
+    """Whether a strict majority of a best guess's judging ``outcomes`` walk."""
+    return bool(outcomes) and 2 * outcomes.count("walk") > len(outcomes)
+
+
+def best_guesses(run: dict) -> list[tuple[float, ...] | None]:
+    """Each iteration's best guess of ``run`` as a hashable gain tuple (``None``: none yet)."""
+    return [
+        None if e.get("best") is None else tuple(float(g) for g in e["best"])
+        for e in run["iterations"]
+    ]
+
+
+def walk_counts(best: list, verdict, iterations: int):
+    """``((first walk, walks from), set())`` as :func:`walk_iterations` counts them when the
+    ``verdict`` (``gains -> True / False``, ``None``: not judged yet) of every best guess
+    they depend on is known; otherwise ``(None, pending)``, the best guesses whose verdict is
+    needed next. Only the best guesses up to the first walking one and those from the end
+    back to the last non-walking one decide the counts: the others are never asked for."""
+    pending: set = set()
+    first = iterations + 1
+    for i, g in enumerate(best):
+        v = False if g is None else verdict(g)
+        if v is None:
+            pending.add(g)
+            break
+        if v:
+            first = i + 1
+            break
+    since = iterations + 1
+    for i in range(len(best) - 1, -1, -1):
+        g = best[i]
+        v = False if g is None else verdict(g)
+        if v is None:
+            pending.add(g)
+            break
+        if not v:
+            break
+        since = i + 1
+    return (None, pending) if pending else ((first, since), pending)
+
+
 def judge_best_guesses(
     robot: str, runs: dict, episodes: int, duration: float, workers: int, out: Path
 ) -> dict[tuple[float, ...], list[str]]:
-    """``{gains: [outcome of each judging episode]}`` for every distinct best guess of
-    ``runs`` (``{tuner: [run]}``): ``episodes`` episodes of the ``robot`` problem of seed 0
-    (:func:`judge_episodes`, indices ``JUDGE_START ...``), the same ones for every gain vector
-    and tuner. Kept in ``judged.json`` in ``out``, under the robot, its preset, the duration
+    """``{gains: [outcome of each judging episode]}`` for the best guesses of ``runs``
+    (``{tuner: [run]}``) that the walk counts depend on (:func:`walk_counts`; judged in
+    rounds, each round the next undecided best guess of every run from either end):
+    ``episodes`` episodes of the ``robot`` problem of seed 0 (:func:`judge_episodes`, indices
+    ``JUDGE_START ...``), the same ones for every gain vector and tuner. Kept in
+    ``judged.json`` in ``out`` after every round, under the robot, its preset, the duration
     and what kept runs depend on (the preset's values, the gait)."""
     from benchmarks._amber_runs import PRELOAD
     from benchmarks._parallel import parallel_map
@@ -205,42 +246,41 @@ def judge_best_guesses(
     print_tag = json.dumps(_fingerprint(preset, robot), sort_keys=True)
     tag = f"{robot}-{preset}-{duration:g}s-{hashlib.sha1(print_tag.encode()).hexdigest()[:12]}"
     table: dict[str, list] = kept.get(tag, {})
-    distinct = sorted(
-        {tuple(float(g) for g in e["best"]) for rs in runs.values() for r in rs
-         for e in r["iterations"] if e.get("best") is not None}
-    )  # fmt: skip
-    jobs = []
-    for g in distinct:
-        done = len(table.get(json.dumps(list(g)), []))
-        if done < episodes:
+
+    def outcomes(g) -> list[str] | None:
+        rows = table.get(json.dumps(list(g)), [])
+        return [o for _, o in sorted(rows)[:episodes]] if len(rows) >= episodes else None
+
+    def verdict(g):
+        o = outcomes(g)
+        return None if o is None else majority_walks(o)
+
+    bests = [best_guesses(r) for rs in runs.values() for r in rs]
+    iterations = max((len(b) for b in bests), default=0)
+    distinct = {g for b in bests for g in b if g is not None}
+    while True:
+        pending = sorted(set().union(*(walk_counts(b, verdict, iterations)[1] for b in bests)))
+        if not pending:
+            break
+        jobs = []
+        for g in pending:
+            done = len(table.get(json.dumps(list(g)), []))
             jobs.append(
                 {"robot": robot, "gains": list(g), "duration": duration, "hardware": preset,
                  "episodes": [JUDGE_START + k for k in range(done, episodes)]}
             )  # fmt: skip
-    if jobs:
         count = sum(len(job["episodes"]) for job in jobs)
-        print(f"{count} judging episodes ({len(jobs)} best guesses to judge)", flush=True)
+        print(f"{count} judging episodes ({len(jobs)} best guesses)", flush=True)
         for rows in parallel_map(judge_episodes, jobs, workers=workers, preload=PRELOAD):
             for r in rows:
                 key = json.dumps([float(g) for g in r["gains"]])
                 table.setdefault(key, []).append([r["episode"], r["outcome"]])
         kept[tag] = table
         file.write_text(json.dumps(kept))
-    out_table = {}
-    for g in distinct:
-        rows = sorted(table[json.dumps(list(g))])[:episodes]
-        out_table[g] = [o for _, o in rows]
-    return out_table
-
-
-def judged_walks(run: dict, judged: dict[tuple[float, ...], list[str]]) -> list[bool]:
-    """Whether each iteration's best guess of ``run`` walks in a strict majority of its
-    judging episodes (``judged``: :func:`judge_best_guesses`); no best guess: ``False``."""
-    out = []
-    for e in run["iterations"]:
-        outcomes = None if e.get("best") is None else judged[tuple(float(g) for g in e["best"])]
-        out.append(bool(outcomes) and 2 * outcomes.count("walk") > len(outcomes))
-    return out
+    judged = {g: outcomes(g) for g in distinct}
+    judged = {g: o for g, o in judged.items() if o is not None}
+    print(f"{len(judged)} of {len(distinct)} distinct best guesses judged", flush=True)
+    return judged
 
 
 def _mean_se(x) -> list[float]:
@@ -275,6 +315,9 @@ def run_robot(
     runs = _run_cells(spec, args, out)
     judged = judge_best_guesses(robot, runs, judge_episodes, duration, workers, out)
 
+    def verdict(g):
+        return majority_walks(judged[g]) if g in judged else None
+
     report: dict = {"iterations": iterations, "judge_episodes": judge_episodes, "tuners": {}}
     counts_by: dict[str, dict] = {"judged": {}, "reference": {}}
     for tuner, by_seed in runs.items():
@@ -283,7 +326,7 @@ def run_robot(
         counts = reference
         if judge_episodes:
             counts = np.array(
-                [walk_iterations(r, iterations, judged_walks(r, judged)) for r in by_seed]
+                [walk_counts(best_guesses(r), verdict, iterations)[0] for r in by_seed]
             )
             counts_by["judged"][tuner] = counts
         final = np.array([r["iterations"][-1]["best_utility"] for r in by_seed])
@@ -305,10 +348,7 @@ def run_robot(
             "wall_seconds": [float(r["wall_seconds"]) for r in by_seed],
         }
         if judge_episodes:
-            last = [
-                judged[tuple(float(g) for g in r["iterations"][-1]["best"])].count("walk")
-                for r in by_seed
-            ]
+            last = [judged.get(best_guesses(r)[-1], []).count("walk") for r in by_seed]
             entry["final_best_walk_episodes"] = last
         report["tuners"][tuner] = entry
     chosen = counts_by["judged"] if judge_episodes else counts_by["reference"]

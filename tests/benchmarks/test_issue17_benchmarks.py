@@ -20,12 +20,32 @@ def test_walk_iterations_reads_the_best_guess_outcomes():
 
 
 def test_a_best_guess_walks_when_most_of_its_judging_episodes_walk():
-    run = {"iterations": [{"best": None}, {"best": [1.0, 2.0]}, {"best": [3.0, 4.0]}]}
-    judged = {(1.0, 2.0): ["walk", "chatter", "walk"], (3.0, 4.0): ["walk", "fall"]}
-    walks = hybrid_tuning.judged_walks(run, judged)
-    assert walks == [False, True, False]  # 2 of 3 is a majority, 1 of 2 is not
-    assert hybrid_tuning.walk_iterations(run, 3, walks) == (2, 4)
-    assert hybrid_tuning.walk_iterations(run, 3) == (4, 4)  # no reference outcomes recorded
+    assert hybrid_tuning.majority_walks(["walk", "chatter", "walk"])  # 2 of 3: a majority
+    assert not hybrid_tuning.majority_walks(["walk", "fall"])  # 1 of 2 is not
+    assert not hybrid_tuning.majority_walks([])
+
+
+def test_walk_counts_ask_only_for_the_best_guesses_that_decide_them():
+    a, b, c, d = (1.0,), (2.0,), (3.0,), (4.0,)
+    best = [None, a, b, a, c, d, d]  # 7 iterations
+    known = {}
+    asked = []
+
+    def verdict(g):
+        return known.get(g)
+
+    while True:
+        counts, pending = hybrid_tuning.walk_counts(best, verdict, 7)
+        if counts is not None:
+            break
+        asked.append(sorted(pending))
+        known.update({g: {a: False, b: True, c: False, d: True}[g] for g in pending})
+    assert counts == (3, 6)  # b at iteration 3 walks first; d walks from iteration 6 on
+    assert asked == [[a, d], [b, c]]  # both ends first, then one step in from each
+    # the same counts as judging every best guess, and the ones in between never asked for
+    walks = [g is not None and known.get(g, g == b) for g in best]
+    assert hybrid_tuning.walk_iterations({"iterations": []}, 7, walks) == counts
+    assert hybrid_tuning.walk_counts([None, None], verdict, 2) == ((3, 3), set())
 
 
 def test_a_tiny_hybrid_check_run_reports_every_tuner_and_problem(tmp_path):
@@ -97,7 +117,8 @@ def test_a_tiny_hybrid_amber_run_judges_every_best_guess(tmp_path):
     assert judged and all(len(rows) == 3 for rows in judged.values())
     for entry in amber["tuners"].values():
         assert all(1 <= f <= 3 for f in entry["first_walk"])  # 3 = never, in 2 iterations
-        assert len(entry["final_best_walk_episodes"]) == 2
+        assert len(entry["final_best_walk_episodes"]) == 2  # every final best guess judged
+        assert all(0 <= k <= 3 for k in entry["final_best_walk_episodes"])
     assert set(amber["paired_first_walk"]) == {"metric-bo"}
 
 
