@@ -1,14 +1,14 @@
 """Benchmark jobs on local worker processes, results in job order.
 
 :func:`parallel_map` is ``[fn(job) for job in jobs]`` on ``workers`` processes (in this
-process when ``workers == 1``). The workers are forked from a ``forkserver`` (as
-:mod:`gains_gym.sweep`) that has imported ``preload`` once, so that each job does not pay
-for importing MuJoCo, Pinocchio and the robot modules again.
+process when ``workers == 1``). The workers are forked from a ``forkserver`` that has
+imported ``preload`` once, so that each job does not pay for importing MuJoCo, Pinocchio and
+the robot modules again, and they end with this process
+(:func:`gains_gym.worker_pool.worker_pool`).
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -42,13 +42,11 @@ def parallel_map(
             if done is not None:
                 done(k, results[k])
         return results
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
 
-    os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the workers
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(list(preload))
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
+    from gains_gym.worker_pool import worker_pool
+
+    with worker_pool(min(workers, len(jobs)), preload) as pool:
         futures = {pool.submit(fn, job): k for k, job in enumerate(jobs)}
         for future in as_completed(futures):
             k = futures[future]

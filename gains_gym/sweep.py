@@ -16,7 +16,7 @@ import json
 import sqlite3
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -275,14 +275,13 @@ def _iter_local(cells: list[Cell], workers: int) -> Iterable[CellResult]:
         for cell in cells:
             yield run_cell(cell.config.to_dict(), cell.key)
         return
-    import multiprocessing
+    from gains_gym.worker_pool import worker_pool
 
     # Workers fork from a server that has imported the experiment code and the cells'
     # tuner modules once, so starting them costs little (and, unlike "fork", no thread of
-    # this process is forked).
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["gains_gym.experiment", "gains_gym.sweep", *_tuner_modules(cells)])
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    # this process is forked); they end with this process.
+    preload = ["gains_gym.experiment", "gains_gym.sweep", *_tuner_modules(cells)]
+    with worker_pool(workers, preload) as pool:
         futures = [pool.submit(run_cell, c.config.to_dict(), c.key) for c in cells]
         for future in as_completed(futures):
             yield future.result()
