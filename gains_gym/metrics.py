@@ -17,12 +17,17 @@ import numpy as np
 from gains_core.errors import InvalidConfiguration, UnknownName
 from robots.trajectory import Trajectory
 
-__all__ = ["walking_metrics", "ScoreTerms", "GRAVITY", "OSCILLATION_CUTOFF"]
+__all__ = ["walking_metrics", "ScoreTerms", "GRAVITY", "OSCILLATION_CUTOFF", "STRIKE_TRANSIENT"]
 
 GRAVITY = 9.81  # [m/s^2]
 #: Torque content above this frequency counts as oscillation [Hz]: the gaits' own torques
 #: (steps at about 2 Hz, their harmonics) lie below it.
 OSCILLATION_CUTOFF = 10.0
+#: The time after a foot strike during which the controller still answers the strike
+#: (``sustained_saturation`` leaves it out) [s]: a fifth of a step of either robot; on AMBER
+#: the gear trains' ringing after a strike (25-80 Hz, damping ratio 0.1: 64 ms to fall by
+#: e at 25 Hz) has mostly died out by then.
+STRIKE_TRANSIENT = 0.1
 
 
 def _oscillation(u: np.ndarray, dt: float) -> float:
@@ -40,7 +45,9 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x)))) if x.size else 0.0
 
 
-def walking_metrics(traj: Trajectory, *, limit_margin: float = 0.99) -> dict[str, float]:
+def walking_metrics(
+    traj: Trajectory, *, limit_margin: float = 0.99, strike_transient: float = STRIKE_TRANSIENT
+) -> dict[str, float]:
     """Named metrics of an episode.
 
     Returns (units in brackets):
@@ -56,6 +63,9 @@ def walking_metrics(traj: Trajectory, *, limit_margin: float = 0.99) -> dict[str
         the limits), which the tick-to-tick second difference misses at tens of hertz;
         ``peak_torque``: largest absolute torque [N m];
         ``saturation_fraction``: fraction of ticks with a joint at ``limit_margin`` of its bound;
+        ``sustained_saturation``: the same, counting as saturated only the ticks more than
+        ``strike_transient`` [s] after the last foot strike (the strike's transient, whose
+        torques a person does not see, left out) [-];
         ``steps``: foot strikes that switched the stance leg;
         ``speed``: average forward speed of the base [m/s];
         ``cost_of_transport``: positive mechanical work / (m g distance) (large when no progress);
@@ -84,6 +94,11 @@ def walking_metrics(traj: Trajectory, *, limit_margin: float = 0.99) -> dict[str
     out["peak_torque"] = float(np.max(np.abs(traj.u))) if n else 0.0
     at_limit = np.abs(traj.u) >= limit_margin * np.asarray(traj.torque_limit)
     out["saturation_fraction"] = float(np.mean(at_limit.any(axis=1))) if n else 0.0
+    strikes = np.asarray(traj.impacts, dtype=float)
+    last = np.searchsorted(strikes, traj.t, side="right") - 1  # the strike before each tick
+    since = traj.t - strikes[np.clip(last, 0, None)] if strikes.size else np.full(n, np.inf)
+    transient = (last >= 0) & (since < strike_transient)
+    out["sustained_saturation"] = float(np.mean(at_limit.any(axis=1) & ~transient)) if n else 0.0
     out["steps"] = float(len(traj.impacts))
     distance = float(traj.base[-1, 0] - traj.base[0, 0]) if n else 0.0
     out["speed"] = distance / duration
