@@ -116,89 +116,100 @@ def _ground_height(m: Any, d: Any, x: float, y: float, top: float, robot: set[in
     return 0.0
 
 
-def episode_poses(env: Any, traj: Any, *, fps: float = FPS) -> dict[str, Any] | None:
-    """The poses of ``traj`` (an episode of ``env``) as a JSON-ready dict (see the module's
-    docstring), or ``None`` when ``env`` has no known model."""
-    import mujoco
-
-    plant = plant_of(env)
-    if plant is None:
-        return None
-    m, robot, planar = plant
-    d = mujoco.MjData(m)
+def _positions(m: Any, traj: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(t (N,), q (N, nq))`` of ``traj``, checked against ``m``; a diverged episode's
+    non-finite rows repeat the last finite pose."""
     t = np.asarray(traj.t, dtype=float)
     q = np.asarray(traj.q, dtype=float)
     if q.ndim != 2 or q.shape[1] != m.nq or len(t) != len(q):
         raise ValueError(f"trajectory q {q.shape} does not fit the model (nq = {m.nq}).")
     if len(t) == 0:
         raise ValueError("an empty trajectory has no poses.")
-    q = q.copy()  # a diverged episode: its non-finite rows show the last finite pose
+    q = q.copy()
     for k in range(len(q)):
         if not np.all(np.isfinite(q[k])):
             q[k] = q[k - 1] if k > 0 else np.nan_to_num(q[k])
-    # Frames at ~fps: the samples nearest to 0, 1/fps, 2/fps, ... (the video's frames).
+    return t, q
+
+
+def _frame_picks(t: np.ndarray, fps: float) -> tuple[list[int], float]:
+    """The samples nearest to 0, 1/fps, 2/fps, ... (the video's frames), and the frame rate
+    they give [Hz]."""
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0 / fps
     every = max(1, int(round(1.0 / (fps * dt)))) if dt > 0 else 1
-    picks = list(range(0, len(t), every))
+    return list(range(0, len(t), every)), (round(1.0 / (every * dt), 6) if dt > 0 else fps)
 
-    names = [
-        mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}" for b in range(m.nbody)
-    ]
-    robot_geoms = {g for g in range(m.ngeom) if int(m.geom_bodyid[g]) != 0}
-    # Segments: every parent-child link (joint point to joint point), then each body's
-    # capsules and cylinders (visual ones where a body has visual and collision ones).
-    links = [
-        (int(m.body_parentid[b]), b) for b in range(1, m.nbody) if int(m.body_parentid[b]) != 0
-    ]
-    limbs = []
-    for b in range(1, m.nbody):
-        geoms = [
-            g
-            for g in range(m.body_geomadr[b], m.body_geomadr[b] + m.body_geomnum[b])
-            if int(m.geom_type[g]) in (_CAPSULE, _CYLINDER, _BOX)
-        ]
-        gnames = {g: (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "") for g in geoms}
-        visual = [g for g in geoms if "collision" not in gnames[g]]
-        limbs += visual or geoms
-    segments = [
-        {"name": f"{names[p]}-{names[c]}", "leg": _leg(names[p]), "kind": "link", "width": 0.01}
-        for p, c in links
-    ] + [
-        {
-            "name": mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or names[m.geom_bodyid[g]],
-            "leg": _leg(names[int(m.geom_bodyid[g])]),
-            "kind": "limb",
-            "width": round(_limb(m, g)[2], 4),
-        }
-        for g in limbs
-    ]
-    feet_sites = [
-        s
-        for s in range(m.nsite)
-        if any(
-            w in (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SITE, s) or "")
-            for w in ("foot", "toe", "heel")
+
+class _Skeleton:
+    """What is drawn of a model: ``links`` (parent, child) body pairs, ``limbs`` (geoms drawn
+    as segments), ``feet_sites``, and their JSON descriptions ``segments`` and ``feet``."""
+
+    def __init__(self, m: Any):
+        import mujoco
+
+        def name(kind: Any, i: int) -> str:
+            return mujoco.mj_id2name(m, kind, i) or ""
+
+        body, geom, site = (
+            mujoco.mjtObj.mjOBJ_BODY,
+            mujoco.mjtObj.mjOBJ_GEOM,
+            mujoco.mjtObj.mjOBJ_SITE,
         )
-    ]
+        names = [name(body, b) or f"body{b}" for b in range(m.nbody)]
+        # Segments: every parent-child link (joint point to joint point), then each body's
+        # capsules and cylinders (visual ones where a body has visual and collision ones).
+        self.links = [
+            (int(m.body_parentid[b]), b) for b in range(1, m.nbody) if int(m.body_parentid[b]) != 0
+        ]
+        self.limbs: list[int] = []
+        for b in range(1, m.nbody):
+            geoms = [
+                g
+                for g in range(m.body_geomadr[b], m.body_geomadr[b] + m.body_geomnum[b])
+                if int(m.geom_type[g]) in (_CAPSULE, _CYLINDER, _BOX)
+            ]
+            visual = [g for g in geoms if "collision" not in name(geom, g)]
+            self.limbs += visual or geoms
+        self.segments = [
+            {"name": f"{names[p]}-{names[c]}", "leg": _leg(names[p]), "kind": "link", "width": 0.01}
+            for p, c in self.links
+        ] + [
+            {
+                "name": name(geom, g) or names[m.geom_bodyid[g]],
+                "leg": _leg(names[int(m.geom_bodyid[g])]),
+                "kind": "limb",
+                "width": round(_limb(m, g)[2], 4),
+            }
+            for g in self.limbs
+        ]
+        self.feet_sites = [
+            s for s in range(m.nsite) if any(w in name(site, s) for w in ("foot", "toe", "heel"))
+        ]
+        self.feet = [
+            {"name": mujoco.mj_id2name(m, site, s), "leg": _leg(name(site, s)),
+             "radius": round(_site_radius(m, s), 4)}
+            for s in self.feet_sites
+        ]  # fmt: skip
 
-    def _radius(site: int) -> float:
-        """The radius of a sphere geom of the site's body centred on the site, else 0."""
-        b = int(m.site_bodyid[site])
-        for g in range(m.body_geomadr[b], m.body_geomadr[b] + m.body_geomnum[b]):
-            if int(m.geom_type[g]) == _SPHERE and np.allclose(
-                m.geom_pos[g], m.site_pos[site], atol=1e-6
-            ):
-                return float(m.geom_size[g][0])
-        return 0.0
 
-    feet = [
-        {
-            "name": mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SITE, s),
-            "leg": _leg(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SITE, s) or ""),
-            "radius": round(_radius(s), 4),
-        }
-        for s in feet_sites
-    ]
+def _site_radius(m: Any, site: int) -> float:
+    """The radius of a sphere geom of the site's body centred on the site, else 0 [m]."""
+    b = int(m.site_bodyid[site])
+    for g in range(m.body_geomadr[b], m.body_geomadr[b] + m.body_geomnum[b]):
+        if int(m.geom_type[g]) == _SPHERE and np.allclose(
+            m.geom_pos[g], m.site_pos[site], atol=1e-6
+        ):
+            return float(m.geom_size[g][0])
+    return 0.0
+
+
+def _frames(
+    m: Any, d: Any, q: np.ndarray, picks: list[int], skeleton: _Skeleton, robot_geoms: set[int]
+) -> tuple[list[dict], np.ndarray, np.ndarray]:
+    """The frames of the samples ``picks`` of ``q`` (see the module docstring) and the
+    lower and upper corners ``(3,)`` of everything they draw [m]."""
+    import mujoco
+
     frames = []
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
@@ -207,14 +218,14 @@ def episode_poses(env: Any, traj: Any, *, fps: float = FPS) -> dict[str, Any] | 
         d.qpos[:] = q[k]
         mujoco.mj_kinematics(m, d)
         pts = []
-        for p, c in links:
+        for p, c in skeleton.links:
             pts += [d.xpos[p], d.xpos[c]]
-        for g in limbs:
-            k, half, _ = _limb(m, g)
-            axis = d.geom_xmat[g].reshape(3, 3)[:, k] * half
+        for g in skeleton.limbs:
+            axis_index, half, _ = _limb(m, g)
+            axis = d.geom_xmat[g].reshape(3, 3)[:, axis_index] * half
             pts += [d.geom_xpos[g] - axis, d.geom_xpos[g] + axis]
         seg = np.array(pts).reshape(-1, 3) if pts else np.zeros((0, 3))
-        foot = np.array([d.site_xpos[s] for s in feet_sites]).reshape(-1, 3)
+        foot = np.array([d.site_xpos[s] for s in skeleton.feet_sites]).reshape(-1, 3)
         both = np.vstack([seg, foot])
         if len(both):
             lo, hi = np.minimum(lo, both.min(0)), np.maximum(hi, both.max(0))
@@ -229,16 +240,42 @@ def episode_poses(env: Any, traj: Any, *, fps: float = FPS) -> dict[str, Any] | 
                 "floor": round(floor, 4),
             }
         )
-    # The ground's profile along the walk (x at y = 0), 5 cm apart, 1 m beyond each end.
-    d.qpos[:] = q[picks[0]]
+    return frames, lo, hi
+
+
+def _ground_profile(
+    m: Any, d: Any, q0: np.ndarray, lo: np.ndarray, hi: np.ndarray, robot_geoms: set[int]
+) -> list[list[float]]:
+    """The ground's profile ``[[x, z], ...]`` along the walk (x at y = 0), 5 cm apart, 1 m
+    beyond each end of ``lo[0] .. hi[0]``, with the robot at ``q0`` [m]."""
+    import mujoco
+
+    d.qpos[:] = q0
     mujoco.mj_kinematics(m, d)
     x0, x1 = float(lo[0]) - 1.0, float(hi[0]) + 1.0
     top = float(hi[2]) + 1.0
-    xs = np.arange(x0, x1 + 0.05, 0.05)
-    ground = [
+    return [
         [round(float(x), 4), round(_ground_height(m, d, float(x), 0.0, top, robot_geoms), 4)]
-        for x in xs
+        for x in np.arange(x0, x1 + 0.05, 0.05)
     ]
+
+
+def episode_poses(env: Any, traj: Any, *, fps: float = FPS) -> dict[str, Any] | None:
+    """The poses of ``traj`` (an episode of ``env``) as a JSON-ready dict (see the module's
+    docstring), or ``None`` when ``env`` has no known model."""
+    import mujoco
+
+    plant = plant_of(env)
+    if plant is None:
+        return None
+    m, robot, planar = plant
+    d = mujoco.MjData(m)
+    t, q = _positions(m, traj)
+    picks, frame_rate = _frame_picks(t, fps)
+    skeleton = _Skeleton(m)
+    robot_geoms = {g for g in range(m.ngeom) if int(m.geom_bodyid[g]) != 0}
+    frames, lo, hi = _frames(m, d, q, picks, skeleton, robot_geoms)
+    ground = _ground_profile(m, d, q[picks[0]], lo, hi, robot_geoms)
     gz = [g[1] for g in ground]
     lo[2], hi[2] = min(lo[2], min(gz)), max(hi[2], max(gz))
     duration = float(t[picks[-1]] - t[0]) if len(picks) > 1 else 0.0
@@ -247,11 +284,11 @@ def episode_poses(env: Any, traj: Any, *, fps: float = FPS) -> dict[str, Any] | 
         "version": POSES_VERSION,
         "robot": robot,
         "planar": bool(planar),
-        "fps": round(1.0 / (every * dt), 6) if dt > 0 else fps,
+        "fps": frame_rate,
         "duration": round(duration, 6),
         "t": [round(float(t[k] - t[0]), 5) for k in picks],
-        "segments": segments,
-        "feet": feet,
+        "segments": skeleton.segments,
+        "feet": skeleton.feet,
         "ground": ground,
         "frames": frames,
         "bounds": {
