@@ -211,39 +211,73 @@ def _initial_guess(params: AmberParameters, options: GaitOptions):
     return alpha, -p, p, 0.5 * sdot**2
 
 
-def optimize_gait(
-    params: AmberParameters = DEFAULT_PARAMETERS,
-    options: GaitOptions | None = None,
-    *,
-    verbose: bool = False,
-) -> Gait:
-    """Design a periodic HZD gait; returns it with the orbit samples and solver report.
+@dataclass
+class _Transcription:
+    """The gait's NLP before its solve: the CasADi ``opti`` with every constraint, its
+    variables and the expressions the gait is read from."""
 
-    Raises:
-        InvalidConfiguration: IPOPT did not find a feasible gait (the message says why).
-    """
-    options = options or GaitOptions()
-    t_start = time.perf_counter()
-    pb = _Problem(params, options)
-    model = pb.model
+    opti: ca.Opti
+    alpha: ca.MX  # (4, M + 1) Bézier coefficients
+    pmin: ca.MX  # phase start [m]
+    pmax: ca.MX  # phase end [m]
+    sdot: ca.MX  # (N + 1,) phase rate at the nodes [1/s]
+    qd_ext: ca.MX  # (7,) post-impact velocity of the extended model
+    impulse: ca.MX  # (2,) impact impulse [N s]
+    sgrid: np.ndarray  # (N + 1,) phase nodes
+    nodes: list  # per node: q, qd, u, force, foot, foot_v, k3, torso, c1, c2
+    cost: ca.MX  # integral of |u|^2 dt over the step [N^2 m^2 s]
+    step_time: ca.MX  # [s]
+    step_length: ca.MX  # [m]
+    delta: ca.MX  # phase-rate ratio across the impact
+    multiplier: ca.MX  # the zero dynamics' Poincaré multiplier
+
+
+def _transcribe(pb: _Problem, params: AmberParameters, options: GaitOptions) -> _Transcription:
+    """Build the NLP (see the module docstring): the path constraints at every node, the
+    zero dynamics' shooting, the impact and periodicity, the limits and the cost."""
     M, N = options.degree, options.nodes
-    h = 1.0 / N
     opti = ca.Opti()
     alpha = opti.variable(4, M + 1)
     pmin = opti.variable()
     pmax = opti.variable()
     sdot = opti.variable(N + 1)  # phase rate at the nodes [1/s]
     zeta = 0.5 * sdot**2
-
     sgrid = np.linspace(0.0, 1.0, N + 1)
+    nodes = _path_constraints(opti, pb, params, options, sgrid, alpha, pmin, pmax, sdot, zeta)
+    cost, step_time, log_decay = _shooting(
+        opti, pb, options, sgrid, nodes, alpha, pmin, pmax, sdot, zeta
+    )
+    qd_ext = opti.variable(7)
+    impulse = opti.variable(2)
+    step_length, delta = _impact_and_periodicity(
+        opti, pb, options, nodes, alpha, pmin, pmax, sdot, qd_ext, impulse
+    )
+    multiplier = delta**2 * ca.exp(log_decay)
+    opti.subject_to(multiplier <= options.max_multiplier)
+    opti.subject_to(opti.bounded(options.step_time[0], step_time, options.step_time[1]))
+    opti.subject_to(step_length >= options.speed[0] * step_time)
+    opti.subject_to(step_length <= options.speed[1] * step_time)
+    opti.subject_to(opti.bounded(options.hip_travel[0], pmax, options.hip_travel[1]))
+    # Joint limits through the convex hull of the Bézier coefficients.
+    for row in (0, 3):
+        opti.subject_to(opti.bounded(options.knee_range[0], alpha[row, :], options.knee_range[1]))
+    for row in (1, 2):
+        opti.subject_to(opti.bounded(-options.hip_limit, alpha[row, :], options.hip_limit))
+    opti.minimize(cost / step_length)
+    return _Transcription(
+        opti, alpha, pmin, pmax, sdot, qd_ext, impulse, sgrid, nodes, cost, step_time,
+        step_length, delta, multiplier,
+    )  # fmt: skip
+
+
+def _path_constraints(opti, pb, params, options, sgrid, alpha, pmin, pmax, sdot, zeta) -> list:
+    """The node expressions, with torques, contact forces, torso pitch, phase direction and
+    rate and swing-foot clearance constrained at each node (``zeta = sdot^2 / 2``)."""
     lim_u = options.torque_fraction * params.torque_limit
     mu = options.friction
-    cost = 0
-    step_time = 0
-    log_decay = 0
     nodes = []
-    for k in range(N + 1):
-        n = pb.node(sgrid[k], alpha, pmin, pmax, zeta[k])
+    for k, s in enumerate(sgrid):
+        n = pb.node(s, alpha, pmin, pmax, zeta[k])
         nodes.append(n)
         q, qd, u, force, foot, foot_v, k3, torso, _, _ = n
         opti.subject_to(opti.bounded(-lim_u, u, lim_u))
@@ -254,9 +288,19 @@ def optimize_gait(
         # k3 = D[0, :] q'(s) < 0: q_sf decreases as the hip moves ahead of the foot.
         opti.subject_to(k3 <= -0.05)
         opti.subject_to(sdot[k] >= 0.5)
-        if 0 < k < N:
-            s = sgrid[k]
+        if 0 < k < len(sgrid) - 1:
             opti.subject_to(foot[1] >= options.clearance * (4 * s * (1 - s)) ** 2)
+    return nodes
+
+
+def _shooting(opti, pb, options, sgrid, nodes, alpha, pmin, pmax, sdot, zeta):
+    """RK4 shooting of the zero dynamics between the nodes; returns the step's cost
+    (integral of ``|u|^2 dt``), its time [s] and the log of the homogeneous decay."""
+    N = options.nodes
+    h = 1.0 / N
+    cost = 0
+    step_time = 0
+    log_decay = 0
     mids = [pb.coeffs(sgrid[k] + h / 2, alpha, pmin, pmax) for k in range(N)]
     for k in range(N):
         c0, c1 = nodes[k][8:10], nodes[k + 1][8:10]
@@ -268,14 +312,19 @@ def optimize_gait(
         cost += 0.5 * (ca.sumsqr(uk) + ca.sumsqr(uk1)) * dt
         # Homogeneous part of the zero dynamics over the step (Simpson).
         log_decay += h / 6 * (c0[0] + 4 * mids[k][0] + c1[0])
+    return cost, step_time, log_decay
 
-    # Impact at s = 1 and relabeling.
+
+def _impact_and_periodicity(opti, pb, options, nodes, alpha, pmin, pmax, sdot, qd_ext, impulse):
+    """The strike at ``s = 1`` (plastic, on the extended model, as implicit constraints: no
+    symbolic inverse), the relabeling, and position and velocity periodicity (HZD
+    invariance); returns the step length [m] and the phase-rate ratio across the impact."""
+    M, N = options.degree, options.nodes
+    model = pb.model
+    mu = options.friction
     q_end, qd_end, *_ = nodes[N]
     foot_end, foot_v_end = nodes[N][4], nodes[N][5]
     R = relabel_matrix()
-    # Plastic impact as implicit constraints on the extended model (no symbolic inverse).
-    qd_ext = opti.variable(7)
-    impulse = opti.variable(2)
     De = model.D_ext(ca.vertcat(0, 0, q_end))
     E = model.swing_foot_jacobian(q_end)
     opti.subject_to(ca.mtimes(De, qd_ext - ca.vertcat(0, 0, qd_end)) == ca.mtimes(E.T, impulse))
@@ -297,39 +346,34 @@ def optimize_gait(
     opti.subject_to(alpha[:, 0] == alpha[_SWAP, M])
     opti.subject_to(pmin == pmax - step_length)
     # Velocity periodicity (HZD invariance), the phase rate after impact from the hip.
-    sdot_minus = sdot[N]
     dq0 = pb.dq(0.0, alpha, pmin, pmax)
     sdot_plus = model.hip_velocity(q_plus, qd_plus)[0] / (pmax - pmin)
     opti.subject_to(qd_plus[1:] == dq0[1:] * sdot_plus)
     opti.subject_to(sdot[0] == sdot_plus)
-    delta = sdot_plus / sdot_minus
-    multiplier = delta**2 * ca.exp(log_decay)
-    opti.subject_to(multiplier <= options.max_multiplier)
-    opti.subject_to(opti.bounded(options.step_time[0], step_time, options.step_time[1]))
-    opti.subject_to(step_length >= options.speed[0] * step_time)
-    opti.subject_to(step_length <= options.speed[1] * step_time)
-    opti.subject_to(opti.bounded(options.hip_travel[0], pmax, options.hip_travel[1]))
-    # Joint limits through the convex hull of the Bézier coefficients.
-    for row in (0, 3):
-        opti.subject_to(opti.bounded(options.knee_range[0], alpha[row, :], options.knee_range[1]))
-    for row in (1, 2):
-        opti.subject_to(opti.bounded(-options.hip_limit, alpha[row, :], options.hip_limit))
-    opti.minimize(cost / step_length)
+    return step_length, sdot_plus / sdot[N]
 
+
+def _solve(tr: _Transcription, params: AmberParameters, options: GaitOptions, verbose: bool):
+    """IPOPT from :func:`_initial_guess`; the CasADi solution.
+
+    Raises:
+        InvalidConfiguration: IPOPT did not find a feasible gait.
+    """
+    opti = tr.opti
     a0, pmin0, pmax0, z0 = _initial_guess(params, options)
-    opti.set_initial(alpha, a0)
-    opti.set_initial(pmin, pmin0)
-    opti.set_initial(pmax, pmax0)
-    opti.set_initial(sdot, np.sqrt(2 * z0))
-    opti.set_initial(qd_ext, np.zeros(7))
-    opti.set_initial(impulse, [0.0, 20.0])
+    opti.set_initial(tr.alpha, a0)
+    opti.set_initial(tr.pmin, pmin0)
+    opti.set_initial(tr.pmax, pmax0)
+    opti.set_initial(tr.sdot, np.sqrt(2 * z0))
+    opti.set_initial(tr.qd_ext, np.zeros(7))
+    opti.set_initial(tr.impulse, [0.0, 20.0])
     opti.solver(
         "ipopt",
         {"print_time": False, "expand": True},
         {"max_iter": options.max_iter, "print_level": 5 if verbose else 0, "tol": 1e-8},
     )
     try:
-        sol = opti.solve()
+        return opti.solve()
     except RuntimeError as exc:
         stats = opti.stats()
         if verbose:
@@ -344,42 +388,64 @@ def optimize_gait(
             f"Gait optimization failed ({stats.get('return_status')}); relax GaitOptions "
             f"(step_time, speed, torque_fraction, clearance) and retry."
         ) from exc
-    stats = sol.stats()
 
+
+def _gait(tr: _Transcription, sol, params: AmberParameters, options: GaitOptions, t_start) -> Gait:
+    """The :class:`Gait` of a solution: its coefficients, the orbit at the nodes, a report."""
     val = sol.value
+    stats = sol.stats()
     samples = {k: [] for k in ("s", "q", "qd", "u", "force", "swing_height")}
-    for k in range(N + 1):
-        q, qd, u, force, foot, *_ = (np.asarray(val(x)).ravel() for x in nodes[k])
-        samples["s"].append(sgrid[k])
+    for s, node in zip(tr.sgrid, tr.nodes, strict=True):
+        q, qd, u, force, foot, *_ = (np.asarray(val(x)).ravel() for x in node)
+        samples["s"].append(s)
         samples["q"].append(q)
         samples["qd"].append(qd)
         samples["u"].append(u)
         samples["force"].append(force)
         samples["swing_height"].append(foot[1])
-    sd = np.asarray(val(sdot)).ravel()
+    sd = np.asarray(val(tr.sdot)).ravel()
+    h = 1.0 / options.nodes
     samples["t"] = np.concatenate([[0.0], np.cumsum(2 * h / (sd[:-1] + sd[1:]))])
     info = {
         "solver": "ipopt",
         "status": stats.get("return_status"),
         "iterations": int(stats.get("iter_count", -1)),
-        "cost_per_metre": float(val(cost / step_length)),
-        "poincare_multiplier": float(val(multiplier)),
-        "impact_velocity_ratio": float(val(delta)),
-        "impulse": np.asarray(val(impulse)).ravel().tolist(),
+        "cost_per_metre": float(val(tr.cost / tr.step_length)),
+        "poincare_multiplier": float(val(tr.multiplier)),
+        "impact_velocity_ratio": float(val(tr.delta)),
+        "impulse": np.asarray(val(tr.impulse)).ravel().tolist(),
         "runtime_s": time.perf_counter() - t_start,
         "options": asdict(options),
         "torque_limit": params.torque_limit,
         "command": "python -m robots.amber.gait_optimizer",
     }
     return Gait(
-        alpha=np.asarray(val(alpha)),
-        p_min=float(val(pmin)),
-        p_max=float(val(pmax)),
-        step_time=float(val(step_time)),
-        step_length=float(val(step_length)),
+        alpha=np.asarray(val(tr.alpha)),
+        p_min=float(val(tr.pmin)),
+        p_max=float(val(tr.pmax)),
+        step_time=float(val(tr.step_time)),
+        step_length=float(val(tr.step_length)),
         samples={k: np.asarray(v) for k, v in samples.items()},
         info=info,
     )
+
+
+def optimize_gait(
+    params: AmberParameters = DEFAULT_PARAMETERS,
+    options: GaitOptions | None = None,
+    *,
+    verbose: bool = False,
+) -> Gait:
+    """Design a periodic HZD gait; returns it with the orbit samples and solver report.
+
+    Raises:
+        InvalidConfiguration: IPOPT did not find a feasible gait (the message says why).
+    """
+    options = options or GaitOptions()
+    t_start = time.perf_counter()
+    transcription = _transcribe(_Problem(params, options), params, options)
+    sol = _solve(transcription, params, options, verbose)
+    return _gait(transcription, sol, params, options, t_start)
 
 
 def main(argv: list[str] | None = None) -> None:
