@@ -127,135 +127,173 @@ def _number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def parse_space_text(text: str, source: str = "<space file>") -> SpaceFile:
-    """Parse the text of a space file (``source`` names it in messages).
+class _Table:
+    """One ``[[gain]]`` table and where its fields are in the file, for messages."""
 
-    Raises:
-        InvalidConfiguration: a syntax error or a bad value, with the line and the field.
-    """
+    def __init__(self, source: str, table: dict, header: int | None, keys: dict[str, int]):
+        self.source, self.table, self.header, self.keys = source, table, header, keys
+        self.label = f"gain {table['name']!r}" if isinstance(table.get("name"), str) else ""
+
+    def line(self, field: str) -> int | None:
+        """The line of ``field`` in the file, else the table's header line."""
+        return self.keys.get(field, self.header)
+
+    def fail(self, field: str | None, message: str) -> InvalidConfiguration:
+        line = self.header if field is None else self.line(field)
+        return _error(self.source, line, f"{self.label}: {message}")
+
+
+def _error(source: str, line: int | None, message: str) -> InvalidConfiguration:
+    where = f", line {line}" if line else ""
+    return InvalidConfiguration(f"{source}{where}: {message}")
+
+
+def _toml(text: str, source: str) -> dict:
+    """The TOML data of ``text``; a syntax error names its line."""
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         line = getattr(exc, "lineno", None)
         if line is None:  # Python < 3.14: the line is only in the message
             m = re.search(r"at line (\d+)", str(exc))
             line = int(m.group(1)) if m else None
-        where = f", line {line}" if line else ""
-        raise InvalidConfiguration(f"{source}{where}: TOML syntax error: {exc}") from exc
-    top_lines, tables = _lines(text)
+        raise _error(source, line, f"TOML syntax error: {exc}") from exc
 
-    def fail(line: int | None, message: str) -> InvalidConfiguration:
-        where = f", line {line}" if line else ""
-        return InvalidConfiguration(f"{source}{where}: {message}")
 
+def _top(data: dict, top_lines: dict[str, int], source: str) -> tuple[str, list[dict]]:
+    """The space's name and its ``[[gain]]`` tables, the top-level keys checked."""
     for key in data:
         if key not in TOP_KEYS:
-            raise fail(
+            raise _error(
+                source,
                 top_lines.get(key),
                 f"unknown key {key!r} at the top of the file; valid keys: {', '.join(TOP_KEYS)} "
                 f"(each gain is a [[gain]] table with {', '.join(GAIN_KEYS)}).",
             )
     raw = data.get("gain")
     if not isinstance(raw, list) or not raw or not all(isinstance(g, dict) for g in raw):
-        raise fail(None, "no [[gain]] tables; a space file has one [[gain]] table per gain.")
+        raise _error(
+            source, None, "no [[gain]] tables; a space file has one [[gain]] table per gain."
+        )
     name = data.get("name", Path(source).stem if source != "<space file>" else "custom")
     if not isinstance(name, str) or not name:
-        raise fail(top_lines.get("name"), f"field 'name' must be a non-empty string, got {name!r}.")
+        raise _error(
+            source, top_lines.get("name"), f"field 'name' must be a non-empty string, got {name!r}."
+        )
+    return name, raw
+
+
+def _check_fields(t: _Table) -> None:
+    """Every key known, strings and finite numbers where they belong, both bounds given."""
+    for key in t.table:
+        if key not in GAIN_KEYS:
+            raise t.fail(key, f"unknown key {key!r}; valid keys: {', '.join(GAIN_KEYS)}.")
+    for key, value in t.table.items():
+        if key in ("name", "unit", "description"):
+            if not isinstance(value, str):
+                raise t.fail(key, f"field {key!r} must be a string, got {value!r}.")
+        elif not _number(value) or not math.isfinite(value):
+            raise t.fail(key, f"field {key!r} must be a finite number, got {value!r}.")
+    for bound in ("lower", "upper"):
+        if bound not in t.table:
+            raise t.fail(bound, f"field {bound!r} is missing (a bound is required).")
+
+
+def _levels(t: _Table, lower: float, upper: float) -> int:
+    """The grid's number of values, from ``levels`` or from ``step``."""
+    table = t.table
+    if ("levels" in table) == ("step" in table):
+        raise t.fail(
+            "levels" if "levels" in table else None,
+            "give exactly one of 'levels' (grid values) and 'step' (spacing).",
+        )
+    if "levels" in table:
+        levels = table["levels"]
+        if int(levels) != levels or levels < 2:
+            raise t.fail("levels", f"field 'levels' must be an integer >= 2, got {levels}.")
+        return int(levels)
+    step = float(table["step"])
+    if step <= 0:
+        raise t.fail("step", f"field 'step' must be > 0, got {step}.")
+    count = (upper - lower) / step
+    if abs(count - round(count)) > 1e-9 * max(1.0, count) or round(count) < 1:
+        raise t.fail(
+            "step",
+            f"field 'step' ({step}) must divide upper - lower "
+            f"({upper - lower}) a whole number of times.",
+        )
+    return int(round(count)) + 1
+
+
+def _limits(t: _Table, gain: Gain) -> GainLimits:
+    """The gain's start, hard limits and largest change, each checked against its box."""
+    table, lower, upper = t.table, gain.low, gain.high
+    start = float(table.get("start", gain.grid[(gain.levels - 1) // 2]))
+    if not lower <= start <= upper:
+        raise t.fail("start", f"field 'start' ({start}) must lie in [{lower}, {upper}].")
+    hard_lower = float(table.get("hard_lower", lower))
+    hard_upper = float(table.get("hard_upper", upper))
+    if hard_lower > lower:
+        raise t.fail(
+            "hard_lower", f"field 'hard_lower' ({hard_lower}) must be <= 'lower' ({lower})."
+        )
+    if hard_upper < upper:
+        raise t.fail(
+            "hard_upper", f"field 'hard_upper' ({hard_upper}) must be >= 'upper' ({upper})."
+        )
+    max_change = float(table.get("max_change", math.inf))
+    if max_change <= 0:
+        raise t.fail("max_change", f"field 'max_change' must be > 0, got {max_change}.")
+    return GainLimits(gain.name, start, hard_lower, hard_upper, max_change)
+
+
+def _gain(t: _Table) -> tuple[Gain, GainLimits]:
+    """The gain of a checked-named table and its limits."""
+    _check_fields(t)
+    table = t.table
+    lower, upper = float(table["lower"]), float(table["upper"])
+    if lower >= upper:
+        raise t.fail("upper", f"field 'upper' ({upper}) must be > 'lower' ({lower}).")
+    levels = _levels(t, lower, upper)
+    gain = Gain(
+        table["name"],
+        lower,
+        upper,
+        levels,
+        str(table.get("unit", "")),
+        str(table.get("description", "")),
+    )
+    return gain, _limits(t, gain)
+
+
+def parse_space_text(text: str, source: str = "<space file>") -> SpaceFile:
+    """Parse the text of a space file (``source`` names it in messages).
+
+    Raises:
+        InvalidConfiguration: a syntax error or a bad value, with the line and the field.
+    """
+    data = _toml(text, source)
+    top_lines, tables = _lines(text)
+    name, raw = _top(data, top_lines, source)
     gains: list[Gain] = []
     limits: list[GainLimits] = []
     seen: dict[str, int] = {}
     for k, table in enumerate(raw):
         header, keys = tables[k] if k < len(tables) else (None, {})
-
-        def at(field: str, header: int | None = header, keys: dict = keys) -> int | None:
-            return keys.get(field, header)
-
-        label = f"gain {k + 1}"
+        t = _Table(source, table, header, keys)
         gname = table.get("name")
         if not isinstance(gname, str) or not gname:
-            raise fail(at("name"), f"{label}: field 'name' is missing or not a non-empty string.")
-        label = f"gain {gname!r}"
+            raise _error(
+                source,
+                t.line("name"),
+                f"gain {k + 1}: field 'name' is missing or not a non-empty string.",
+            )
         if gname in seen:
-            raise fail(at("name"), f"{label}: the name is used already (line {seen[gname]}).")
-        seen[gname] = at("name") or 0
-        for key in table:
-            if key not in GAIN_KEYS:
-                raise fail(
-                    at(key), f"{label}: unknown key {key!r}; valid keys: {', '.join(GAIN_KEYS)}."
-                )
-        for key, value in table.items():
-            if key in ("name", "unit", "description"):
-                if not isinstance(value, str):
-                    raise fail(at(key), f"{label}: field {key!r} must be a string, got {value!r}.")
-            elif not _number(value) or not math.isfinite(value):
-                raise fail(
-                    at(key), f"{label}: field {key!r} must be a finite number, got {value!r}."
-                )
-        for bound in ("lower", "upper"):
-            if bound not in table:
-                raise fail(at(bound), f"{label}: field {bound!r} is missing (a bound is required).")
-        lower, upper = float(table["lower"]), float(table["upper"])
-        if lower >= upper:
-            raise fail(
-                at("upper"), f"{label}: field 'upper' ({upper}) must be > 'lower' ({lower})."
-            )
-        if ("levels" in table) == ("step" in table):
-            raise fail(
-                at("levels") if "levels" in table else header,
-                f"{label}: give exactly one of 'levels' (grid values) and 'step' (spacing).",
-            )
-        if "levels" in table:
-            levels = table["levels"]
-            if int(levels) != levels or levels < 2:
-                raise fail(
-                    at("levels"), f"{label}: field 'levels' must be an integer >= 2, got {levels}."
-                )
-            levels = int(levels)
-        else:
-            step = float(table["step"])
-            if step <= 0:
-                raise fail(at("step"), f"{label}: field 'step' must be > 0, got {step}.")
-            count = (upper - lower) / step
-            if abs(count - round(count)) > 1e-9 * max(1.0, count) or round(count) < 1:
-                raise fail(
-                    at("step"),
-                    f"{label}: field 'step' ({step}) must divide upper - lower "
-                    f"({upper - lower}) a whole number of times.",
-                )
-            levels = int(round(count)) + 1
-        gain = Gain(
-            gname,
-            lower,
-            upper,
-            levels,
-            str(table.get("unit", "")),
-            str(table.get("description", "")),
-        )
-        grid = gain.grid
-        start = float(table.get("start", grid[(levels - 1) // 2]))
-        if not lower <= start <= upper:
-            raise fail(
-                at("start"), f"{label}: field 'start' ({start}) must lie in [{lower}, {upper}]."
-            )
-        hard_lower = float(table.get("hard_lower", lower))
-        hard_upper = float(table.get("hard_upper", upper))
-        if hard_lower > lower:
-            raise fail(
-                at("hard_lower"),
-                f"{label}: field 'hard_lower' ({hard_lower}) must be <= 'lower' ({lower}).",
-            )
-        if hard_upper < upper:
-            raise fail(
-                at("hard_upper"),
-                f"{label}: field 'hard_upper' ({hard_upper}) must be >= 'upper' ({upper}).",
-            )
-        max_change = float(table.get("max_change", math.inf))
-        if max_change <= 0:
-            raise fail(
-                at("max_change"), f"{label}: field 'max_change' must be > 0, got {max_change}."
-            )
+            raise t.fail("name", f"the name is used already (line {seen[gname]}).")
+        seen[gname] = t.line("name") or 0
+        gain, limit = _gain(t)
         gains.append(gain)
-        limits.append(GainLimits(gname, start, hard_lower, hard_upper, max_change))
+        limits.append(limit)
     return SpaceFile(GainSpace(tuple(gains), name=name), tuple(limits), source, text)
 
 
