@@ -418,46 +418,15 @@ class Experiment:
         gains, evaluation = self._queue.pop(0)
         replaced = self._replaced.pop(i, None)
         if evaluation is not None and self.recorder is not None:
-            files = self.recorder(i, gains, evaluation)
-            if self.store is not None:
-                for name, path in dict(files or {}).items():
-                    self.store.add_artifact(i, name, path)
+            self._record_files(i, gains, evaluation)
             timings["record"] = time.perf_counter() - t2
         t_respond = time.perf_counter()
         metrics = {} if evaluation is None else dict(evaluation.metrics)
-        if self._rule.is_choice:
-            response = self.operator.respond(
-                gains,
-                None,
-                metrics if evaluation is not None else None,
-                iteration=i,
-                shown=self._shown_with(gains),
-            )
-        else:
-            previous = self._previous
-            if (
-                previous is not None
-                and getattr(self.tuner, "compare_with", "previous") == "best"
-                and np.array_equal(previous, gains)
-            ):
-                previous = None  # the incumbent asked again: a label, no comparison with itself
-            response = self.operator.respond(
-                gains,
-                previous,
-                metrics if evaluation is not None else None,
-                iteration=i,
-                previous_metrics=self._previous_metrics,
-            )
+        response = self._respond(i, gains, None if evaluation is None else metrics)
         t3 = time.perf_counter()
         unsafe = bool(getattr(response, "unsafe", False))
-        safe_error: BaseException | None = None
-        if unsafe:  # the safe gains go out first, before anything is stored
-            send_safe = getattr(self.problem, "send_safe", None)
-            if callable(send_safe):
-                try:
-                    send_safe()
-                except Exception as exc:  # recorded first, raised below
-                    safe_error = exc
+        # the safe gains go out first, before anything is stored
+        safe_error = self._send_safe() if unsafe else None
         feedback = response.feedback
         if evaluation is not None and math.isfinite(float(evaluation.score)):
             feedback = Feedback(
@@ -496,6 +465,43 @@ class Experiment:
                 f"gains failed: {safe_error}. Check the robot now."
             ) from safe_error
         return record
+
+    def _record_files(self, i: int, gains: np.ndarray, evaluation: Any) -> None:
+        """The recorder's files of iteration ``i`` (videos, poses), kept in the store."""
+        files = self.recorder(i, gains, evaluation)
+        if self.store is not None:
+            for name, path in dict(files or {}).items():
+                self.store.add_artifact(i, name, path)
+
+    def _respond(self, i: int, gains: np.ndarray, metrics: dict | None) -> Any:
+        """The operator's response to iteration ``i``'s episode (``metrics``: ``None`` when
+        nothing was evaluated): a choice among the episodes shown, or an answer about
+        ``gains`` against the previous gains (none when the incumbent is asked again)."""
+        if self._rule.is_choice:
+            return self.operator.respond(
+                gains, None, metrics, iteration=i, shown=self._shown_with(gains)
+            )
+        previous = self._previous
+        if (
+            previous is not None
+            and getattr(self.tuner, "compare_with", "previous") == "best"
+            and np.array_equal(previous, gains)
+        ):
+            previous = None  # the incumbent asked again: a label, no comparison with itself
+        return self.operator.respond(
+            gains, previous, metrics, iteration=i, previous_metrics=self._previous_metrics
+        )
+
+    def _send_safe(self) -> BaseException | None:
+        """Send the problem's safe starting gains ("unsafe, stop"); the error, if any, is
+        returned to be raised once the answer is stored."""
+        send_safe = getattr(self.problem, "send_safe", None)
+        if callable(send_safe):
+            try:
+                send_safe()
+            except Exception as exc:  # recorded first, raised by the caller
+                return exc
+        return None
 
     # ------------------------------------------------------------------ failures and bans
     def _failed(
