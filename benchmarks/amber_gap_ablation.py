@@ -2,15 +2,18 @@
 with one effect switched off at a time.
 
 For the gains ``--gains`` (default the paper's learned gains) and each variant of
-:data:`VARIANTS` (``lab``; ``lab`` with one group of :class:`robots.amber.hardware.
-HardwareModel` fields set to the ``ideal`` preset's values; ``ideal``), ``--starts`` seeded
+:data:`VARIANTS` (``lab``; ``lab`` with one effect of :data:`EFFECTS` set to the ``ideal``
+preset's values; ``ideal``; ``ideal`` with one effect of ``lab``), ``--starts`` seeded
 episodes of ``--duration`` s (:func:`robots.amber.simulate.simulate` with seeds ``--first-
 seed``, ``--first-seed + 1``, ...: the same launch and sensor noise draws for every variant)
 are classed by :func:`gains_gym.envs.amber.amber_outcome`. Printed per variant: how many
-walk, the time at a torque limit (mean and its paired difference from ``lab``, with its
+walk, the time at a torque limit (mean and its paired difference from the variant's base
+preset, ``lab`` or ``ideal``, with its
 standard error), the share of those saturated ticks that fall within ``POST_IMPACT`` s after
 a foot strike, the step time over the first three steps and the last five, the walked speed,
-the torque chatter and the tracking RMS. Run::
+the torque chatter and the tracking RMS. Effects interact (on the learned gains, the gear
+trains and the friction each speed the walk up, and together run it away unless the boom
+holds it back), so both directions are shown. Run::
 
     python -m benchmarks.amber_gap_ablation [--gains learned | a1 .. a6] [--starts 10]
                                             [--duration 10] [--workers 2] [--json FILE]
@@ -31,19 +34,25 @@ if __package__ in (None, ""):  # run as a file: the repository root on the path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-#: The variants: ``{name: HardwareModel fields set to the ideal preset's values}``
-#: (``lab``: none; ``ideal``: all of them).
-VARIANTS: dict[str, tuple[str, ...]] = {
-    "lab": (),
-    "no latency": ("delay_ticks",),
-    "exact sensing": ("encoder_bits", "position_resolution", "velocity_cutoff", "angle_noise"),
-    "no friction": ("joint_damping", "joint_friction", "friction_load_fraction"),
-    "no load friction": ("friction_load_fraction",),
-    "exact torso": ("torso_mass_error",),
-    "no boom": ("boom_mass", "boom_drag"),
-    "exact launch": ("start_angle_noise", "start_rate_noise"),
-    "rigid gears": ("transmission_stiffness", "transmission_damping"),
-    "ideal": ("*",),
+#: The effects of the gap, as groups of :class:`robots.amber.hardware.HardwareModel` fields.
+EFFECTS: dict[str, tuple[str, ...]] = {
+    "latency": ("delay_ticks",),
+    "sensing": ("encoder_bits", "position_resolution", "velocity_cutoff", "angle_noise"),
+    "friction": ("joint_damping", "joint_friction", "friction_load_fraction"),
+    "load friction": ("friction_load_fraction",),
+    "torso mass": ("torso_mass_error",),
+    "boom": ("boom_mass", "boom_drag"),
+    "launch": ("start_angle_noise", "start_rate_noise"),
+    "gear compliance": ("transmission_stiffness", "transmission_damping"),
+}
+#: The variants: ``{name: (base preset, fields given the other preset's values)}``: ``lab``
+#: with one effect off (``"lab - <effect>"``), ``ideal`` with one effect on
+#: (``"ideal + <effect>"``), and the two presets.
+VARIANTS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "lab": ("lab", ()),
+    **{f"lab - {e}": ("lab", f) for e, f in EFFECTS.items()},
+    "ideal": ("ideal", ()),
+    **{f"ideal + {e}": ("ideal", f) for e, f in EFFECTS.items()},
 }
 #: Saturated ticks within this time after a foot strike count as post-impact [s].
 POST_IMPACT = 0.1
@@ -56,11 +65,10 @@ def hardware(variant: str):
 
     from robots.amber.hardware import IDEAL, LAB
 
-    names = VARIANTS[variant]
-    if names == ("*",):
-        return IDEAL
+    base, names = VARIANTS[variant]
+    start, other = (LAB, IDEAL) if base == "lab" else (IDEAL, LAB)
     known = {f.name for f in fields(LAB)}
-    return replace(LAB, **{n: getattr(IDEAL, n) for n in names if n in known})
+    return replace(start, **{n: getattr(other, n) for n in names if n in known})
 
 
 def run_episode(job: dict) -> dict:
@@ -97,12 +105,15 @@ def run_episode(job: dict) -> dict:
 
 
 def summarize(records: list[dict], variants) -> dict:
-    """Per variant: walk count, means, and the paired saturation difference from ``lab``."""
+    """Per variant: walk count, means, and the paired saturation difference from its base
+    preset (``saturation_minus_base``, when the base preset was run)."""
     import numpy as np
 
     by = {v: sorted((r for r in records if r["variant"] == v), key=lambda r: r["seed"])
           for v in variants}  # fmt: skip
-    lab = np.array([r["saturation_fraction"] for r in by.get("lab", [])])
+    bases = {
+        b: np.array([r["saturation_fraction"] for r in by.get(b, [])]) for b in ("lab", "ideal")
+    }
     out = {}
     for v, rs in by.items():
         sat = np.array([r["saturation_fraction"] for r in rs])
@@ -114,10 +125,11 @@ def summarize(records: list[dict], variants) -> dict:
                 "saturation_fraction", "post_impact_share", "first_step_time",
                 "last_step_time", "speed", "torque_chatter", "tracking_rms")},
         }  # fmt: skip
-        if len(lab) == len(sat) and v != "lab":
-            d = sat - lab
+        base = bases[VARIANTS[v][0]]
+        if len(base) == len(sat) and v not in bases:
+            d = sat - base
             se = float(d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else float("nan")
-            entry["saturation_minus_lab"] = [float(d.mean()), se]
+            entry["saturation_minus_base"] = [float(d.mean()), se]
         out[v] = entry
     return out
 
@@ -127,14 +139,14 @@ def format_table(summary: dict, gains, starts: int, duration: float) -> str:
         f"AMBER, gains {list(map(float, gains))}, {starts} seeded starts of {duration:g} s "
         f"(saturation: time at a torque limit; post-impact: share of it within "
         f"{POST_IMPACT:g} s of a strike)",
-        f"  {'variant':<18}{'walks':>7}{'saturation':>12}{'- lab':>18}{'post-impact':>13}"
+        f"  {'variant':<26}{'walks':>7}{'saturation':>12}{'- base':>18}{'post-impact':>13}"
         f"{'step first 3':>14}{'last 5':>8}{'speed':>8}{'chatter':>9}{'RMS':>8}",
     ]
     for v, e in summary.items():
-        diff = e.get("saturation_minus_lab")
+        diff = e.get("saturation_minus_base")
         d = f"{diff[0]:+.3f} ± {diff[1]:.3f}" if diff else ""
         lines.append(
-            f"  {v:<18}{e['walks']:>4}/{e['starts']:<2}{e['saturation_fraction']:>12.3f}"
+            f"  {v:<26}{e['walks']:>4}/{e['starts']:<2}{e['saturation_fraction']:>12.3f}"
             f"{d:>18}{e['post_impact_share']:>13.2f}{e['first_step_time']:>12.3f} s"
             f"{e['last_step_time']:>8.3f}{e['speed']:>8.3f}{e['torque_chatter']:>9.2f}"
             f"{e['tracking_rms']:>8.4f}"
