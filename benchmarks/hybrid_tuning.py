@@ -69,7 +69,7 @@ OPERATOR = {"flip_probability": 0.1}
 AMBER_OPTIONS = {"duration": 10.0, "hardware": "lab"}
 #: The robot parts: their iterations (the paper's: 50 on AMBER, 100 on Cassie) and options.
 ROBOTS = {
-    "amber": {"iterations": 50, "options": AMBER_OPTIONS},
+    "amber": {"iterations": ITERATIONS, "options": AMBER_OPTIONS},  # --iterations sets it
     "cassie": {"iterations": 100, "options": {"duration": 10.0, "hardware": "lab"}},
 }
 #: Episode index of the first judging episode of a best guess (episodes of the robot's
