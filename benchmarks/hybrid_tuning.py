@@ -75,6 +75,8 @@ ROBOTS = {
 #: Episode index of the first judging episode of a best guess (episodes of the robot's
 #: problem of seed 0; the tuning runs use indices below their iterations, of their own seeds).
 JUDGE_START = 10_000
+#: Undecided best guesses judged per round from each end of a run (:func:`walk_counts`).
+JUDGE_LOOKAHEAD = 4
 
 
 def _check_spec(seeds, iterations: int, tuners=TUNERS):
@@ -195,32 +197,43 @@ def best_guesses(run: dict) -> list[tuple[float, ...] | None]:
     ]
 
 
-def walk_counts(best: list, verdict, iterations: int):
+def walk_counts(best: list, verdict, iterations: int, lookahead: int = 1):
     """``((first walk, walks from), set())`` as :func:`walk_iterations` counts them when the
     ``verdict`` (``gains -> True / False``, ``None``: not judged yet) of every best guess
     they depend on is known; otherwise ``(None, pending)``, the best guesses whose verdict is
-    needed next. Only the best guesses up to the first walking one and those from the end
-    back to the last non-walking one decide the counts: the others are never asked for."""
+    needed next: up to ``lookahead`` undecided ones from each end (more than one a round
+    saves rounds where runs keep changing their best guess, at the cost of judging a few that
+    turn out not to matter). Only the best guesses up to the first walking one and those from
+    the end back to the last non-walking one decide the counts: no others are asked for."""
     pending: set = set()
-    first = iterations + 1
+    first, since = iterations + 1, iterations + 1
+    undecided = 0
     for i, g in enumerate(best):
         v = False if g is None else verdict(g)
         if v is None:
-            pending.add(g)
-            break
-        if v:
+            if g not in pending:
+                pending.add(g)
+                undecided += 1
+            if undecided >= lookahead:
+                break
+        elif v and not undecided:
             first = i + 1
             break
-    since = iterations + 1
+        elif v:
+            break
+    back = set()
     for i in range(len(best) - 1, -1, -1):
         g = best[i]
         v = False if g is None else verdict(g)
         if v is None:
-            pending.add(g)
+            back.add(g)
+            if len(back) >= lookahead:
+                break
+        elif not v:
             break
-        if not v:
-            break
-        since = i + 1
+        elif not back:
+            since = i + 1
+    pending |= back
     return (None, pending) if pending else ((first, since), pending)
 
 
@@ -229,7 +242,8 @@ def judge_best_guesses(
 ) -> dict[tuple[float, ...], list[str]]:
     """``{gains: [outcome of each judging episode]}`` for the best guesses of ``runs``
     (``{tuner: [run]}``) that the walk counts depend on (:func:`walk_counts`; judged in
-    rounds, each round the next undecided best guess of every run from either end):
+    rounds, each round the next :data:`JUDGE_LOOKAHEAD` undecided best guesses of every run
+    from either end):
     ``episodes`` episodes of the ``robot`` problem of seed 0 (:func:`judge_episodes`, indices
     ``JUDGE_START ...``), the same ones for every gain vector and tuner. Kept in
     ``judged.json`` in ``out`` after every round, under the robot, its preset, the duration
@@ -259,7 +273,9 @@ def judge_best_guesses(
     iterations = max((len(b) for b in bests), default=0)
     distinct = {g for b in bests for g in b if g is not None}
     while True:
-        pending = sorted(set().union(*(walk_counts(b, verdict, iterations)[1] for b in bests)))
+        pending = sorted(
+            set().union(*(walk_counts(b, verdict, iterations, JUDGE_LOOKAHEAD)[1] for b in bests))
+        )
         if not pending:
             break
         jobs = []

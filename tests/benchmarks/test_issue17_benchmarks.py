@@ -48,6 +48,30 @@ def test_walk_counts_ask_only_for_the_best_guesses_that_decide_them():
     assert hybrid_tuning.walk_counts([None, None], verdict, 2) == ((3, 3), set())
 
 
+def test_a_longer_lookahead_gives_the_same_counts_in_fewer_rounds():
+    rng = __import__("numpy").random.default_rng(3)
+    for _ in range(50):
+        n = int(rng.integers(1, 30))
+        best = [None if rng.random() < 0.1 else (float(rng.integers(8)),) for _ in range(n)]
+        walks = {(float(k),): bool(rng.random() < 0.6) for k in range(8)}
+        truth = hybrid_tuning.walk_iterations(
+            {"iterations": []}, n, [g is not None and walks[g] for g in best]
+        )
+        rounds = {}
+        for lookahead in (1, 4):
+            known, count = {}, 0
+            while True:
+                counts, pending = hybrid_tuning.walk_counts(best, known.get, n, lookahead)
+                if counts is not None:
+                    break
+                assert len(pending) <= 2 * lookahead
+                known.update({g: walks[g] for g in pending})
+                count += 1
+            assert counts == truth
+            rounds[lookahead] = count
+        assert rounds[4] <= rounds[1]
+
+
 def test_a_tiny_hybrid_check_run_reports_every_tuner_and_problem(tmp_path):
     report = hybrid_tuning.main(
         ["--part", "checks", "--check-seeds", "2", "--iterations", "6", "--out", str(tmp_path)]
