@@ -310,6 +310,7 @@ class Encoders:
             self._started = True
             self._q_prev, self._q_prev2 = self._q_prev2, self._q_prev
             np.copyto(self._q_prev, out)
+        self._started = True  # unfiltered velocities need no settling
         return out, vel
 
     def _arguments(self, steady: bool) -> tuple:

@@ -169,6 +169,19 @@ def test_ideal_hardware_gives_back_the_exact_state_controller():
     assert m["steps"] == 3
 
 
+@pytest.mark.parametrize(
+    "field", ["encoder_bits", "velocity_cutoff", "imu", "estimator", "delay_ticks",
+              "torque_speed_limit", "model_spring_stiffness", "joint_friction",
+              "pelvis_mass_error"]
+)  # fmt: skip
+def test_each_effect_switched_off_alone_walks_on(field):
+    """``lab`` with one field at its ``ideal`` value: the tick runs (exact velocities with
+    the estimator on once failed on the first steady tick) and the robot keeps walking."""
+    hardware = replace(LAB, **{field: getattr(IDEAL, field)})
+    traj = simulate(PAPER_GAINS, duration=0.6, command=(0.3, 0.0), hardware=hardware, seed=2)
+    assert not traj.fell and not traj.diverged and len(traj.impacts) >= 1
+
+
 def test_walks_with_the_hardware_model_and_the_estimator_stays_close():
     traj = simulate(PAPER_GAINS, duration=3.0, command=(0.3, 0.0), hardware=LAB, seed=1)
     m = cassie_metrics(traj)
