@@ -10,7 +10,8 @@ sensor-noise draws for every variant) are classed by the robot's outcome
 (:func:`gains_gym.envs.amber.amber_outcome`, :func:`gains_gym.envs.cassie.cassie_outcome`).
 Printed per variant: how many walk, the time at a torque limit (mean and its paired
 difference from the variant's base preset, with its standard error), the share of those
-saturated ticks within ``STRIKE_TRANSIENT`` s after a foot strike, the step time over the
+saturated ticks within :data:`gains_gym.metrics.STRIKE_TRANSIENT` s after a foot strike
+(from ``saturation_fraction`` and ``sustained_saturation``), the step time over the
 first three steps and the last five, the walked speed, the torque chatter and the tracking
 RMS (Cassie: of its tuned outputs). Effects interact (on AMBER's learned gains the gear
 trains and the friction each speed the walk up and together run it away unless the boom
@@ -95,7 +96,6 @@ def run_variant(job: dict) -> list[dict]:
     import numpy as np
 
     from benchmarks._amber_runs import outcome_function
-    from gains_gym.metrics import STRIKE_TRANSIENT
     from gains_gym.problems import make_problem
 
     robot, gains = job["robot"], np.asarray(job["gains"], float)
@@ -107,18 +107,13 @@ def run_variant(job: dict) -> list[dict]:
     try:
         for k in job["episodes"]:
             metrics = problem.evaluate(gains, iteration=k).metrics
-            traj = problem.env.unwrapped.last_trajectory
-            saturated = np.any(np.abs(traj.u) >= 0.99 * np.asarray(traj.torque_limit), axis=1)
-            strikes = np.asarray(traj.impacts, float)
-            last = np.searchsorted(strikes, traj.t, side="right") - 1
-            since = traj.t - strikes[np.clip(last, 0, None)] if len(strikes) else traj.t + np.inf
-            post = saturated & (last >= 0) & (since < STRIKE_TRANSIENT)
-            steps = np.diff(strikes)
+            steps = np.diff(np.asarray(problem.env.unwrapped.last_trajectory.impacts, float))
+            total, sustained = metrics["saturation_fraction"], metrics["sustained_saturation"]
             rows.append({
                 "variant": job["variant"], "episode": int(k), "outcome": classify(metrics),
-                "saturation_fraction": float(metrics["saturation_fraction"]),
-                "post_impact_share": float(post.sum() / saturated.sum()) if saturated.any()
-                else 0.0,
+                "saturation_fraction": float(total),
+                # the share of the saturated ticks that lie in a strike's transient
+                "post_impact_share": float((total - sustained) / total) if total > 0 else 0.0,
                 "first_step_time": float(steps[:3].mean()) if len(steps) else float("nan"),
                 "last_step_time": float(steps[-5:].mean()) if len(steps) else float("nan"),
                 "speed": float(metrics["speed"]),

@@ -204,7 +204,8 @@ def walk_counts(best: list, verdict, iterations: int, lookahead: int = 1):
     needed next: up to ``lookahead`` undecided ones from each end (more than one a round
     saves rounds where runs keep changing their best guess, at the cost of judging a few that
     turn out not to matter). Only the best guesses up to the first walking one and those from
-    the end back to the last non-walking one decide the counts: no others are asked for."""
+    the end back to the last non-walking one decide the counts; with ``lookahead`` 1 no
+    others are asked for."""
     pending: set = set()
     first, since = iterations + 1, iterations + 1
     undecided = 0

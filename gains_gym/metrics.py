@@ -24,7 +24,7 @@ GRAVITY = 9.81  # [m/s^2]
 #: (steps at about 2 Hz, their harmonics) lie below it.
 OSCILLATION_CUTOFF = 10.0
 #: The time after a foot strike during which the controller still answers the strike
-#: (``sustained_saturation`` leaves it out) [s]: a fifth of a step of either robot; on AMBER
+#: (``sustained_saturation`` leaves it out) [s]: a fifth to a quarter of a step; on AMBER
 #: the gear trains' ringing after a strike (25-80 Hz, damping ratio 0.1: 64 ms to fall by
 #: e at 25 Hz) has mostly died out by then.
 STRIKE_TRANSIENT = 0.1
