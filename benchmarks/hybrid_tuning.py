@@ -208,19 +208,15 @@ def walk_counts(best: list, verdict, iterations: int, lookahead: int = 1):
     others are asked for."""
     pending: set = set()
     first, since = iterations + 1, iterations + 1
-    undecided = 0
     for i, g in enumerate(best):
         v = False if g is None else verdict(g)
         if v is None:
-            if g not in pending:
-                pending.add(g)
-                undecided += 1
-            if undecided >= lookahead:
+            pending.add(g)
+            if len(pending) >= lookahead:
                 break
-        elif v and not undecided:
-            first = i + 1
-            break
         elif v:
+            if not pending:
+                first = i + 1
             break
     back = set()
     for i in range(len(best) - 1, -1, -1):
@@ -262,8 +258,11 @@ def judge_best_guesses(
     tag = f"{robot}-{preset}-{duration:g}s-{hashlib.sha1(print_tag.encode()).hexdigest()[:12]}"
     table: dict[str, list] = kept.get(tag, {})
 
+    def key(g) -> str:
+        return json.dumps([float(x) for x in g])
+
     def outcomes(g) -> list[str] | None:
-        rows = table.get(json.dumps(list(g)), [])
+        rows = table.get(key(g), [])
         return [o for _, o in sorted(rows)[:episodes]] if len(rows) >= episodes else None
 
     def verdict(g):
@@ -281,7 +280,7 @@ def judge_best_guesses(
             break
         jobs = []
         for g in pending:
-            done = len(table.get(json.dumps(list(g)), []))
+            done = len(table.get(key(g), []))
             jobs.append(
                 {"robot": robot, "gains": list(g), "duration": duration, "hardware": preset,
                  "episodes": [JUDGE_START + k for k in range(done, episodes)]}
@@ -290,8 +289,7 @@ def judge_best_guesses(
         print(f"{count} judging episodes ({len(jobs)} best guesses)", flush=True)
         for rows in parallel_map(judge_episodes, jobs, workers=workers, preload=PRELOAD):
             for r in rows:
-                key = json.dumps([float(g) for g in r["gains"]])
-                table.setdefault(key, []).append([r["episode"], r["outcome"]])
+                table.setdefault(key(r["gains"]), []).append([r["episode"], r["outcome"]])
         kept[tag] = table
         file.write_text(json.dumps(kept))
     judged = {g: outcomes(g) for g in distinct}

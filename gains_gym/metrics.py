@@ -92,13 +92,13 @@ def walking_metrics(
         out["torque_chatter"] = 0.0
     out["torque_oscillation"] = _oscillation(traj.u, dt)
     out["peak_torque"] = float(np.max(np.abs(traj.u))) if n else 0.0
-    at_limit = np.abs(traj.u) >= limit_margin * np.asarray(traj.torque_limit)
-    out["saturation_fraction"] = float(np.mean(at_limit.any(axis=1))) if n else 0.0
+    at_limit = np.any(np.abs(traj.u) >= limit_margin * np.asarray(traj.torque_limit), axis=1)
+    out["saturation_fraction"] = float(np.mean(at_limit)) if n else 0.0
     strikes = np.asarray(traj.impacts, dtype=float)
     last = np.searchsorted(strikes, traj.t, side="right") - 1  # the strike before each tick
     since = traj.t - strikes[np.clip(last, 0, None)] if strikes.size else np.full(n, np.inf)
     transient = (last >= 0) & (since < strike_transient)
-    out["sustained_saturation"] = float(np.mean(at_limit.any(axis=1) & ~transient)) if n else 0.0
+    out["sustained_saturation"] = float(np.mean(at_limit & ~transient)) if n else 0.0
     out["steps"] = float(len(traj.impacts))
     distance = float(traj.base[-1, 0] - traj.base[0, 0]) if n else 0.0
     out["speed"] = distance / duration
