@@ -52,6 +52,7 @@ def episode(
     seed,
     spring_compensation: float = 0.0,
     swing_compensation: float = 0.0,
+    hold_swing_springs: bool = False,
 ) -> dict:
     """One episode's landing figures (``gains``: ``learned``, ``low`` or ``high``)."""
     import numpy as np
@@ -68,7 +69,9 @@ def episode(
     lib = GaitLibrary.load(library) if library else GaitLibrary.load()
     hw = {"lab": LAB, "ideal": IDEAL}[hardware]
     config = ControllerConfig(
-        spring_compensation=spring_compensation, swing_compensation=swing_compensation
+        spring_compensation=spring_compensation,
+        swing_compensation=swing_compensation,
+        hold_swing_springs=hold_swing_springs,
     )
     tr = simulate(
         g, duration=duration, command=command, hardware=hw, seed=seed, library=lib, config=config
@@ -109,6 +112,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--spring-compensation", type=float, default=0.0)
     parser.add_argument("--swing-compensation", type=float, default=0.0)
+    parser.add_argument("--hold-swing-springs", action="store_true")
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     commands = [tuple(float(x) for x in c.split(",")) for c in args.commands]
@@ -122,6 +126,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
             args.seed,
             args.spring_compensation,
             args.swing_compensation,
+            args.hold_swing_springs,
         )
         for h in args.hardware
         for c in commands

@@ -132,6 +132,17 @@ class ControllerConfig:
             at 0.3 m/s (the sub-grid of that benchmark's docstring) it lands at 0.6 to
             0.8 m/s under ``lab`` with less chatter, but under ``ideal`` the pelvis drops
             at each strike (0.5 m/s) and the motors saturate 9 to 15 % of the time.
+        hold_swing_springs: an option beyond the paper (off by default): the QP also holds
+            the swing leg's shin and heel springs (two more free multipliers, as for the
+            stance springs), so that it plans the swing leg rigid, as the gait was designed.
+            The paper holds the stance springs only; the swing springs then enter the QP
+            through their modelled torques, and just after a strike the leg that leaves the
+            ground still carries its stance deflection (about 0.05 rad, some 100 N m of
+            spring torque) that unloads within a few milliseconds. The QP answers that
+            predicted motion of the light spring links with hip and knee torques at their
+            bounds (+-195 N m) on both legs; with a gait that lands softly the strikes
+            then come early (phase 0.82 to 0.95) and the walk chatters under ``ideal``,
+            while a controller that believes softer springs (``lab``) is spared.
     """
 
     epsilon: float = 0.1
@@ -158,6 +169,7 @@ class ControllerConfig:
     spring_compensation: float = 0.0
     spring_compensation_time: float = 0.2
     swing_compensation: float = 0.0
+    hold_swing_springs: bool = False
 
 
 class CassieController:
@@ -221,18 +233,19 @@ class CassieController:
         self.u_max = np.array([C.JOINT_TORQUE_LIMIT[j] for _ in C.LEGS for j in C.MOTOR_JOINTS])
         mu, ell = C.CONTROL_FRICTION, C.FOOT_HALF_LENGTH
         k = mu / np.sqrt(2.0)
+        self.n_lambda = N_LAMBDA + (2 if self.cfg.hold_swing_springs else 0)
         rows = []
         for i in (0, 1):  # |fx|, |fy| <= k fz
             for s in (1.0, -1.0):
-                r = np.zeros(N_LAMBDA)
+                r = np.zeros(self.n_lambda)
                 r[i], r[2] = s, -k
                 rows.append(r)
         for i, lim in ((3, ell), (4, mu * ell)):
             for s in (1.0, -1.0):
-                r = np.zeros(N_LAMBDA)
+                r = np.zeros(self.n_lambda)
                 r[i], r[2] = s, -lim
                 rows.append(r)
-        r = np.zeros(N_LAMBDA)
+        r = np.zeros(self.n_lambda)
         r[2] = -1.0
         rows.append(r)
         self.G_lam = np.array(rows)
@@ -266,12 +279,16 @@ class CassieController:
         nv = self.dyn.model.nv
         self._J_h, self._Jdv_h = [], []
         for leg in C.LEGS:
-            J = np.zeros((N_LAMBDA, nv))
+            J = np.zeros((self.n_lambda, nv))
             J[5, self.spring_v[leg][0]] = 1.0
             J[6, self.spring_v[leg][1]] = 1.0
-            J[7:] = self.dyn.closure
+            J[7:N_LAMBDA] = self.dyn.closure
+            if self.cfg.hold_swing_springs:
+                other = C.LEGS[1 - C.LEGS.index(leg)]
+                J[N_LAMBDA, self.spring_v[other][0]] = 1.0
+                J[N_LAMBDA + 1, self.spring_v[other][1]] = 1.0
             self._J_h.append(J)
-            self._Jdv_h.append(np.zeros(N_LAMBDA))
+            self._Jdv_h.append(np.zeros(self.n_lambda))
         self._S5 = np.zeros((5, 6))  # [I 0; 0 lat'; 0 e_z']: (force, m_lat, m_z) of a wrench
         self._S5[:3, :3] = np.eye(3)
         self._S5[4, 5] = 1.0
@@ -290,7 +307,7 @@ class CassieController:
         )
         # the node series' nominal torques (stance leg first) in the motors' order, per stance
         self._u_ff_nodes = (np.arange(2, 12), np.r_[7:12, 2:7])
-        self._lam_ref = np.zeros(N_LAMBDA)
+        self._lam_ref = np.zeros(self.n_lambda)
         self._zero_qdd = np.zeros(nv)
         self._gait_cache: tuple | None = None
         self._corr_curve = None
@@ -487,10 +504,11 @@ class CassieController:
         return J, Jdv
 
     def holonomic(self, q: np.ndarray, v: np.ndarray):
-        """Holonomic Jacobian ``(9, 22)`` and ``Jdot v`` ``(9,)``.
+        """Holonomic Jacobian ``(n_lambda, 22)`` and ``Jdot v`` ``(n_lambda,)``.
 
         Rows: stance foot (5), stance shin and heel springs held (2), achilles-rod
-        closures of both legs (2).
+        closures of both legs (2), and with ``hold_swing_springs`` the swing leg's shin
+        and heel springs held (2 more, ``(11, 22)``).
         """
         m, d = self.dyn.model, self.dyn.data
         pin.forwardKinematics(m, d, q, v, np.zeros(m.nv))
@@ -625,7 +643,7 @@ class CassieController:
             vdot = qp.vdot(x)
         else:
             self.qp_failures += 1
-            u, lam, vdot = self.u_last, np.full(N_LAMBDA, np.nan), np.nan
+            u, lam, vdot = self.u_last, np.full(self.n_lambda, np.nan), np.nan
         eta = inp.eta
         p = N_OUTPUTS
         info = {
@@ -645,7 +663,7 @@ class CassieController:
 
 
 def _split(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``[qdd (22), u (10), lambda (9)]`` -> the three parts (views)."""
+    """``[qdd (22), u (10), lambda (9 or 11)]`` -> the three parts (views)."""
     return x[:22], x[22:32], x[32:]
 
 

@@ -143,6 +143,46 @@ def test_full_and_condensed_qp_ticks_agree(setup):
     np.testing.assert_array_equal(i_c["y"], i_f["y"])
 
 
+def test_holding_the_swing_springs_plans_them_still_in_both_qp_forms(setup):
+    """With ``hold_swing_springs`` the QP has two more multipliers, the planned swing-spring
+    accelerations vanish (they do not without it, at a state whose swing springs carry a
+    stance-like deflection), the dynamics hold, and the condensed QP agrees with the full."""
+    from dataclasses import replace
+
+    from robots.cassie.controller import ControllerConfig
+
+    ctrl, q, v, qvel = setup
+    dyn = ctrl.dyn
+    swing = [dyn.v_index("right", j) for j in C.SPRING_JOINTS]  # left stance at reset
+    q2 = q.copy()
+    for j, dq in zip(C.SPRING_JOINTS, (-0.05, 0.05), strict=True):
+        q2[dyn.q_index("right", j)] += dq
+    hold = replace(ControllerConfig(), hold_swing_springs=True)
+    ticks = {}
+    for name, config, full in (("paper", None, False), ("hold", hold, False), ("full", hold, True)):
+        c = CassieController(PAPER_GAINS, ctrl.lib, config=config, dynamics=CassieDynamics())
+        if full:
+            c.qp = None
+        c.reset(0, 0.0, (0.0, 0.0))
+        for t in (0.05, 0.0505):
+            u, info = c.compute(t, q2, v, qvel[:2])
+        assert info["ok"]
+        ticks[name] = (c, u, info)
+    c, u, info = ticks["hold"]
+    x = info["x"]
+    assert c.n_lambda == N_LAMBDA + 2 and info["lam"].shape == (N_LAMBDA + 2,)
+    M, H = c.dyn.mass_and_bias(q2, v)
+    J, _ = c.holonomic(q2, v)
+    assert J.shape == (N_LAMBDA + 2, 22)
+    np.testing.assert_allclose(M @ x[:22] + H, c.dyn.B @ x[22:32] + J.T @ x[32:], atol=1e-6)
+    # held: a soft cost against the tiny regularization (rad/s^2); free: hundreds
+    assert np.max(np.abs(x[swing])) < 0.05
+    assert np.max(np.abs(ticks["paper"][2]["x"][swing])) > 100.0
+    _, u_f, i_f = ticks["full"]
+    np.testing.assert_allclose(u, u_f, atol=1e-5)
+    np.testing.assert_allclose(info["lam"], i_f["lam"], atol=1e-4)
+
+
 def test_spring_compensation_moves_the_leg_lengths_by_the_springs_shortening(setup):
     """Off (the default) the desired leg lengths are the gait's; on, the stance leg's is
     raised and the swing leg's lowered by the measured shortening of the stance leg (rigid
