@@ -8,23 +8,25 @@ at strike (``landing_speed``, mean over the strikes after the first two), the st
 of the strikes (``strike_phase``: 1 is when the gait lands, below 1 early), how much of the
 landing speed is the pelvis coming down (``pelvis_descent``, its downward speed at strike;
 the rest is the swing leg's own motion), torque chatter, the fraction of time a motor is at
-its bound and the tuned-output RMS. ``--spring-compensation K`` and ``--swing-compensation K``
-walk with the controller's stance-spring compensations (``ControllerConfig``, off by
-default: the desired stance leg raised, the swing leg shortened by K times the stance
-springs' measured shortening of the leg).
+its bound and the tuned-output RMS. ``--spring-compensation K``, ``--swing-compensation K``
+and ``--hold-swing-springs`` / ``--no-hold-swing-springs`` change the controller's
+stance-spring compensations and its swing-spring rows (``ControllerConfig``; unset: the
+package controller's defaults, the swing leg shortened by the stance springs' measured
+shortening and the swing springs held).
 
-A library with soft landings comes from the gait optimizer's options, e.g. a sub-grid
-around the commands (about 4 minutes on one core)::
+The package library lands softly (0.3 m/s over the last 15 % of the step). The earlier,
+hard-landing design (0.8 m/s at touchdown) comes from the gait optimizer's options, e.g. a
+sub-grid around the commands (a few minutes on one core)::
 
     python -m robots.cassie.gait_library generate --vx-min -0.2 --vx-max 0.6 \\
-        --vx-step 0.2 --vy-max 0.2 --vy-step 0.2 --landing-speed 0.3 \\
-        --landing-fraction 0.15 --clearance-profile sine2 --out soft.npz \\
-        --checkpoint soft_checkpoints
+        --vx-step 0.2 --vy-max 0.2 --vy-step 0.2 --landing-speed 0.8 \\
+        --landing-fraction 0 --clearance-profile sine --out hard.npz \\
+        --checkpoint hard_checkpoints
 
 Run (``--workers``: episodes in parallel processes)::
 
-    python benchmarks/cassie_landing.py [--library soft.npz] [--duration 5] [--json out.json]
-                                        [--spring-compensation 0.5] [--swing-compensation 1]
+    python benchmarks/cassie_landing.py [--library hard.npz] [--duration 5] [--json out.json]
+                                        [--swing-compensation 0] [--no-hold-swing-springs]
 """
 
 from __future__ import annotations
@@ -50,11 +52,12 @@ def episode(
     command,
     duration,
     seed,
-    spring_compensation: float = 0.0,
-    swing_compensation: float = 0.0,
-    hold_swing_springs: bool = False,
+    spring_compensation: float | None = None,
+    swing_compensation: float | None = None,
+    hold_swing_springs: bool | None = None,
 ) -> dict:
-    """One episode's landing figures (``gains``: ``learned``, ``low`` or ``high``)."""
+    """One episode's landing figures (``gains``: ``learned``, ``low`` or ``high``; a
+    controller option None: the ``ControllerConfig`` default)."""
     import numpy as np
 
     from gains_core.spaces import cassie_space
@@ -68,11 +71,12 @@ def episode(
     g = {"learned": PAPER_GAINS_IN_BOX, "low": space.low, "high": space.high}[gains]
     lib = GaitLibrary.load(library) if library else GaitLibrary.load()
     hw = {"lab": LAB, "ideal": IDEAL}[hardware]
-    config = ControllerConfig(
-        spring_compensation=spring_compensation,
-        swing_compensation=swing_compensation,
-        hold_swing_springs=hold_swing_springs,
-    )
+    given = {
+        "spring_compensation": spring_compensation,
+        "swing_compensation": swing_compensation,
+        "hold_swing_springs": hold_swing_springs,
+    }
+    config = ControllerConfig(**{k: x for k, x in given.items() if x is not None})
     tr = simulate(
         g, duration=duration, command=command, hardware=hw, seed=seed, library=lib, config=config
     )
@@ -110,9 +114,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--duration", type=float, default=5.0)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--spring-compensation", type=float, default=0.0)
-    parser.add_argument("--swing-compensation", type=float, default=0.0)
-    parser.add_argument("--hold-swing-springs", action="store_true")
+    parser.add_argument("--spring-compensation", type=float, default=None)
+    parser.add_argument("--swing-compensation", type=float, default=None)
+    parser.add_argument("--hold-swing-springs", action=argparse.BooleanOptionalAction)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     commands = [tuple(float(x) for x in c.split(",")) for c in args.commands]
@@ -135,7 +139,12 @@ def main(argv: list[str] | None = None) -> list[dict]:
     from benchmarks._parallel import parallel_map
 
     rows = parallel_map(_episode_job, jobs, workers=args.workers)
-    comp = f", spring compensation {args.spring_compensation:g}" if args.spring_compensation else ""
+    options = {
+        "spring compensation": args.spring_compensation,
+        "swing compensation": args.swing_compensation,
+        "swing springs held": args.hold_swing_springs,
+    }
+    comp = "".join(f", {k} {x:g}" for k, x in options.items() if x is not None)
     print(f"landings with {args.library or 'the package gait library'}, {args.duration:g} s{comp}")
     print(
         f"  {'hardware':<8} {'command':<10} {'gains':<8} {'outcome':<8} {'landing':>8} "

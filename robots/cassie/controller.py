@@ -4,14 +4,16 @@ Per tick (2 kHz) from the MuJoCo state:
 
 1. Pinocchio gives ``M^-1`` (with armature) and ``H`` (Coriolis, gravity, springs,
    damping), and the kinematics for the contact Jacobians (:meth:`CassieDynamics.compute`).
-2. Holonomic constraints ``J_h`` (9 rows in single support, soft costs): the stance line
+2. Holonomic constraints ``J_h`` (11 rows in single support, soft costs): the stance line
    foot (force ``fx, fy, fz`` and the moments about the foot's lateral and the vertical
    axes at the sole centre: 5), the stance leg's shin and heel springs held (2: the
    paper's "two terms holding the stance springs", so the QP plans on a rigid stance leg
-   while the simulated springs deflect), and the achilles-rod closures of both legs (2,
+   while the simulated springs deflect), the achilles-rod closures of both legs (2,
    linear, ``Jdot = 0``; the paper's model has no such rows because its tree closes the
-   rod differently). So ``X = [qdd (22), u (10), lambda (9)]``: 41 variables, the paper's
-   39 plus the two closures.
+   rod differently), and the swing leg's springs held (2, beyond the paper:
+   ``ControllerConfig.hold_swing_springs``, without which the rows are 9). So
+   ``X = [qdd (22), u (10), lambda (11)]``: 43 variables, the paper's 39 plus the two
+   closures and the two swing springs.
 3. The nine outputs (``outputs.py``, left-stance form; a right-stance state is mirrored)
    and their desired values from the gait library, with Raibert-style foot placement
    added to the swing leg angle and swing hip roll.
@@ -19,7 +21,7 @@ Per tick (2 kHz) from the MuJoCo state:
    ones for stance hip yaw, swing hip yaw and swing foot), ``epsilon``; the QP
    (``robots.control.id_clf_qp``) condensed to its 14 bounded variables (``qdd`` through the
    dynamics, the passive toe, the held springs' and the rods' forces in closed form; the
-   same optimum as the 41-variable QP) and solved by PIQP's dense solver, kept between
+   same optimum as the 43-variable QP) and solved by PIQP's dense solver, kept between
    ticks, without PIQP's Ruiz equilibration (``preconditioner_iter=0``: the condensed,
    shifted QP is scaled well enough; 9 interior-point iterations instead of 11 at the same
    accuracy). With a solver other than ``"piqp"`` the full QP goes through ``qpsolvers``.
@@ -60,7 +62,8 @@ __all__ = ["ControllerConfig", "CassieController", "PAPER_GAINS", "FIXED_Q", "q_
 PAPER_GAINS = np.array([2400, 1700, 4200, 5600, 1700, 1200, 27, 40, 120, 56, 17, 7], float)
 #: Fixed Q entries (position, velocity) of stance hip yaw, swing hip yaw, swing foot.
 FIXED_Q = ((1000.0, 10.0), (1000.0, 10.0), (400.0, 6.0))
-#: Constraint forces: stance foot (5), stance springs held (2), rod closures (2).
+#: Constraint forces: stance foot (5), stance springs held (2), rod closures (2); the swing
+#: springs held add 2 (``ControllerConfig.hold_swing_springs``, ``CassieController.n_lambda``).
 N_LAMBDA = 9
 
 
@@ -110,39 +113,37 @@ class ControllerConfig:
         swing_extension: a late strike's reach: past phase 1 the swing leg keeps
             lengthening at the gait's touchdown rate plus this much per step time [m]
             (the other outputs hold their touchdown values, rates zero).
-        spring_compensation, swing_compensation, spring_compensation_time: options beyond
-            the paper, off by default. The outputs take the legs rigid, but the stance
-            springs shorten the stance leg by 10 to 35 mm over a step, so the pelvis rides
-            lower than the gait and the swing foot strikes early (phase 0.94 to 0.98
-            under ``lab``). The stance springs' measured shortening (the rigid length
-            minus the hip-to-foot distance the encoders give), low-passed with the time
-            constant [s] and restarted at each strike, raises the desired stance leg length
-            by ``spring_compensation`` times it, and shortens the desired swing leg length
-            by ``swing_compensation`` times it (so that the foot's height over the ground
-            follows the gait). Measured with ``python benchmarks/cassie_landing.py``
-            (``--spring-compensation``, ``--swing-compensation``, ``--library``; seed 1,
-            5 s), learned gains and the all-low corner, three commands:
-            ``spring_compensation = 0.5`` brings the strikes on time (0.97 to 1.01 under
-            ``lab``) but the toe lands harder (1.45 to 1.7 m/s against 1.2 to 1.5), the
-            pelvis coming down twice as fast; 1.0 makes ``lab`` walks fall or chatter.
-            ``swing_compensation = 1`` brings them on time (0.97 to 1.01 under ``lab``,
-            0.97 under ``ideal``), every one of the 12 episodes walks under both presets,
-            the landings are unchanged (1.45 to 1.6 m/s under ``lab``: the swing leg's own
-            extension, faster than the gait's); with a gait library designed to come down
-            at 0.3 m/s (the sub-grid of that benchmark's docstring) it lands at 0.6 to
-            0.8 m/s under ``lab`` with less chatter, but under ``ideal`` the pelvis drops
-            at each strike (0.5 m/s) and the motors saturate 9 to 15 % of the time.
-        hold_swing_springs: an option beyond the paper (off by default): the QP also holds
-            the swing leg's shin and heel springs (two more free multipliers, as for the
-            stance springs), so that it plans the swing leg rigid, as the gait was designed.
-            The paper holds the stance springs only; the swing springs then enter the QP
+        spring_compensation, swing_compensation, spring_compensation_time: beyond the
+            paper. The outputs take the legs rigid, but the stance springs shorten the
+            stance leg by 10 to 35 mm over a step, so the pelvis rides lower than the gait
+            and the swing foot strikes early. The stance springs' measured shortening (the
+            rigid length minus the hip-to-foot distance the encoders give), low-passed with
+            the time constant [s] and restarted at each strike, raises the desired stance
+            leg length by ``spring_compensation`` times it (default 0) and shortens the
+            desired swing leg length by ``swing_compensation`` times it (default 1: the
+            foot's height over the ground follows the gait, so that the gait's slow final
+            descent ends at touchdown instead of the foot meeting the floor where the
+            descent begins). With the package library and ``hold_swing_springs`` (``python
+            benchmarks/cassie_landing.py --duration 10``, learned gains and the all-low
+            corner, three commands) the strikes come at phase 0.96 to 1.00 under ``lab``
+            and ``ideal``; without the compensation at 0.87 to 0.94 under ``lab``. With the
+            earlier, hard-landing library (0.8 m/s at touchdown only) ``spring_compensation
+            = 0.5`` brought the strikes on time but landed harder (1.45 to 1.7 m/s against
+            1.2 to 1.5), 1.0 made ``lab`` walks fall or chatter.
+        hold_swing_springs: beyond the paper (on by default): the QP also holds the swing
+            leg's shin and heel springs (two more free multipliers, as for the stance
+            springs), so that it plans the swing leg rigid, as the gait was designed. The
+            paper holds the stance springs only; the swing springs then enter the QP
             through their modelled torques, and just after a strike the leg that leaves the
             ground still carries its stance deflection (about 0.05 rad, some 100 N m of
             spring torque) that unloads within a few milliseconds. The QP answers that
             predicted motion of the light spring links with hip and knee torques at their
-            bounds (+-195 N m) on both legs; with a gait that lands softly the strikes
-            then come early (phase 0.82 to 0.95) and the walk chatters under ``ideal``,
-            while a controller that believes softer springs (``lab``) is spared.
+            bounds (+-195 N m) on both legs. With the soft-landing library the strikes then
+            come early (phase 0.82 to 0.95) and every walk chatters under ``ideal`` (motors
+            at a bound 9 to 15 % of the time; a controller that believes springs 13 % or
+            more softer than the plant's, as ``lab`` does, is spared); held, both presets
+            walk and land at 0.55 to 0.75 m/s. With the earlier hard-landing library holding
+            them made ``lab`` saturate more (6.9 % against 1.8 %): the two go together.
     """
 
     epsilon: float = 0.1
@@ -168,8 +169,8 @@ class ControllerConfig:
     command_blend: float = 0.0
     spring_compensation: float = 0.0
     spring_compensation_time: float = 0.2
-    swing_compensation: float = 0.0
-    hold_swing_springs: bool = False
+    swing_compensation: float = 1.0
+    hold_swing_springs: bool = True
 
 
 class CassieController:
@@ -625,7 +626,8 @@ class CassieController:
             ``u_ff`` (nominal torques), ``tau``, ``qp_time`` (the solver call [s]),
             ``lam``, ``qp`` (the QP solved: a :class:`robots.control.id_clf_qp.CondensedQp`,
             or an ``IdClfQp`` for a solver other than PIQP) and ``x`` (the solution
-            ``[qdd, u, lambda]`` (41,), None when the QP failed).
+            ``[qdd, u, lambda]`` (43,; 41 without the swing springs held), None when the
+            QP failed).
         """
         tau = self.phase(t)
         inp, M_inv = self.qp_input(t, q, v, v_world_xy)

@@ -13,9 +13,11 @@ Regenerate the package data file (the paper's grid, 171 gaits) with::
 which solves the ``vy = 0`` row outward from standing still, then each ``+-vy`` pair
 outward from its inner neighbour (warm starts), checkpointing every solved problem to
 ``--checkpoint`` so that an interrupted run resumes. ``--vx-step``/``--vy-step`` give a
-coarser sub-grid with the same command. The full grid took about 45 minutes on one core
-(IPOPT time summed over the 98 periodic problems: 2730 s, most of it in the widest
-side steps; each ``vy = 0`` gait takes about 1 s once warm-started).
+coarser sub-grid with the same command. With the default options (the soft landing of
+:class:`~robots.cassie.gait_optimizer.GaitOptions`) the full grid took 6 minutes on one
+core of an AMD EPYC (359 s; all 171 gaits converged, the widest backward side steps taking
+up to 30 s each, each ``vy = 0`` gait about 1 s once warm-started); the earlier
+hard-landing grid took about 45 minutes on a slower machine.
 """
 
 from __future__ import annotations

@@ -114,7 +114,10 @@ class GaitOptions:
         mu_strategy: IPOPT barrier update (``"adaptive"`` or ``"monotone"``).
         landing_speed: the largest downward speed of the swing toe and heel at touchdown
             [m/s] (they must also come down at 0.05 m/s or more), and over the last
-            ``landing_fraction`` of the step.
+            ``landing_fraction`` of the step. The package library's gaits come down at
+            0.3 m/s over the last 15 % of the step with the ``sine2`` clearance (a soft
+            landing); the earlier library (0.8 m/s at touchdown only, ``sine``) landed at
+            1.2 to 1.5 m/s under ``lab``.
         landing_fraction: the final part of the step [-] in which the swing foot comes down
             no faster than ``landing_speed`` (0: at touchdown only).
         clearance_profile: the least swing-foot height along the step,
@@ -134,9 +137,9 @@ class GaitOptions:
     acceptable_tol: float = 1e-4
     acceptable_constr_viol_tol: float = 1e-8
     mu_strategy: str = "adaptive"
-    landing_speed: float = 0.8
-    landing_fraction: float = 0.0
-    clearance_profile: str = "sine"
+    landing_speed: float = 0.3
+    landing_fraction: float = 0.15
+    clearance_profile: str = "sine2"
 
 
 @dataclass

@@ -34,8 +34,8 @@ the same optimum with fewer variables:
    stopping test yields the accuracy of the full QP on this ill-conditioned cost (the
    regularization weights span eight decades).
 
-Cassie's 41 variables and 22 equalities become 14 variables (9 torques, 5 foot
-wrench components) with the same 9 friction inequalities.
+Cassie's 43 variables (41 without the swing springs held) and 22 equalities become 14
+variables (9 torques, 5 foot wrench components) with the same 9 friction inequalities.
 """
 
 from __future__ import annotations

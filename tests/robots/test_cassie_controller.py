@@ -39,7 +39,7 @@ def test_qp_sizes_dynamics_and_contact_hold_at_the_solution(setup):
     u, info = ctrl.compute(0.05, q, v, qvel[:2])
     assert info["ok"]
     qp, x = info["qp"], info["x"]
-    assert (qp.n, qp.m, qp.h) == (22, 10, N_LAMBDA)
+    assert (qp.n, qp.m, qp.h) == (22, 10, N_LAMBDA + 2)  # the swing springs held: 2 more
     # dynamics equality M qdd + H = B u + J' lambda
     M, H = ctrl.dyn.mass_and_bias(q, v)
     J, _ = ctrl.holonomic(q, v)
@@ -144,9 +144,10 @@ def test_full_and_condensed_qp_ticks_agree(setup):
 
 
 def test_holding_the_swing_springs_plans_them_still_in_both_qp_forms(setup):
-    """With ``hold_swing_springs`` the QP has two more multipliers, the planned swing-spring
-    accelerations vanish (they do not without it, at a state whose swing springs carry a
-    stance-like deflection), the dynamics hold, and the condensed QP agrees with the full."""
+    """With ``hold_swing_springs`` (the default) the QP has two more multipliers, the
+    planned swing-spring accelerations vanish (they do not without it, at a state whose
+    swing springs carry a stance-like deflection), the dynamics hold, and the condensed QP
+    agrees with the full."""
     from dataclasses import replace
 
     from robots.cassie.controller import ControllerConfig
@@ -157,9 +158,11 @@ def test_holding_the_swing_springs_plans_them_still_in_both_qp_forms(setup):
     q2 = q.copy()
     for j, dq in zip(C.SPRING_JOINTS, (-0.05, 0.05), strict=True):
         q2[dyn.q_index("right", j)] += dq
-    hold = replace(ControllerConfig(), hold_swing_springs=True)
+    hold = ControllerConfig()  # the default
+    paper = replace(hold, hold_swing_springs=False)
     ticks = {}
-    for name, config, full in (("paper", None, False), ("hold", hold, False), ("full", hold, True)):
+    cases = (("paper", paper, False), ("hold", hold, False), ("full", hold, True))
+    for name, config, full in cases:
         c = CassieController(PAPER_GAINS, ctrl.lib, config=config, dynamics=CassieDynamics())
         if full:
             c.qp = None
@@ -184,17 +187,19 @@ def test_holding_the_swing_springs_plans_them_still_in_both_qp_forms(setup):
 
 
 def test_spring_compensation_moves_the_leg_lengths_by_the_springs_shortening(setup):
-    """Off (the default) the desired leg lengths are the gait's; on, the stance leg's is
+    """Off the desired leg lengths are the gait's; on, the stance leg's is
     raised and the swing leg's lowered by the measured shortening of the stance leg (rigid
     length minus the springs-read hip-to-foot distance): zero with the springs at rest,
     millimetres with the knee spring bent. Read after the post-impact correction has faded
     (it starts each step at the actual outputs, the compensation included)."""
     from dataclasses import replace
 
-    ctrl0, q, v, qvel = setup
+    setup_ctrl, q, v, qvel = setup
+    off = replace(setup_ctrl.cfg, spring_compensation=0.0, swing_compensation=0.0)
+    ctrl0 = CassieController(PAPER_GAINS, setup_ctrl.lib, off)
     ctrl = CassieController(
-        PAPER_GAINS, ctrl0.lib, replace(ctrl0.cfg, spring_compensation=1.0,
-                                        swing_compensation=0.5, spring_compensation_time=0.0)
+        PAPER_GAINS, setup_ctrl.lib, replace(off, spring_compensation=1.0,
+                                             swing_compensation=0.5, spring_compensation_time=0.0)
     )  # fmt: skip
     shin = ctrl.dyn.q_index("left", "shin")
     t_late = 0.9 * ctrl0.gait.step_time  # past correction_phase
@@ -214,7 +219,6 @@ def test_spring_compensation_moves_the_leg_lengths_by_the_springs_shortening(set
             assert 0.001 < stance_rise < 0.05  # the bent knee spring shortens the leg
         else:
             assert abs(stance_rise) < 1e-9
-    ctrl0.reset(0, 0.0, (0.0, 0.0))
 
 
 @pytest.mark.parametrize("extension", [0.0, 0.3])
