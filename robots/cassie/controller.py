@@ -98,7 +98,11 @@ class ControllerConfig:
             ``kd_y = 0.3`` damps it.
         ki_x, ki_y: integral of the step-average velocity error (per step) [rad/(m/s)]:
             the gait follows the walked velocity, so without it a steady speed error
-            remains (0.03 m/s sideways at 0.2 m/s); ``max_integral`` clamps the sum [m/s].
+            remains (0.03 m/s sideways at 0.2 m/s; with the soft-landing gaits and no
+            ``ki_x`` a 0.3 m/s command walks at 0.13 m/s); ``max_integral`` clamps the sum
+            [m/s]. ``ki_x`` was 0.1 with the hard-landing gaits; with the soft-landing ones
+            0.1 wound up (the step speed overshot a 0.3 m/s command by 42 %), 0.05 with
+            ``command_blend = 0.3`` follows it (see ``command_blend``).
         max_step_offset: clamp of the sagittal / lateral foot placement offsets [rad].
         max_turn: clamp of the heading correction per step [rad]: the stance hip yaw
             turns the pelvis back to the commanded heading (0) over each step.
@@ -108,7 +112,15 @@ class ControllerConfig:
             outputs are shifted to the actual ones (position and velocity), and the shift
             fades out (cubic Hermite) by this phase [-].
         command_blend: the next gait is interpolated at ``v + b (v_cmd - v)``, ``v`` the
-            walked average velocity of the previous step (0: the paper's rule).
+            walked average velocity of the previous step (0: the paper's rule; 0.3 here).
+            Chosen with ``ki_x`` on the default schedule (0 -> 0.3 -> 0 m/s) on seeds
+            200-203, not those ``benchmarks/cassie_speed_response.py`` reports, from the
+            step speeds of the learned gains and the all-low corner under ``lab``: the
+            paper's rule with ``ki_x = 0.1`` overshot by 42 % and 60 % and went 0.11-0.12
+            m/s backwards after the return to 0; ``b = 0.5, ki_x = 0.05``: 9.5 % and 19 %;
+            ``b = 1``: 77 % and 103 % (the gait jumps to the command and the speed rings);
+            ``b = 0.3, ki_x = 0.05``: 4-5 % for both, 0.03 m/s backwards, the command
+            reached in three steps.
         strike_force: swing-foot normal force that counts as a strike [N].
         swing_extension: a late strike's reach: past phase 1 the swing leg keeps
             lengthening at the gait's touchdown rate plus this much per step time [m]
@@ -156,7 +168,7 @@ class ControllerConfig:
     kd_x: float = 0.45
     kp_y: float = 0.15
     kd_y: float = 0.3
-    ki_x: float = 0.1
+    ki_x: float = 0.05
     ki_y: float = 0.03
     max_integral: float = 1.0
     max_step_offset: tuple[float, float] = (0.25, 0.15)
@@ -166,7 +178,7 @@ class ControllerConfig:
     strike_force: float = 30.0
     swing_extension: float = 0.0
     correction_phase: float = 0.5
-    command_blend: float = 0.0
+    command_blend: float = 0.3
     spring_compensation: float = 0.0
     spring_compensation_time: float = 0.2
     swing_compensation: float = 1.0

@@ -163,17 +163,20 @@ def test_ideal_hardware_gives_back_the_exact_state_controller():
     """Numbers of the exact-state controller before the hardware model existed (commit
     4bfe0f8, a 1.5 s walk at 0.3 m/s): the same to round-off, with that controller's gait
     library (the hard-landing one the package had until the soft landings, kept as test
-    data) and its paper-form QP (no swing springs held, no swing-leg compensation)."""
+    data) and that controller's settings (no swing springs held, no swing-leg compensation,
+    the paper's gait interpolation at the walked velocity, ``ki_x = 0.1``)."""
     from pathlib import Path
 
     from robots.cassie.controller import ControllerConfig
     from robots.cassie.gait_library import GaitLibrary
 
     library = GaitLibrary.load(Path(__file__).parent / "data" / "cassie_hard_landing_library.npz")
-    paper_form = ControllerConfig(hold_swing_springs=False, swing_compensation=0.0)
+    then = ControllerConfig(
+        hold_swing_springs=False, swing_compensation=0.0, command_blend=0.0, ki_x=0.1
+    )
     m = cassie_metrics(
         simulate(PAPER_GAINS, duration=1.5, command=(0.3, 0.0), hardware=IDEAL,
-                 library=library, config=paper_form)
+                 library=library, config=then)
     )  # fmt: skip
     assert m["tuned_rms"] == pytest.approx(0.00651485538685993, rel=1e-3)
     assert m["untuned_rms"] == pytest.approx(0.008706332499736916, rel=1e-3)
