@@ -565,7 +565,8 @@ class CassieController:
         encoders read them). The filter restarts at each stance switch."""
         hp, ft = self._leg_ends[self.stance]
         oMi = self.dyn.data.oMi
-        now = rigid_length - float(np.linalg.norm(oMi[ft].translation - oMi[hp].translation))
+        # (math.dist on lists: 1.4 us against numpy's norm of the difference, 2.5 us)
+        now = rigid_length - math.dist(oMi[ft].translation.tolist(), oMi[hp].translation.tolist())
         prev, t_prev, stance = self._shortening
         T = self.cfg.spring_compensation_time
         if prev is not None and stance == self.stance and T > 0.0:
