@@ -19,6 +19,21 @@ def test_walks_in_place_for_two_seconds():
     assert 0.85 < np.min(traj.base[:, 2]) and np.max(np.abs(traj.base[:, 1])) < 0.3
 
 
+@pytest.mark.parametrize("preset", ["lab", "ideal"])
+def test_the_swing_foot_lands_softly_and_on_time(preset):
+    """Issue 11's soft landing: over a 3 s walk in place (the strikes after the first two),
+    the swing toe comes down well below the earlier 1.2-1.5 m/s, at the gait's touchdown
+    phase, with no motor at a bound for long, under both presets."""
+    from robots.cassie.hardware import PRESETS
+
+    traj = simulate(PAPER_GAINS, duration=3.0, command=(0.0, 0.0), hardware=PRESETS[preset])
+    m = cassie_metrics(traj)
+    assert not traj.fell and m["steps"] >= 6
+    assert 0.2 < m["landing_speed"] < 0.8  # [m/s]
+    assert 0.95 < m["strike_phase"] < 1.05
+    assert m["saturation_fraction"] < 0.05
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("command", [(0.0, 0.0), (0.5, 0.0), (0.0, 0.2)], ids=str)
 def test_paper_gains_walk_ten_seconds(command):
