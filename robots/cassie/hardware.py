@@ -307,10 +307,9 @@ class Encoders:
             self._q_prev2 -= dt * v
             for st, i in zip(self._state, self._passive, strict=True):
                 st[:] = [float(v[i]) * dt, float(v[i]) * dt, float(v[i]), float(v[i])]
-            self._started = True
             self._q_prev, self._q_prev2 = self._q_prev2, self._q_prev
             np.copyto(self._q_prev, out)
-        self._started = True  # unfiltered velocities need no settling
+        self._started = True  # settled above, or unfiltered (no settling needed)
         return out, vel
 
     def _arguments(self, steady: bool) -> tuple:
