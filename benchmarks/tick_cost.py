@@ -205,11 +205,11 @@ def amber(duration: float, repeat: int, pairs: int = 5) -> dict:
 
         tr, out = _paired(lambda: simulate(PAPER_GAINS, config, gait=gait), bare, repeat)
         ex, step = tr.extra, out["bare_step_us"]
-        in_tick_solve = _us([r.solve_time for r in qps])
+        # the timed run's own ticks: the solver call is part of each tick's QP time
         out["parts"] = {
             "dynamics_and_outputs_us": _us(ex["dynamics_time"]),
-            "clf_and_qp_build_us": _us(ex["qp_time"]) - in_tick_solve,
-            "solver_call_in_tick_us": in_tick_solve,
+            "clf_and_qp_build_us": _us(ex["qp_time"] - ex["solve_time"]),
+            "solver_call_in_tick_us": _us(ex["solve_time"]),
             "mj_step_us": step,
             "sensing_contacts_record_us": _us(ex["simulation_time"]) - step,
         }

@@ -42,6 +42,8 @@ class ControlStep:
         V, Vdot: CLF value and the planned ``Vdot``.
         found: whether the QP solved (False: last torque, clipped).
         dynamics_time, qp_time: seconds in the dynamics/outputs and in the QP (build + solve).
+        solve_time: seconds of ``qp_time`` in the solver call (with the interior shortcut,
+            the interior check's when it holds).
     """
 
     u: np.ndarray
@@ -51,6 +53,7 @@ class ControlStep:
     found: bool
     dynamics_time: float
     qp_time: float
+    solve_time: float
 
 
 class AmberController:
@@ -107,7 +110,14 @@ class AmberController:
         t2 = time.perf_counter()
         self._last[:] = sol.u
         return ControlStep(
-            sol.u.take(self._perm[stance]), out, sol.V, sol.Vdot, sol.found, t1 - t0, t2 - t1
+            sol.u.take(self._perm[stance]),
+            out,
+            sol.V,
+            sol.Vdot,
+            sol.found,
+            t1 - t0,
+            t2 - t1,
+            sol.solve_time,
         )
 
     def swap_stance(self) -> None:

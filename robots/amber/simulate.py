@@ -167,7 +167,7 @@ class _Recorder:
         self.y = np.zeros((n_ticks, 4))
         self.dy = np.zeros((n_ticks, 4))
         # t, V, Vdot, tau, qp / dynamics / simulation time
-        self.scalars = np.zeros((n_ticks, 7))
+        self.scalars = np.zeros((n_ticks, 8))
         self.qp_ok = np.zeros(n_ticks, dtype=bool)
         self.stance = np.zeros(n_ticks, dtype=np.int64)
         self.n = 0
@@ -180,6 +180,7 @@ class _Recorder:
         self.y[k] = out.y
         self.dy[k] = out.dy
         self.scalars[k, :6] = (t, step.V, step.Vdot, out.tau, step.qp_time, step.dynamics_time)
+        self.scalars[k, 7] = step.solve_time
         self.qp_ok[k] = step.found
         self.stance[k] = stance
 
@@ -218,6 +219,7 @@ class _Recorder:
                 "qp_time": self.scalars[sl, 4].copy(),
                 "dynamics_time": self.scalars[sl, 5].copy(),
                 "simulation_time": self.scalars[sl, 6].copy(),
+                "solve_time": self.scalars[sl, 7].copy(),
                 **extra,
             },
             **flags,
