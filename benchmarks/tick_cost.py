@@ -290,16 +290,21 @@ def _cassie_parts(lib, tr, model, act, gear) -> dict:
         for key, dt in (("convert", t1 - t0), ("compute", t2 - t1), ("step", t3 - t2)):
             t.setdefault(key, []).append(dt)
     med = {k: _us(x) for k, x in t.items()}
+
+    def rest_us(whole: str, *inner: str) -> float:
+        # per call when each tick made one call of each (a median of differences stays
+        # positive under load, a difference of medians need not), else of the medians
+        if all(len(t[k]) == len(t[whole]) for k in inner):
+            return _us(np.asarray(t[whole]) - np.sum([t[k] for k in inner], axis=0))
+        return med[whole] - sum(med[k] for k in inner)
+
     return {
         "state_conversion_us": med["convert"],
         "dynamics_us": med["dynamics"],
-        "contacts_outputs_desired_us": med["compute"]
-        - med["dynamics"]
-        - med["build"]
-        - med["solve"],
+        "contacts_outputs_desired_us": rest_us("compute", "dynamics", "build", "solve"),
         "qp_build_us": med["build"],
         "solver_call_us": med["solver"],
-        "solution_recovery_us": med["solve"] - med["solver"],
+        "solution_recovery_us": rest_us("solve", "solver"),
         "controller_compute_us": med["compute"],
         "mj_step_in_tick_us": med["step"],
         "replayed_tick_us": _us(np.add(t["convert"], t["compute"]) + np.asarray(t["step"])),
