@@ -64,13 +64,13 @@ def episode(
     from gains_gym.envs.cassie import PAPER_GAINS_IN_BOX, cassie_metrics, cassie_outcome
     from robots.cassie.controller import ControllerConfig
     from robots.cassie.gait_library import GaitLibrary
-    from robots.cassie.hardware import IDEAL, LAB
+    from robots.cassie.hardware import preset
     from robots.cassie.simulate import simulate
 
     space = cassie_space()
     g = {"learned": PAPER_GAINS_IN_BOX, "low": space.low, "high": space.high}[gains]
     lib = GaitLibrary.load(library) if library else GaitLibrary.load()
-    hw = {"lab": LAB, "ideal": IDEAL}[hardware]
+    hw = preset(hardware)
     given = {
         "spring_compensation": spring_compensation,
         "swing_compensation": swing_compensation,
@@ -104,13 +104,15 @@ def _episode_job(job: tuple) -> dict:
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
+    from robots.cassie.hardware import PRESETS
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--library", default=None, help="a gait library .npz (default: the package's)"
     )
     parser.add_argument("--commands", nargs="+", default=list(COMMANDS), help="vx,vy [m/s]")
     parser.add_argument("--gains", nargs="+", default=["learned", "low", "high"])
-    parser.add_argument("--hardware", nargs="+", default=["lab", "ideal"])
+    parser.add_argument("--hardware", nargs="+", default=["lab", "ideal"], choices=sorted(PRESETS))
     parser.add_argument("--duration", type=float, default=5.0)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--workers", type=int, default=1)
@@ -144,7 +146,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         "swing compensation": args.swing_compensation,
         "swing springs held": args.hold_swing_springs,
     }
-    comp = "".join(f", {k} {x:g}" for k, x in options.items() if x is not None)
+    comp = "".join(f", {k} {x}" for k, x in options.items() if x is not None)
     print(f"landings with {args.library or 'the package gait library'}, {args.duration:g} s{comp}")
     print(
         f"  {'hardware':<8} {'command':<10} {'gains':<8} {'outcome':<8} {'landing':>8} "
