@@ -166,7 +166,7 @@ class _Recorder:
         self.u = np.zeros((n_ticks, 4))
         self.y = np.zeros((n_ticks, 4))
         self.dy = np.zeros((n_ticks, 4))
-        # t, V, Vdot, tau, qp / dynamics / simulation time
+        # t, V, Vdot, tau, qp / dynamics / simulation time, the qp time's solver call
         self.scalars = np.zeros((n_ticks, 8))
         self.qp_ok = np.zeros(n_ticks, dtype=bool)
         self.stance = np.zeros(n_ticks, dtype=np.int64)

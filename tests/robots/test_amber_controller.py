@@ -67,6 +67,7 @@ def test_controller_validates_gains_and_maps_torques_to_actuators():
         step = ctrl.step(q, v, stance)
         assert step.found
         assert np.all(np.abs(step.u) <= 22.0)
+        assert 0.0 < step.solve_time <= step.qp_time  # the solver call is inside the QP's time
         # On the orbit the outputs are (almost) zero and V small.
         assert np.abs(step.outputs.y).max() < 1e-6 or stance == 1
     step = ctrl.step(q, v, 0)
