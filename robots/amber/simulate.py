@@ -166,7 +166,7 @@ class _Recorder:
         self.u = np.zeros((n_ticks, 4))
         self.y = np.zeros((n_ticks, 4))
         self.dy = np.zeros((n_ticks, 4))
-        # t, V, Vdot, tau, qp / dynamics / simulation time, the qp time's solver call
+        # t, V, Vdot, tau, qp / dynamics time, the qp time's solver call, simulation time
         self.scalars = np.zeros((n_ticks, 8))
         self.qp_ok = np.zeros(n_ticks, dtype=bool)
         self.stance = np.zeros(n_ticks, dtype=np.int64)
@@ -179,8 +179,9 @@ class _Recorder:
         self.v[k] = qvel
         self.y[k] = out.y
         self.dy[k] = out.dy
-        self.scalars[k, :6] = (t, step.V, step.Vdot, out.tau, step.qp_time, step.dynamics_time)
-        self.scalars[k, 7] = step.solve_time
+        self.scalars[k, :7] = (
+            t, step.V, step.Vdot, out.tau, step.qp_time, step.dynamics_time, step.solve_time
+        )  # fmt: skip
         self.qp_ok[k] = step.found
         self.stance[k] = stance
 
@@ -218,8 +219,8 @@ class _Recorder:
                 "tau": tau.copy(),
                 "qp_time": self.scalars[sl, 4].copy(),
                 "dynamics_time": self.scalars[sl, 5].copy(),
-                "simulation_time": self.scalars[sl, 6].copy(),
-                "solve_time": self.scalars[sl, 7].copy(),
+                "solve_time": self.scalars[sl, 6].copy(),
+                "simulation_time": self.scalars[sl, 7].copy(),
                 **extra,
             },
             **flags,
@@ -437,7 +438,7 @@ def simulate(
             stance = 1 - stance
             ctrl.swap_stance()
         t_tick = t_sense + time.perf_counter() - ts
-        rec.scalars[k, 6] = t_tick
+        rec.scalars[k, 7] = t_tick
         t_sim += t_tick
         if events.fell:
             break

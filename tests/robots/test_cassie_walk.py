@@ -24,9 +24,10 @@ def test_the_swing_foot_lands_softly_and_on_time(preset):
     """Issue 11's soft landing: over a 3 s walk in place (the strikes after the first two),
     the swing toe comes down well below the earlier 1.2-1.5 m/s, at the gait's touchdown
     phase, with no motor at a bound for long, under both presets."""
-    from robots.cassie.hardware import PRESETS
+    from robots.cassie.hardware import preset as hardware_preset
 
-    traj = simulate(PAPER_GAINS, duration=3.0, command=(0.0, 0.0), hardware=PRESETS[preset])
+    hw = hardware_preset(preset)
+    traj = simulate(PAPER_GAINS, duration=3.0, command=(0.0, 0.0), hardware=hw)
     m = cassie_metrics(traj)
     assert not traj.fell and m["steps"] >= 6
     assert 0.2 < m["landing_speed"] < 0.8  # [m/s]
