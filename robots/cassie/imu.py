@@ -48,6 +48,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from gains_core.errors import InvalidConfiguration
@@ -62,6 +63,8 @@ _DEG = math.pi / 180.0
 BIAS_TIME = 100.0
 #: Noise samples drawn from the generator at once (the readings do not depend on it).
 _BLOCK = 1024
+#: :func:`_sample`'s ``row`` for a tick between two samples (the last reading held).
+HOLD = -2
 
 
 @dataclass(frozen=True)
@@ -198,8 +201,9 @@ class Imu:
         )
         self._initial = np.repeat([m.gyro_bias_initial, m.accel_bias_initial], 3)
         self._noisy = m.noisy
-        self._lo = np.array([-(m.gyro_range or np.inf)] * 3 + [-(m.accel_range or np.inf)] * 3)
-        self._hi = -self._lo
+        lo = np.array([-(m.gyro_range or np.inf)] * 3 + [-(m.accel_range or np.inf)] * 3)
+        self._bounds = np.stack([lo, -lo])  # (2, 6): the range's lower and upper ends
+        self._lo, self._hi = self._bounds
         self._clip = m.gyro_range is not None or m.accel_range is not None
         self._out = np.zeros(6)
         self.reset()
@@ -234,22 +238,53 @@ class Imu:
         Returns:
             ``(gyro (3,), accel (3,))``: views of one buffer that the next call rewrites.
         """
+        gyro_true = np.asarray(gyro_true, dtype=float)
+        accel_true = np.asarray(accel_true, dtype=float)
+        if gyro_true.shape != (3,) or accel_true.shape != (3,):
+            raise InvalidConfiguration(
+                f"Imu.measure needs gyro and accel of shape (3,), got {gyro_true.shape}, "
+                f"{accel_true.shape}."
+            )
+        _sample(gyro_true, accel_true, *self.sample_arguments())
+        out = self._out
+        return out[:3], out[3:]
+
+    def sample_arguments(self) -> tuple:
+        """This tick's arguments of the compiled :func:`_sample` after the exact readings,
+        ``(out, row, offsets, bounds, clip)``, for a caller that compiles its own tick
+        around it; the sample clock advances one tick, as in :meth:`measure` (call one or
+        the other per tick). ``row``: :data:`HOLD` (the last reading held), ``-1`` (the
+        exact value) or the row of ``offsets`` to add."""
         k = self._tick
         self._tick = k + 1
         if not self._per_tick:
             n = int(k * self._samples_per_tick + 1e-9)
-            if n == self._sample:  # hold
-                return self._out[:3], self._out[3:]
+            if n == self._sample:
+                return self._out, HOLD, self._offsets, self._bounds, self._clip
             self._sample = n
-        out = self._out
-        out[:3] = gyro_true
-        out[3:] = accel_true
+        row = -1
         if self._noisy:
             if self._i >= len(self._offsets):
                 self._refill()
-            out += self._offsets[self._i]
+            row = self._i
             self._i += 1
-        if self._clip:
-            np.maximum(out, self._lo, out=out)  # the ufuncs: np.clip's wrapper costs 2 us
-            np.minimum(out, self._hi, out=out)
-        return out[:3], out[3:]
+        return self._out, row, self._offsets, self._bounds, self._clip
+
+
+@numba.njit(cache=True)
+def _sample(gyro, accel, out, row, offsets, bounds, clip):  # pragma: no cover - compiled
+    """The arithmetic of :meth:`Imu.measure`, into ``out`` (6,): unless ``row`` is
+    :data:`HOLD`, the exact gyro (3,) and accelerometer (3,) readings, plus
+    ``offsets[row]`` (6,) when ``row >= 0``, then limited to ``bounds`` (2, 6) when
+    ``clip`` (a NaN stays NaN)."""
+    if row == HOLD:
+        return
+    for j in range(3):
+        out[j] = gyro[j]
+        out[3 + j] = accel[j]
+    if row >= 0:
+        for j in range(6):
+            out[j] += offsets[row, j]
+    if clip:
+        for j in range(6):
+            out[j] = np.minimum(np.maximum(out[j], bounds[0, j]), bounds[1, j])

@@ -41,6 +41,7 @@ from robots.cassie.hardware import (
 )
 from robots.cassie.hardware import _measure as _encoders
 from robots.cassie.imu import Imu
+from robots.cassie.imu import _sample as _imu_sample
 from robots.cassie.model import IMU_SENSORS, actuator_name, joint_name, load_mujoco
 from robots.cassie.outputs import OUTPUT_NAMES, TUNED
 from robots.cassie.rigid_model import euler_rates_to_body, euler_zyx_to_matrix
@@ -166,6 +167,7 @@ class _Sensing:
         self.imu = Imu(hw.imu, dt, rng)
         self.estimator = FloatingBaseEstimator(dt=dt, dynamics=dyn) if hw.estimator else None
         self._gyro, self._accel = gyro, accel
+        self._imu_at = np.array([gyro.start, accel.start], dtype=np.int64)  # in sensordata
         self._started = False
         self._predicted = False  # the estimator's last predict awaits its leg step
         self._soles = np.zeros((2, 6))
@@ -203,12 +205,14 @@ class _Sensing:
         encoders before it, in one compiled call (:func:`_sense`; the same arithmetic as
         ``mujoco_to_pinocchio``, ``Encoders.measure`` and ``predict`` one after another)."""
         est = self.estimator
-        gyro, accel = self.imu.measure(sensordata[self._gyro], sensordata[self._accel])
         if len(est.legs) > 1:  # the touchdown window: the other sole as well
             ctrl.sole_kinematics(est.legs[1:], self._soles)
         jacobian, placement = ctrl.stance_sole
         f = est.fold_arguments(self._soles, jacobian, placement)
-        _sense(qpos, qvel, self._q, self._v, gyro, accel, *self.encoders.kernel_arguments(), *f)
+        _sense(
+            qpos, qvel, self._q, self._v, sensordata, self._imu_at,
+            *self.imu.sample_arguments(), *self.encoders.kernel_arguments(), *f,
+        )  # fmt: skip
         est.advance(ctrl.stance)
         out_q, out_v = est.estimate()
         self._q_est = out_q
@@ -224,16 +228,24 @@ class _Sensing:
 # fmt: off
 @numba.njit(cache=True)
 def _sense(
-    qpos, qvel, q, v, gyro, accel, q_meas, v_meas, step, inv, measured, quantized, heel_rows,
-    tarsus_offset, steady, passive, state, ba, half_rate, q_prev, q_prev2, s, c, soles, jac,
-    place, from_jacobian, stance, in_window, with_ref, q_kin, v_kin, q_out, v_out,
+    qpos, qvel, q, v, sensordata, imu_at, imu_out, imu_row, imu_offsets, imu_bounds, imu_clip,
+    q_meas, v_meas, step, inv, measured, quantized, heel_rows, tarsus_offset, steady,
+    passive, state, ba, half_rate, q_prev, q_prev2, s, c, soles, jac, place, from_jacobian,
+    stance, in_window, with_ref, q_kin, v_kin, q_out, v_out,
 ):  # pragma: no cover - compiled
     # fmt: on
-    """MuJoCo's state into Pinocchio's (``q``, ``v``), the encoders' readings of its
-    joints (``q_meas``, ``v_meas``), then the estimator's folded predict from them and the
-    IMU's ``gyro``, ``accel`` into ``q_out``, ``v_out``: the kernels of
-    ``mujoco_to_pinocchio``, ``Encoders.measure`` and ``FloatingBaseEstimator.predict``
-    (their arguments after the readings, in their order), one after another."""
+    """The IMU's reading of the exact gyro and accelerometer (``sensordata`` from
+    ``imu_at[0]`` and ``imu_at[1]``, 3 each) into ``imu_out`` (6,), MuJoCo's state into
+    Pinocchio's (``q``, ``v``), the encoders' readings of its joints (``q_meas``,
+    ``v_meas``), then the estimator's folded predict from them and the IMU's reading into
+    ``q_out``, ``v_out``: the kernels of ``Imu.measure``, ``mujoco_to_pinocchio``,
+    ``Encoders.measure`` and ``FloatingBaseEstimator.predict`` (their arguments after the
+    readings, in their order), one after another."""
+    g, a = imu_at[0], imu_at[1]
+    _imu_sample(
+        sensordata[g : g + 3], sensordata[a : a + 3], imu_out, imu_row, imu_offsets,
+        imu_bounds, imu_clip,
+    )  # fmt: skip
     for i in range(q.shape[0]):
         q[i] = qpos[i]
     for i in range(v.shape[0]):
@@ -244,8 +256,8 @@ def _sense(
         tarsus_offset, steady, passive, state, ba, half_rate, q_prev, q_prev2,
     )  # fmt: skip
     _correct_and_predict(
-        s, c, soles, jac, place, from_jacobian, stance, in_window, gyro, accel, with_ref,
-        q_meas, v_meas, q_kin, v_kin, q_out, v_out,
+        s, c, soles, jac, place, from_jacobian, stance, in_window, imu_out[:3], imu_out[3:],
+        with_ref, q_meas, v_meas, q_kin, v_kin, q_out, v_out,
     )  # fmt: skip
 
 

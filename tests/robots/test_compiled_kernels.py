@@ -14,6 +14,7 @@ import robots.cassie.controller as cassie_controller
 import robots.cassie.dynamics as cassie_dynamics
 import robots.cassie.estimator as cassie_estimator
 import robots.cassie.hardware as cassie_hardware
+import robots.cassie.imu as cassie_imu
 import robots.cassie.output_kernels as cassie_output_kernels
 import robots.cassie.simulate as cassie_simulate
 import robots.control.clf_qp as clf_qp
@@ -27,6 +28,7 @@ KERNELS = [
     (clf_qp, "_build"),
     (cassie_hardware, "_measure"),
     (cassie_hardware, "_actuate"),
+    (cassie_imu, "_sample"),
     (cassie_estimator, "_predict"),
     (cassie_estimator, "_correct"),
     (cassie_estimator, "_correct_and_predict"),
@@ -42,7 +44,8 @@ KERNELS = [
 
 def _close(a, b) -> bool:
     if isinstance(a, np.ndarray):  # round-off relative to the array's scale (cancellation)
-        scale = float(np.nanmax(np.abs(b), initial=1.0))
+        finite = np.abs(b[np.isfinite(b)]) if b.dtype.kind == "f" else np.abs(b)
+        scale = float(np.max(finite, initial=1.0))
         return a.shape == b.shape and np.allclose(
             a, b, rtol=1e-9, atol=1e-9 * scale, equal_nan=True
         )
