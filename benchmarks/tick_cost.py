@@ -19,8 +19,9 @@ one core:
 ``parts`` splits the tick's median into what takes the time (medians per part, so they
 need not add up exactly): AMBER's from the episode's own per-tick timers, Cassie's from
 the episode's ticks replayed (state conversion, the controller with its parts timed,
-``mj_step``). AMBER's interior shortcut (the solver skipped when the unconstrained
-minimizer is within the torque bounds) is reported apart. Each episode runs ``--repeat``
+``mj_step``). The interior shortcut (the solver skipped when the unconstrained minimizer
+is feasible: AMBER's within the torque bounds, Cassie's condensed QP's within its bounds and
+friction inequalities) is reported apart. Each episode runs ``--repeat``
 times, each run followed at once by its own bare measurements, and the run with the
 median ratio is reported (with the smallest and largest ratio); the machine's other
 load moves absolute times, much less the ratios.
@@ -316,7 +317,7 @@ def cassie(duration: float, repeat: int, pairs: int = 5) -> dict:
     import numpy as np
 
     from robots.cassie import constants as C
-    from robots.cassie.controller import PAPER_GAINS
+    from robots.cassie.controller import PAPER_GAINS, ControllerConfig
     from robots.cassie.gait_library import GaitLibrary
     from robots.cassie.model import actuator_name, load_mujoco
     from robots.cassie.simulate import simulate
@@ -361,6 +362,10 @@ def cassie(duration: float, repeat: int, pairs: int = 5) -> dict:
             lambda: simulate(PAPER_GAINS, duration=duration, library=lib, **ideal),
             pairs,
         )
+    short = case({"config": ControllerConfig(qp_interior_shortcut=True)}, parts=False)
+    res["interior_shortcut"] = {
+        k: short[k] for k in ("tick_us", "real_time_factor", "solver_calls", "ticks")
+    }
     return res
 
 

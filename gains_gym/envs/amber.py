@@ -30,7 +30,7 @@ import numpy as np
 
 from gains_core.errors import UnknownName
 from gains_core.spaces import amber_space
-from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed
+from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed, flag_option
 from gains_gym.ground_metrics import ground_metrics
 from gains_gym.metrics import ScoreTerms, walking_metrics
 from robots.arenas import as_arena
@@ -262,7 +262,7 @@ class AmberGainsEnv(GainsEnv):
             torque_limit=float(torque_limit),
             hardware=hw,
             solver=solver,
-            qp_interior_shortcut=bool(qp_interior_shortcut),
+            qp_interior_shortcut=flag_option(qp_interior_shortcut, "qp_interior_shortcut"),
             arena=as_arena(terrain),
         )
         self.initial_state = dataclass_option(initial_state, InitialState, "initial_state")

@@ -22,7 +22,7 @@ from gains_core.spaces import GainSpace
 from gains_gym.metrics import ScoreTerms
 from robots.trajectory import Trajectory
 
-__all__ = ["GainsEnv", "dataclass_option", "episode_seed"]
+__all__ = ["GainsEnv", "dataclass_option", "episode_seed", "flag_option"]
 
 
 def dataclass_option(value: Any, cls, name: str, presets: Mapping[str, Any] | None = None):
@@ -46,6 +46,14 @@ def dataclass_option(value: Any, cls, name: str, presets: Mapping[str, Any] | No
     raise InvalidConfiguration(
         f"{name} must be a {cls.__name__}, a mapping of its fields or None; got {value!r}."
     )
+
+
+def flag_option(value: Any, name: str) -> bool:
+    """An environment option that is a switch: ``True`` or ``False`` (NumPy's too); anything
+    else raises (``bool("false")`` is True: a string is refused, not converted)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise InvalidConfiguration(f"{name} must be True or False, got {value!r}.")
+    return bool(value)
 
 
 def episode_seed(rng: np.random.Generator) -> int:

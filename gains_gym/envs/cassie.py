@@ -42,7 +42,7 @@ import numpy as np
 
 from gains_core.errors import InvalidConfiguration
 from gains_core.spaces import cassie_space
-from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed
+from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed, flag_option
 from gains_gym.metrics import ScoreTerms, walking_metrics
 from robots.arenas import as_arena
 from robots.trajectory import Trajectory
@@ -322,6 +322,10 @@ class CassieGainsEnv(GainsEnv):
             (e.g. ``{"kind": "rough", "amplitude": 0.02, "seed": 3}``) or an
             :class:`robots.arenas.Arena`; the controller assumes flat ground, as on the
             real robot.
+        qp_interior_shortcut: take the condensed QP's unconstrained minimizer when it is
+            feasible (then it is the QP's exact solution) and call PIQP only otherwise;
+            about 1.6 times faster ticks, the same walk up to the solver's tolerance; off
+            by default.
         render_mode: ``None``, ``"rgb_array"`` or ``"rgb_array_list"``.
         return_trajectory: put the trajectory in ``info["trajectory"]``.
         timings_in_info: keep the wall-clock split in ``info["timings"]`` (off by default so
@@ -369,6 +373,7 @@ class CassieGainsEnv(GainsEnv):
         hardware: Any = "lab",
         pushes: Any = None,
         terrain: Any = "flat",
+        qp_interior_shortcut: bool = False,
         render_mode: str | None = None,
         return_trajectory: bool = False,
         timings_in_info: bool = False,
@@ -395,10 +400,12 @@ class CassieGainsEnv(GainsEnv):
         self.hardware = dataclass_option(hardware, HardwareModel, "hardware", PRESETS)
         self.pushes = as_push_plan(pushes, body="pelvis", directions=(0.0, 90.0, 180.0, 270.0))
         self.arena = as_arena(terrain)
+        self.qp_interior_shortcut = flag_option(qp_interior_shortcut, "qp_interior_shortcut")
         self._model = None
         self._dynamics = None
 
     def _simulate(self, gains: np.ndarray) -> Trajectory:
+        from robots.cassie.controller import ControllerConfig
         from robots.cassie.dynamics import CassieDynamics
         from robots.cassie.simulate import plant_model, simulate
         from robots.pushes import PushSchedule
@@ -421,6 +428,7 @@ class CassieGainsEnv(GainsEnv):
             seed=seed,
             pushes=pushes,
             arena=self.arena,
+            config=ControllerConfig(qp_interior_shortcut=self.qp_interior_shortcut),
         )
 
     def _metrics(self, traj: Trajectory) -> dict[str, float]:

@@ -156,6 +156,10 @@ class ControllerConfig:
             more softer than the plant's, as ``lab`` does, is spared); held, both presets
             walk and land at 0.55 to 0.75 m/s. With the earlier hard-landing library holding
             them made ``lab`` saturate more (6.9 % against 1.8 %): the two go together.
+        qp_interior_shortcut: take the condensed QP's unconstrained minimizer when it is
+            feasible (then it is the QP's exact solution) and call the solver only
+            otherwise (``CondensedIdClfQp``'s ``interior_shortcut``; PIQP only). Off by
+            default; a speed option: in walking about nine ticks in ten are interior.
     """
 
     epsilon: float = 0.1
@@ -183,6 +187,7 @@ class ControllerConfig:
     spring_compensation_time: float = 0.2
     swing_compensation: float = 1.0
     hold_swing_springs: bool = True
+    qp_interior_shortcut: bool = False
 
 
 class CassieController:
@@ -324,6 +329,12 @@ class CassieController:
         self._zero_qdd = np.zeros(nv)
         self._gait_cache: tuple | None = None
         self._corr_curve = None
+        if self.cfg.qp_interior_shortcut and self.cfg.solver != PiqpDense.name:
+            raise InvalidConfiguration(
+                "qp_interior_shortcut works on the condensed QP, which PIQP solves: use "
+                f"solver={PiqpDense.name!r} or qp_interior_shortcut=False (got solver="
+                f"{self.cfg.solver!r})."
+            )
         self.qp = (
             CondensedIdClfQp(
                 self.clf,
@@ -332,6 +343,7 @@ class CassieController:
                 self.G_lam,
                 self._P_eps,
                 PiqpDense(preconditioner_iter=0),
+                interior_shortcut=self.cfg.qp_interior_shortcut,
             )
             if self.cfg.solver == PiqpDense.name
             else None

@@ -40,6 +40,7 @@ variables (9 torques, 5 foot wrench components) with the same 9 friction inequal
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numba
@@ -261,6 +262,12 @@ class CondensedIdClfQp:
             (multipliers whose column is zero are minimized in closed form).
         P_eps: ``clf.P_eps`` when already computed.
         solver: a :class:`robots.control.qp.PiqpDense` (a new one by default).
+        interior_shortcut: when True, :meth:`solve` first takes the unconstrained minimizer
+            ``d = -P^-1 c``; if it satisfies the inequalities and the bounds it *is* the
+            QP's unique solution (``P`` is positive definite), and the solver is called
+            only otherwise (as AMBER's :class:`robots.control.clf_qp.ClfQpPlus`). Off by
+            default (every tick through the solver); a speed option, exact up to
+            round-off (the solver's own answer differs from it by its tolerance).
     """
 
     def __init__(
@@ -271,8 +278,10 @@ class CondensedIdClfQp:
         G_lam: np.ndarray,
         P_eps: np.ndarray | None = None,
         solver: PiqpDense | None = None,
+        interior_shortcut: bool = False,
     ):
         self.clf = clf
+        self.interior_shortcut = bool(interior_shortcut)
         self.w = weights
         self.B = np.asarray(B, dtype=float)
         self.G_lam = np.asarray(G_lam, dtype=float)
@@ -374,8 +383,13 @@ class CondensedIdClfQp:
 
     def solve(self, qp: CondensedQp) -> tuple[QPResult, np.ndarray | None]:
         """Solve the QP of the last :meth:`build`; returns the solver's result and the full
-        solution ``x = [qdd (n), u (m), lambda (h)]`` (a new array; None when not found)."""
-        res = self.solver.solve(qp.P, qp.c, G=qp.G, h=qp.G_rhs, lb=qp.lb, ub=qp.ub)
+        solution ``x = [qdd (n), u (m), lambda (h)]`` (a new array; None when not found).
+
+        With ``interior_shortcut`` the result's ``solver`` is ``"interior"`` when the
+        unconstrained minimizer was taken (``solve_time``: that check's seconds)."""
+        res = self._interior(qp) if self.interior_shortcut else None
+        if res is None:
+            res = self.solver.solve(qp.P, qp.c, G=qp.G, h=qp.G_rhs, lb=qp.lb, ub=qp.ub)
         lay, S, u_fixed = self._pending
         if not res.found:
             self._last = None
@@ -383,6 +397,67 @@ class CondensedIdClfQp:
         _recover(res.x, lay.ref1, S, lay.W, self._x, lay.z_idx, lay.fixed, u_fixed, self.n)
         self._last = lay
         return res, self._x.copy()
+
+    @staticmethod
+    def _interior(qp: CondensedQp) -> QPResult | None:
+        """The unconstrained minimizer of ``qp`` when it is feasible, else None."""
+        t0 = time.perf_counter()
+        d = np.empty(qp.c.shape[0])
+        k = d.shape[0]
+        if (
+            qp.P.shape != (k, k)
+            or qp.G.shape[1] != k
+            or qp.G_rhs.shape != qp.G.shape[:1]
+            or qp.lb.shape != (k,)
+            or qp.ub.shape != (k,)
+        ):
+            raise InvalidConfiguration(
+                f"CondensedQp of inconsistent shapes: P {qp.P.shape}, c {qp.c.shape}, G "
+                f"{qp.G.shape}, G_rhs {qp.G_rhs.shape}, lb {qp.lb.shape}, ub {qp.ub.shape}."
+            )
+        if not _interior_minimizer(qp.P, qp.c, qp.G, qp.G_rhs, qp.lb, qp.ub, d):
+            return None
+        return QPResult(x=d, found=True, solver="interior", solve_time=time.perf_counter() - t0)
+
+
+@numba.njit(cache=True)
+def _interior_minimizer(P, c, G, G_rhs, lb, ub, d):  # pragma: no cover - compiled
+    """``d = -P^-1 c`` (Cholesky of ``P``, (k, k)) into ``d`` (k,); True when ``P`` is
+    positive definite and ``d`` is finite with ``G d <= G_rhs`` and ``lb <= d <= ub``."""
+    k = c.shape[0]
+    L = np.zeros((k, k))
+    for j in range(k):
+        s = P[j, j]
+        for i in range(j):
+            s -= L[j, i] * L[j, i]
+        if not s > 0.0:
+            return False
+        L[j, j] = np.sqrt(s)
+        for i in range(j + 1, k):
+            acc = P[i, j]
+            for r in range(j):
+                acc -= L[i, r] * L[j, r]
+            L[i, j] = acc / L[j, j]
+    for i in range(k):  # L y = -c
+        acc = -c[i]
+        for r in range(i):
+            acc -= L[i, r] * d[r]
+        d[i] = acc / L[i, i]
+    for i in range(k - 1, -1, -1):  # L' d = y
+        acc = d[i]
+        for r in range(i + 1, k):
+            acc -= L[r, i] * d[r]
+        d[i] = acc / L[i, i]
+    for i in range(k):
+        if not (lb[i] <= d[i] <= ub[i]):  # also refuses NaN
+            return False
+    for r in range(G.shape[0]):
+        acc = 0.0
+        for i in range(k):
+            acc += G[r, i] * d[i]
+        if not acc <= G_rhs[r]:
+            return False
+    return True
 
 
 @numba.njit(cache=True)

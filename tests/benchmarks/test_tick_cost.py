@@ -30,9 +30,9 @@ def test_figures_per_robot_and_every_tick_through_the_solver(figures, robot):
         assert case["ratio_min"] <= case["ratio"] <= case["ratio_max"]
         assert case["ticks"] == 200 and case["qp_failures"] == 0
     assert all(v > 0 for v in res["parts"].values())
+    shortcut = res["interior_shortcut"]
+    assert shortcut["solver_calls"] < shortcut["ticks"]  # reported apart
     if robot == "amber":
         assert res["solver_calls"] == res["ticks"] == res["ideal"]["solver_calls"]
-        shortcut = res["interior_shortcut"]
-        assert shortcut["solver_calls"] < shortcut["ticks"]  # reported apart
     else:
         assert res["solver_calls"] == res["ticks"] and res["qp_variables"] == 14

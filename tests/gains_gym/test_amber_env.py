@@ -50,6 +50,8 @@ def test_bad_options_are_rejected():
         AmberGainsEnv(initial_state={"position_noise": -0.1})
     with pytest.raises(InvalidConfiguration):
         AmberGainsEnv(hardware={"encoder_bits": 2})
+    with pytest.raises(InvalidConfiguration, match="True or False"):
+        AmberGainsEnv(qp_interior_shortcut="false")  # bool("false") would be True
 
 
 def test_step_returns_metrics_reward_terms_and_trajectory(env):

@@ -117,6 +117,8 @@ def test_hardware_presets_and_pushes_are_options():
         CassieGainsEnv(hardware="labb")
     with pytest.raises(UnknownName, match="impulse"):
         CassieGainsEnv(pushes={"impluse": 10})
+    with pytest.raises(InvalidConfiguration, match="True or False"):
+        CassieGainsEnv(qp_interior_shortcut="yes")
     env = CassieGainsEnv(duration=1.0, pushes={"impulse": 12.0, "window": [0.4, 0.4]})
     env.reset(seed=3)
     _, _, _, _, a = env.step(PAPER_GAINS_IN_BOX)
@@ -148,3 +150,17 @@ def test_recentering_counts_wandering_and_the_outcome_names_it():
     assert cassie_outcome({**base, "recenters": 1.0}) == "wander"
     assert cassie_outcome({**base, "saturation_fraction": 0.2}) == "chatter"
     assert cassie_outcome({**base, "torque_chatter": 20.0, "fell": 1.0}) == "fall"
+
+
+def test_the_interior_shortcut_is_an_option_of_the_same_walk():
+    """``qp_interior_shortcut=True`` walks the same episode up to the solver's tolerance
+    (exact sensing; under ``lab`` a quantized reading flips where round-off differs)."""
+    a = CassieGainsEnv(duration=0.5, hardware="ideal")
+    b = CassieGainsEnv(duration=0.5, hardware="ideal", qp_interior_shortcut=True)
+    out = []
+    for env in (a, b):
+        env.reset(seed=4)
+        env.step(PAPER_GAINS_IN_BOX)
+        out.append(env.last_trajectory)
+    np.testing.assert_allclose(out[1].q, out[0].q, atol=1e-7)
+    assert not out[1].fell

@@ -39,6 +39,7 @@ KERNELS = [
     (cassie_output_kernels, "state_outputs_1"),
     (id_clf_qp, "_build"),
     (id_clf_qp, "_recover"),
+    (id_clf_qp, "_interior_minimizer"),
 ]
 
 
@@ -90,6 +91,9 @@ def test_compiled_kernels_compute_what_their_python_source_does(twinned):
 
     calls, mismatches = twinned
     amber_simulate(np.array([750.0, 100.0, 300.0, 100.0, 0.125, 2.0]), SimulationConfig(0.3))
+    from robots.cassie.controller import ControllerConfig
+
+    cassie_simulate(PAPER_GAINS, duration=0.05, config=ControllerConfig(qp_interior_shortcut=True))
     tr = cassie_simulate(PAPER_GAINS, duration=0.5)  # lab: encoders, estimator; a switch
     # the estimator's own kernels outside the loop's compiled tick: update, then the fold
     est = cassie_estimator.FloatingBaseEstimator()

@@ -113,6 +113,63 @@ def test_non_finite_data_is_a_failed_solve_not_an_exception():
     assert not res.found and x is None
 
 
+@pytest.mark.parametrize("seed", range(8))
+def test_interior_shortcut_takes_the_solvers_optimum_or_leaves_it_to_the_solver(seed):
+    """Where the unconstrained minimizer is feasible the shortcut returns it (the solver's
+    optimum up to its tolerance); where a bound or a friction inequality is active it
+    calls the solver, with the same result as without the shortcut."""
+    rng = np.random.default_rng(seed)
+    inp, clf = random_input(rng)
+    w = IdClfQpWeights(holonomic=1.0, output=1.4, vdot=1.4, qdd=1e-2, u=1e-2, lam=1e-3)
+    M_inv = np.linalg.inv(inp.M)
+    plain = CondensedIdClfQp(clf, w, inp.B, inp.G_lam, solver=PiqpDense(**TIGHT))
+    short = CondensedIdClfQp(
+        clf, w, inp.B, inp.G_lam, solver=PiqpDense(**TIGHT), interior_shortcut=True
+    )
+    kinds = set()
+    for scale in (0.01, 100.0):  # torque bounds far out (interior), then tight (active)
+        inp.u_max = np.full(4, 3.0 * scale)
+        inp.u_min = -inp.u_max
+        inp.u_min[1] = inp.u_max[1] = 0.7 * min(scale, 1.0)
+        res_p, x_p = plain.solve(plain.build(inp, M_inv))
+        qp = short.build(inp, M_inv)
+        d = -np.linalg.solve(qp.P, qp.c)
+        feasible = bool(np.all(qp.G @ d <= qp.G_rhs) and np.all(d >= qp.lb) and np.all(d <= qp.ub))
+        res_s, x_s = short.solve(qp)
+        assert res_p.found and res_s.found
+        assert res_s.solver == ("interior" if feasible else "piqp")
+        kinds.add(res_s.solver)
+        np.testing.assert_allclose(x_s, x_p, atol=1e-6)
+    assert "piqp" in kinds  # the tight bounds are active somewhere
+
+
+def test_interior_shortcut_on_cassie_walks_as_every_tick_through_the_solver():
+    """With exact sensing the shortcut's walk is the solver's walk within 1e-6 rad over
+    1 s, most ticks skip the solver, and a full-QP solver refuses the option."""
+    from gains_core.errors import InvalidConfiguration
+    from robots.cassie.controller import ControllerConfig
+    from robots.cassie.hardware import IDEAL
+    from robots.control.qp import recording
+
+    lib = GaitLibrary.load()
+    runs = {}
+    for on in (False, True):
+        with recording() as qps:
+            tr = simulate(
+                PAPER_GAINS, duration=1.0, library=lib, hardware=IDEAL,
+                config=ControllerConfig(qp_interior_shortcut=on),
+            )  # fmt: skip
+        runs[on] = (tr, len(qps))
+    (a, calls_a), (b, calls_b) = runs[False], runs[True]
+    assert not a.fell and not b.fell and calls_a == len(a.t)
+    assert calls_b < 0.25 * len(b.t)
+    np.testing.assert_allclose(b.q, a.q, atol=1e-6)
+    with pytest.raises(InvalidConfiguration, match="piqp"):
+        CassieController(
+            PAPER_GAINS, lib, ControllerConfig(solver="osqp", qp_interior_shortcut=True)
+        )
+
+
 @pytest.fixture(scope="module")
 def cassie_ticks():
     """Controller inputs of a short walk: ``(t, q, v, v_world_xy, stance)`` of some ticks."""
