@@ -14,6 +14,7 @@ true state; the controller never does (unless the hardware model is ``ideal``).
 
 from __future__ import annotations
 
+import bisect
 import copy
 import math
 import time
@@ -116,8 +117,10 @@ class VelocitySchedule:
         )
 
     def __call__(self, t: float) -> np.ndarray:
-        i = int(np.searchsorted(np.asarray(self.times), t, side="right") - 1)
-        return np.asarray(self.velocities[max(i, 0)], dtype=float)
+        """The command at time ``t`` [s]: ``(vx, vy)`` (2,) [m/s], a new array (the
+        segment that started last at or before ``t``; the first one before 0)."""
+        i = bisect.bisect_right(self.times, t) - 1  # once per tick: no array conversion
+        return np.array(self.velocities[max(i, 0)], dtype=float)
 
 
 def rigid_to_mujoco(dyn: CassieDynamics, q16: np.ndarray, v16: np.ndarray):
