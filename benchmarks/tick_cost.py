@@ -32,7 +32,7 @@ episode pairs run back to back (default, then ideal; the median pair's ratio, wi
 smallest and largest): separate runs minutes apart move that ratio by more than the
 hardware model costs. Run::
 
-    python -m benchmarks.tick_cost [--duration 3] [--repeat 3] [--pairs 5]
+    python -m benchmarks.tick_cost [--duration 3] [--repeat 3] [--pairs 9]
                                    [--robots amber cassie] [--json out.json]
 """
 
@@ -178,7 +178,7 @@ def _tick_times(tr):
     return ex["qp_time"] + ex["dynamics_time"] + ex["simulation_time"]  # AMBER
 
 
-def amber(duration: float, repeat: int, pairs: int = 5) -> dict:
+def amber(duration: float, repeat: int, pairs: int = 9) -> dict:
     """AMBER's figures with the default hardware model, the ideal one, the shortcut."""
     import dataclasses
 
@@ -312,7 +312,7 @@ def _cassie_parts(lib, tr, model, act, gear) -> dict:
     }
 
 
-def cassie(duration: float, repeat: int, pairs: int = 5) -> dict:
+def cassie(duration: float, repeat: int, pairs: int = 9) -> dict:
     """Cassie's figures with ``simulate``'s default and with the ideal hardware."""
     import numpy as np
 
@@ -388,7 +388,7 @@ def main(argv: list[str] | None = None) -> dict:
     )
     parser.add_argument("--repeat", type=int, default=3, help="runs per episode (least disturbed)")
     parser.add_argument(
-        "--pairs", type=int, default=5,
+        "--pairs", type=int, default=9,
         help="back-to-back (default, ideal) episode pairs for the hardware model's overhead",
     )  # fmt: skip
     parser.add_argument("--json", default=None, help="write the figures to this file")
