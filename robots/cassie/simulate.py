@@ -281,11 +281,14 @@ def quaternion_rotation(quat: np.ndarray) -> np.ndarray:
 
 
 def _foot_force(m: mujoco.MjModel, d: mujoco.MjData, geom: int) -> float:
+    """The normal force [N] of ``geom``'s contacts, summed in contact order (the geom pairs
+    read as one array: a ``d.contact[i]`` struct per contact costs a microsecond)."""
     total = 0.0
+    if d.ncon == 0:
+        return total
     f = np.zeros(6)
-    for i in range(d.ncon):
-        c = d.contact[i]
-        if c.geom1 == geom or c.geom2 == geom:
+    for i, (g1, g2) in enumerate(d.contact.geom[: d.ncon].tolist()):
+        if g1 == geom or g2 == geom:
             mujoco.mj_contactForce(m, d, i, f)
             total += f[0]
     return total
