@@ -308,22 +308,54 @@ def _ground_contacts(d: mujoco.MjData, ground: frozenset, soles, swing_sole: int
 
 
 class _Recorder:
-    """Per-tick records of an episode."""
+    """Preallocated per-tick records of an episode of at most ``n_ticks`` ticks.
 
-    KEYS = (
-        "t", "q", "v", "u", "u_ff", "y", "dy", "V", "Vdot", "ok", "stance", "cmd", "offset",
-        "imu", "q_ctrl", "v_ctrl", "tick_time", "stance_foot",
-    )  # fmt: skip
+    The loop writes tick ``k``'s rows in place (:meth:`tick`, and :attr:`imu` when it reads
+    the sensors); :meth:`arrays` gives the first :attr:`n` rows of each record.
+    """
 
-    def __init__(self):
-        self.rec = {k: [] for k in self.KEYS}
+    #: record -> shape of one tick's entry (the scalars go into one row, ``_SCALARS``)
+    ROWS = {
+        "q": 23, "v": 22, "u": 10, "u_ff": 10, "y": 9, "dy": 9, "cmd": 2, "offset": 2,
+        "imu": 6, "q_ctrl": 23, "v_ctrl": 22, "stance_foot": 2,
+    }  # fmt: skip
+    _SCALARS = ("t", "V", "Vdot", "ok", "stance", "tick_time")
 
-    def tick(self, **values) -> None:
-        for k, v in values.items():
-            self.rec[k].append(v)
+    def __init__(self, n_ticks: int):
+        self.rows = {k: np.zeros((n_ticks, w)) for k, w in self.ROWS.items()}
+        self.imu = self.rows["imu"]
+        self.scalars = np.zeros((n_ticks, len(self._SCALARS)))
+        self.n = 0
+
+    def tick(self, k, t, qpos, qvel, u, info, stance, cmd, offset, q_ctrl, v_ctrl, tick_time,
+             stance_foot) -> None:  # fmt: skip
+        """Tick ``k``'s records (copied: the arguments may be buffers the next tick reuses)."""
+        r = self.rows
+        r["q"][k] = qpos
+        r["v"][k] = qvel
+        r["u"][k] = u
+        r["u_ff"][k] = info["u_ff"]
+        r["y"][k] = info["y"]
+        r["dy"][k] = info["dy"]
+        r["cmd"][k] = cmd
+        r["offset"][k] = offset
+        r["q_ctrl"][k] = q_ctrl
+        r["v_ctrl"][k] = v_ctrl
+        r["stance_foot"][k] = stance_foot
+        self.scalars[k] = (t, info["V"], info["Vdot"], info["ok"], stance, tick_time)
+        self.n = k + 1
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {k: np.asarray(v) for k, v in self.rec.items()}
+        """The recorded ticks: each row record ``(n, width)``, ``t``, ``V``, ``Vdot``,
+        ``tick_time`` ``(n,)`` floats, ``ok`` ``(n,)`` bool, ``stance`` ``(n,)`` int."""
+        n = self.n
+        out = {k: a[:n] for k, a in self.rows.items()}
+        sc = self.scalars[:n]
+        for i, key in enumerate(self._SCALARS):
+            out[key] = sc[:, i].copy()
+        out["ok"] = out["ok"] > 0.5
+        out["stance"] = out["stance"].astype(np.int64)
+        return out
 
 
 class _Plant:
@@ -494,7 +526,7 @@ def simulate(
     actuators = Actuators(m, hw, plant.act, plant.motor_dof)
     push = pushes.applier(m) if pushes is not None and pushes.pushes else None
     events = _StepEvents(plant, terrain)
-    rec = _Recorder()
+    rec = _Recorder(n)
     timing = {"dynamics": 0.0, "qp": 0.0, "simulation": 0.0}
     frame_every = max(1, int(round(1.0 / 30.0 / dt)))
     qpos, qvel, sensordata, site_xpos = d.qpos, d.qvel, d.sensordata, d.site_xpos
@@ -503,7 +535,7 @@ def simulate(
         ctrl.command = command(t)
         t0 = time.perf_counter()
         q, v, v_xy = sensing.read(qpos, qvel, sensordata, ctrl)
-        imu = sensordata[:6].copy()
+        rec.imu[k] = sensordata[:6]  # the exact IMU of the previous step
         u, info = ctrl.compute(t, q, v, v_xy)
         t1 = time.perf_counter()
         timing["qp"] += info["qp_time"]
@@ -522,11 +554,8 @@ def simulate(
         t3 = time.perf_counter()
         timing["simulation"] += t3 - t2
         rec.tick(
-            t=t, q=qpos.copy(), v=qvel.copy(), u=u_applied.copy(), u_ff=info["u_ff"].copy(),
-            y=info["y"].copy(), dy=info["dy"].copy(), V=info["V"], Vdot=info["Vdot"],
-            ok=info["ok"], stance=ctrl.stance, cmd=ctrl.command.copy(),
-            offset=ctrl.offset.copy(), imu=imu, q_ctrl=q, v_ctrl=v, tick_time=t3 - t0,
-            stance_foot=site_xpos[plant.sole_site[ctrl.stance][0], :2].copy(),
+            k, t, qpos, qvel, u_applied, info, ctrl.stance, ctrl.command, ctrl.offset, q, v,
+            t3 - t0, site_xpos[plant.sole_site[ctrl.stance][0], :2],
         )  # fmt: skip
         if frame_callback is not None and k % frame_every == 0:
             frame_callback(m, d)
