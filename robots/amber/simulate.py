@@ -16,6 +16,7 @@ import time
 from dataclasses import dataclass, field
 
 import mujoco
+import numba
 import numpy as np
 
 from gains_core.errors import InvalidConfiguration
@@ -299,14 +300,25 @@ class _Plant:
     def step(self) -> None:
         """One MuJoCo step; the link coordinates follow."""
         mujoco.mj_step(self.m, self.d)
-        if not self.layout.rigid:
-            self._plant_q.take(self.layout.link_q, out=self.qpos)  # (the method: np.take
-            self._plant_v.take(self.layout.link_v, out=self.qvel)  # adds 1.7 us a call)
+        if not self.layout.rigid:  # one compiled call (two ndarray.take: 1.5 us, this 0.7)
+            _gather_links(
+                self._plant_q, self._plant_v, self.layout.link_q, self.layout.link_v,
+                self.qpos, self.qvel,
+            )  # fmt: skip
 
     def diverged(self) -> bool:
         """Whether MuJoCo found a non-finite state at some step (and reset it: the hip then
         "falls" to the floor)."""
         return bool(self.d.warning.number[self._BAD_STATE].any())
+
+
+@numba.njit(cache=True)
+def _gather_links(plant_q, plant_v, link_q, link_v, qpos, qvel):  # pragma: no cover
+    """``qpos[i] = plant_q[link_q[i]]`` and ``qvel[i] = plant_v[link_v[i]]`` (compiled)."""
+    for i in range(link_q.shape[0]):
+        qpos[i] = plant_q[link_q[i]]
+    for i in range(link_v.shape[0]):
+        qvel[i] = plant_v[link_v[i]]
 
 
 class _WalkEvents:

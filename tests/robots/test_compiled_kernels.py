@@ -10,6 +10,7 @@ import pytest
 
 import robots.amber.hardware as amber_hardware
 import robots.amber.outputs as amber_outputs
+import robots.amber.simulate as amber_simulate_module
 import robots.cassie.controller as cassie_controller
 import robots.cassie.dynamics as cassie_dynamics
 import robots.cassie.estimator as cassie_estimator
@@ -24,6 +25,7 @@ from gains_core.errors import InvalidConfiguration
 KERNELS = [
     (amber_hardware, "_measure"),
     (amber_hardware, "_actuate"),
+    (amber_simulate_module, "_gather_links"),
     (amber_outputs, "_outputs"),
     (clf_qp, "_build"),
     (cassie_hardware, "_measure"),
