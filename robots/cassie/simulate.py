@@ -349,7 +349,8 @@ class _Recorder:
         """The recorded ticks: each row record ``(n, width)``, ``t``, ``V``, ``Vdot``,
         ``tick_time`` ``(n,)`` floats, ``ok`` ``(n,)`` bool, ``stance`` ``(n,)`` int."""
         n = self.n
-        out = {k: a[:n] for k, a in self.rows.items()}
+        full = n == len(self.scalars)  # an episode that ended early keeps no unused rows
+        out = {k: a if full else a[:n].copy() for k, a in self.rows.items()}
         sc = self.scalars[:n]
         for i, key in enumerate(self._SCALARS):
             out[key] = sc[:, i].copy()
