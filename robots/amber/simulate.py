@@ -188,6 +188,9 @@ class _Recorder:
 
     def trajectory(self, gait: Gait, config: SimulationConfig, model, **flags) -> Trajectory:
         sl = slice(0, max(self.n, 1))
+        if sl.stop < len(self.q):  # ended early: keep no unused rows alive in the trajectory
+            for name in ("q", "v", "u", "y", "dy", "scalars", "qp_ok", "stance"):
+                setattr(self, name, getattr(self, name)[sl].copy())
         act = (actuated_indices(0) - 3, actuated_indices(1) - 3)  # output -> actuator order
         base = np.zeros((sl.stop, 3))
         base[:, 0] = self.q[sl, QPOS_X]
