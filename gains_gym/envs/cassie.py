@@ -324,8 +324,8 @@ class CassieGainsEnv(GainsEnv):
             real robot.
         qp_interior_shortcut: take the condensed QP's unconstrained minimizer when it is
             feasible (then it is the QP's exact solution) and call PIQP only otherwise;
-            about 1.6 times faster ticks, the same walk up to the solver's tolerance; off
-            by default.
+            ticks about 1.5 times faster while the torques stay inside their bounds, the
+            same walk up to the solver's tolerance; off by default.
         render_mode: ``None``, ``"rgb_array"`` or ``"rgb_array_list"``.
         return_trajectory: put the trajectory in ``info["trajectory"]``.
         timings_in_info: keep the wall-clock split in ``info["timings"]`` (off by default so
