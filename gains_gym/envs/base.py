@@ -96,8 +96,8 @@ class GainsEnv(gym.Env):
         self.space = space
         self.score = score
         self.render_mode = render_mode
-        self.return_trajectory = return_trajectory
-        self.timings_in_info = bool(timings_in_info)
+        self.return_trajectory = flag_option(return_trajectory, "return_trajectory")
+        self.timings_in_info = flag_option(timings_in_info, "timings_in_info")
         self.action_space = gym.spaces.Box(space.low, space.high, dtype=np.float64)
         self.observation_space = gym.spaces.Box(
             -np.inf, np.inf, shape=(len(self.metric_names),), dtype=np.float64

@@ -52,6 +52,10 @@ def test_bad_options_are_rejected():
         AmberGainsEnv(hardware={"encoder_bits": 2})
     with pytest.raises(InvalidConfiguration, match="True or False"):
         AmberGainsEnv(qp_interior_shortcut="false")  # bool("false") would be True
+    with pytest.raises(InvalidConfiguration, match="timings_in_info"):
+        AmberGainsEnv(timings_in_info="no")
+    with pytest.raises(InvalidConfiguration, match="return_trajectory"):
+        AmberGainsEnv(return_trajectory=None)
 
 
 def test_step_returns_metrics_reward_terms_and_trajectory(env):
