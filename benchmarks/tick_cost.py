@@ -28,9 +28,10 @@ load moves absolute times, much less the ratios.
 
 ``hardware_overhead`` is the default (``lab``) tick over the ``ideal`` one (no hardware
 model: the exact state, no sensor, actuator or plant deviations), from ``--pairs``
-episode pairs run back to back (default, then ideal; the median pair's ratio, with the
-smallest and largest): separate runs minutes apart move that ratio by more than the
-hardware model costs. Run::
+episode pairs run back to back (the order alternating from pair to pair; the median
+pair's ratio, with the smallest and largest, and the pairs' mean excess with its standard
+error): separate runs minutes apart move that ratio by more than the hardware model
+costs. Run::
 
     python -m benchmarks.tick_cost [--duration 3] [--repeat 3] [--pairs 9]
                                    [--robots amber cassie] [--json out.json]
@@ -144,25 +145,38 @@ def _paired(run, bare, repeat: int):
 
 def _hardware_overhead(run_default, run_ideal, pairs: int) -> dict:
     """The tick with the default hardware model over the tick without it, measured in
-    ``pairs`` back-to-back pairs of episodes (default, then ideal), so that the machine's
-    drift over seconds stays out of each pair's ratio of median ticks.
+    ``pairs`` back-to-back pairs of episodes, so that the machine's drift over seconds
+    stays out of each pair's ratio of median ticks. The order inside a pair alternates
+    (default first in the even pairs, ideal first in the odd ones), so that a drift within
+    a pair, or the cost of coming second, cancels over the pairs instead of leaning every
+    pair the same way.
 
     Returns:
         ``ratio`` (the median pair's), ``ratio_min``/``ratio_max``, ``percent_over``
-        (``100 (ratio - 1)``), the median ticks of both [us] and ``pairs``.
+        (``100 (ratio - 1)``), ``mean_percent_over`` and ``se_percent_over`` (the mean of
+        the pairs' ``100 (ratio - 1)`` and its standard error), the median ticks of both
+        [us] and ``pairs``.
     """
     import numpy as np
 
     rows = []
-    for _ in range(max(1, pairs)):
-        a = _us(_tick_times(run_default()))
-        b = _us(_tick_times(run_ideal()))
+    for i in range(max(1, pairs)):
+        if i % 2 == 0:
+            a = _us(_tick_times(run_default()))
+            b = _us(_tick_times(run_ideal()))
+        else:
+            b = _us(_tick_times(run_ideal()))
+            a = _us(_tick_times(run_default()))
         rows.append((a / b, a, b))
     ratios = np.array([r[0] for r in rows])
     mid = sorted(rows)[len(rows) // 2]
+    over = 100.0 * (ratios - 1.0)
+    se = float(np.std(over, ddof=1) / np.sqrt(len(over))) if len(over) > 1 else float("nan")
     return {
         "ratio": mid[0],
         "percent_over": 100.0 * (mid[0] - 1.0),
+        "mean_percent_over": float(np.mean(over)),
+        "se_percent_over": se,
         "ratio_min": float(ratios.min()),
         "ratio_max": float(ratios.max()),
         "default_tick_us": float(np.median([r[1] for r in rows])),

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration, InvalidGains, UnknownName
 
 __all__ = ["Gain", "GainSpace", "amber_space", "cassie_space", "make_space", "SPACES"]
@@ -48,15 +49,14 @@ class Gain:
     def __post_init__(self) -> None:
         if not self.name or not isinstance(self.name, str):
             raise InvalidConfiguration(f"A gain needs a non-empty string name, got {self.name!r}.")
-        if not (math.isfinite(self.low) and math.isfinite(self.high) and self.low < self.high):
+        low = values.real(f"Gain {self.name!r}: low", self.low)
+        high = values.real(f"Gain {self.name!r}: high", self.high)
+        if not low < high:
             raise InvalidConfiguration(
                 f"Gain {self.name!r}: bounds must be finite with low < high, "
                 f"got [{self.low}, {self.high}]."
             )
-        if int(self.levels) != self.levels or self.levels < 2:
-            raise InvalidConfiguration(
-                f"Gain {self.name!r}: levels must be an integer >= 2, got {self.levels}."
-            )
+        values.integer(f"Gain {self.name!r}: levels", self.levels, minimum=2)
 
     @property
     def grid(self) -> np.ndarray:

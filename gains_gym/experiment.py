@@ -55,6 +55,7 @@ from typing import Any
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import (
     ExperimentStopped,
     InvalidConfiguration,
@@ -109,16 +110,20 @@ class ExperimentConfig:
     operator_options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if int(self.iterations) != self.iterations or self.iterations < 1:
-            raise InvalidConfiguration(
-                f"iterations must be a positive integer, got {self.iterations}."
-            )
-        if int(self.seed) != self.seed or self.seed < 0:
-            raise InvalidConfiguration(f"seed must be a non-negative integer, got {self.seed}.")
-        if int(self.batch_size) != self.batch_size or self.batch_size < 1:
-            raise InvalidConfiguration(
-                f"batch_size must be a positive integer, got {self.batch_size}."
-            )
+        values.integer("iterations", self.iterations, minimum=1)
+        values.integer("seed", self.seed, minimum=0)
+        values.integer("batch_size", self.batch_size, minimum=1)
+        for kind in ("problem", "tuner", "operator"):
+            if not isinstance(getattr(self, kind), str):
+                raise InvalidConfiguration(
+                    f"{kind} must be a registered name (a string), got {getattr(self, kind)!r}."
+                )
+            options = getattr(self, f"{kind}_options")
+            if not isinstance(options, Mapping):
+                raise InvalidConfiguration(
+                    f"{kind}_options must be a mapping of option names to values, got "
+                    f"{options!r}."
+                )
 
     def check_options(self) -> None:
         """Refuse an unknown problem, tuner or operator name, or an option name one of them
@@ -705,6 +710,7 @@ class Experiment:
         )
         if total is None:
             raise InvalidConfiguration("run() needs iterations when there is no configuration.")
+        total = values.integer("iterations", total, minimum=0)
         if self.store is not None:
             self.store.claim_runner()
         try:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration, UnknownName
 from robots.trajectory import Trajectory
 
@@ -133,10 +134,13 @@ class ScoreTerms:
     offset: float = 0.0
 
     def __post_init__(self) -> None:
-        for k, w in self.weights.items():
-            if not np.isfinite(w):
-                raise InvalidConfiguration(f"Score weight of {k!r} must be finite, got {w}.")
-        object.__setattr__(self, "weights", dict(self.weights))
+        if not isinstance(self.weights, Mapping):
+            raise InvalidConfiguration(
+                f"Score weights must be a mapping {{metric name: weight}}, got {self.weights!r}."
+            )
+        weights = {k: values.real(f"Score weight of {k!r}", w) for k, w in self.weights.items()}
+        object.__setattr__(self, "weights", weights)
+        object.__setattr__(self, "offset", values.real("Score offset", self.offset))
 
     def terms(self, metrics: Mapping[str, float]) -> dict[str, float]:
         """The weighted terms, keyed like the metrics (plus ``"offset"`` if nonzero)."""

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration, UnknownName
 from gains_core.options import accepted_options, check_options, signature_options
 from gains_core.registry import Registry, load_target
@@ -128,15 +129,14 @@ class CheckProblem(Problem):
         metric_noise: float = 0.05,
         shape: str = "distance",
     ):
-        if not np.isfinite(metric_noise) or metric_noise < 0:
-            raise InvalidConfiguration(f"metric_noise must be >= 0, got {metric_noise}.")
+        metric_noise = values.nonnegative("metric_noise", metric_noise)
         if shape not in CHECK_SHAPES:
             raise UnknownName("check shape", str(shape), CHECK_SHAPES)
         self.space = make_space(space) if isinstance(space, str) else space
         self.shape = shape
         self.name = check_problem_name(self.space.dim, shape)
-        self.seed = int(seed)
-        self.metric_noise = float(metric_noise)
+        self.seed = values.integer("seed", seed, minimum=0)
+        self.metric_noise = metric_noise
         # distance: the optimum is the generator's first draw, as it always was
         rng = np.random.default_rng([self.seed, 0x0C4EC])
         self.check_shape: CheckShape = make_check_shape(shape, self.space, rng)

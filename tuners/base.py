@@ -32,6 +32,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidFeedback, InvalidGains, TunerStateError
 from gains_core.feedback import Feedback, feedback_from_dict, feedback_to_dict
 from gains_core.options import check_options, signature_options
@@ -89,9 +90,9 @@ class Tuner(ABC):
             raise TypeError(f"space must be a GainSpace, got {type(space).__name__}.")
         check_options("tuner", self.name, config, self.option_names(), reserved=_RESERVED_OPTIONS)
         self.space = space
-        self.seed = seed
+        self.seed = values.seed(seed)
         self.config: dict[str, Any] = dict(config)
-        self.rng = np.random.default_rng(seed)
+        self.rng = np.random.default_rng(self.seed)
         self.feedback: list[Feedback] = []
 
     @classmethod

@@ -51,6 +51,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration, UnknownName
 from gains_core.feedback import Feedback
 from gains_core.questions import QuestionRule
@@ -161,7 +162,7 @@ class GPTuner(Tuner):
         refine: bool = False,
         **config: Any,
     ):
-        learn = [str(n) for n in (type(self).default_learn if learn is None else learn)]
+        learn = values.names("learn", type(self).default_learn if learn is None else learn)
         acquisition_options = dict(acquisition_options or {})
         if isinstance(lengthscale, np.ndarray):
             lengthscale = lengthscale.tolist()
@@ -194,7 +195,13 @@ class GPTuner(Tuner):
             refine=refine,
             **config,
         )
-        self.kernel = make_kernel(kernel, space.dim, lengthscale, variance, bias)
+        self.kernel = make_kernel(
+            kernel,
+            space.dim,
+            lengthscale,
+            values.positive("variance", variance),
+            values.nonnegative("bias", bias),
+        )
         self.acquisition = make_acquisition(acquisition, **acquisition_options)
         pointwise = not self.acquisition.joint
         if neighbour_radius is None:
@@ -204,26 +211,16 @@ class GPTuner(Tuner):
         if local_steps is None:
             local_steps = 10 if pointwise else 0
         self.subset_rule = SubsetRule(lines, neighbour_radius, n_random)
-        if isinstance(local_steps, bool) or int(local_steps) != local_steps or local_steps < 0:
-            raise InvalidConfiguration(f"local_steps must be an integer >= 0, got {local_steps!r}.")
-        self.local_steps = int(local_steps)
-        if not np.isfinite(jitter) or jitter <= 0:
-            raise InvalidConfiguration(f"jitter must be positive, got {jitter!r}.")
-        self.jitter = float(jitter)
-        for name, value in (("learn_after", learn_after), ("learn_every", learn_every)):
-            if isinstance(value, bool) or int(value) != value or value < 1:
-                raise InvalidConfiguration(f"{name} must be an integer >= 1, got {value!r}.")
-        if not (np.isfinite(prior_spread) and prior_spread > 0):
-            raise InvalidConfiguration(f"prior_spread must be > 0, got {prior_spread!r}.")
+        self.local_steps = values.integer("local_steps", local_steps, minimum=0)
+        self.jitter = values.positive("jitter", jitter)
+        self.learn_after = values.integer("learn_after", learn_after, minimum=1)
+        self.learn_every = values.integer("learn_every", learn_every, minimum=1)
+        self.prior_spread = values.positive("prior_spread", prior_spread)
         for name in learn:
             if name not in self._learnable():
                 raise UnknownName("learnable hyperparameter", name, self._learnable())
         self.learn = learn
-        self.learn_after = int(learn_after)
-        self.learn_every = int(learn_every)
-        self.prior_spread = float(prior_spread)
-        if not isinstance(move_box, bool):
-            raise InvalidConfiguration(f"move_box must be true or false, got {move_box!r}.")
+        move_box = values.flag("move_box", move_box)
         if move_box and box is None:
             raise InvalidConfiguration(
                 "move_box needs a box: give box={'low': [...], 'high': [...]} inside the "
@@ -235,8 +232,7 @@ class GPTuner(Tuner):
         self.question_rounds = rule.rounds
         self.box: SearchBox | None = None if box is None else box_from_option(space, box)
         self.move_box = move_box
-        if not isinstance(refine, bool):
-            raise InvalidConfiguration(f"refine must be true or false, got {refine!r}.")
+        refine = values.flag("refine", refine)
         self.coarse: Lattice | None = None
         if isinstance(coarse_step, bool) or coarse_step != 1:
             if box is not None:

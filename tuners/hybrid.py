@@ -40,7 +40,8 @@ from typing import Any, ClassVar
 import numpy as np
 from scipy.linalg import cholesky, solve_triangular
 
-from gains_core.errors import InvalidConfiguration, InvalidFeedback
+from gains_core import values
+from gains_core.errors import InvalidFeedback
 from gains_core.feedback import Feedback
 from gains_core.spaces import GainSpace
 from tuners.gp.laplace import Observations, point_design
@@ -88,13 +89,9 @@ class HybridTuner(OrdinalTuner):
         metric_discrepancy: float = 0.25,
         **options: Any,
     ):
-        for name, value in (
-            ("metric_weight", metric_weight),
-            ("metric_noise", metric_noise),
-            ("metric_discrepancy", metric_discrepancy),
-        ):
-            if isinstance(value, bool) or not (np.isfinite(value) and value > 0):
-                raise InvalidConfiguration(f"{name} must be a positive number, got {value!r}.")
+        metric_weight = values.positive("metric_weight", metric_weight)
+        metric_noise = values.positive("metric_noise", metric_noise)
+        metric_discrepancy = values.positive("metric_discrepancy", metric_discrepancy)
         super().__init__(
             space,
             seed=seed,

@@ -30,6 +30,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidFeedback
 from gains_core.feedback import Feedback
 from gains_core.spaces import GainSpace
@@ -77,7 +78,11 @@ class OrdinalTuner(PreferenceTuner):
         **options: Any,
     ):
         if thresholds is not None:
-            thresholds = [float(b) for b in thresholds]
+            thresholds = values.reals("thresholds", thresholds).reshape(-1).tolist()
+        ordinal_noise = values.positive("ordinal_noise (c_o)", ordinal_noise)
+        ordinal_lapse = values.real(
+            "ordinal_lapse", ordinal_lapse, low=0.0, high=1.0, high_open=True
+        )
         super().__init__(
             space,
             seed=seed,

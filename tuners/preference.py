@@ -35,6 +35,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration, InvalidFeedback
 from gains_core.feedback import Feedback
 from gains_core.spaces import GainSpace
@@ -103,7 +104,12 @@ class PreferenceTuner(GPTuner):
             preference_lapse=preference_lapse,
             **options,
         )
-        if preference_noise is None:
+        preference_lapse = values.real(
+            "preference_lapse", preference_lapse, low=0.0, high=0.5, high_open=True
+        )
+        if preference_noise is not None:
+            preference_noise = values.positive("preference_noise (c_p)", preference_noise)
+        else:
             # the grid the person's comparisons start on: the coarse one when there is one
             grid = space if self.coarse is None else self.coarse.grid
             preference_noise = grid_preference_noise(grid, self.kernel)

@@ -27,6 +27,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration, InvalidFeedback, MissingDependency, UnknownName
 from gains_core.feedback import Feedback
 from gains_core.options import accepted_options, check_options
@@ -93,17 +94,15 @@ class SB3Tuner(Tuner):
         sb3, torch = _import_sb3()
 
         torch.set_num_threads(1)
-        algorithm = algorithm.upper()
+        algorithm = str(algorithm).upper()
         if algorithm not in ON_POLICY + OFF_POLICY:
             raise UnknownName("SB3 algorithm", algorithm, ON_POLICY + OFF_POLICY)
-        if reward not in ("metric", "preference"):
-            raise UnknownName("sb3 reward source", reward, ("metric", "preference"))
-        if int(n_steps) != n_steps or n_steps < 2:
-            raise InvalidConfiguration(f"n_steps must be an integer >= 2, got {n_steps}.")
+        if not isinstance(reward, str) or reward not in ("metric", "preference"):
+            raise UnknownName("sb3 reward source", str(reward), ("metric", "preference"))
         self.algorithm = algorithm
         self.reward_source = reward
-        self.n_steps = int(n_steps)
-        self.learning_starts = int(learning_starts)
+        self.n_steps = values.integer("n_steps", n_steps, minimum=2)
+        self.learning_starts = values.integer("learning_starts", learning_starts, minimum=0)
         self._obs = np.zeros((1, 1), dtype=np.float32)
         bandit = _BanditEnv(space.dim)
         options: dict[str, Any] = dict(algorithm_options or {})

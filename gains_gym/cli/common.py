@@ -123,9 +123,9 @@ def _make_problem(name: str, seed: int, options: dict[str, Any]) -> Any:
 
     try:
         return make_problem(name, seed=seed, **options)
-    except TypeError as exc:  # an option the problem does not take
+    except TypeError as exc:  # the names are checked: a value of the wrong type
         raise InvalidConfiguration(
-            f"{name} does not take the options {sorted(options)} ({exc})."
+            f"An option value of problem {name} does not fit ({options}): {exc}."
         ) from exc
 
 

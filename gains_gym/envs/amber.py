@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import UnknownName
 from gains_core.spaces import amber_space
 from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed, flag_option
@@ -258,8 +259,8 @@ class AmberGainsEnv(GainsEnv):
             hardware, HardwareModel, "hardware", {**PRESETS, "realistic": PRESETS["lab"]}
         )
         self.config = SimulationConfig(
-            duration=float(duration),
-            torque_limit=float(torque_limit),
+            duration=values.positive("duration [s]", duration),
+            torque_limit=values.positive("torque_limit [N m]", torque_limit),
             hardware=hw,
             solver=solver,
             qp_interior_shortcut=flag_option(qp_interior_shortcut, "qp_interior_shortcut"),

@@ -17,6 +17,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration, UnknownName
 from gains_core.spaces import GainSpace
 from gains_gym.metrics import ScoreTerms
@@ -51,9 +52,7 @@ def dataclass_option(value: Any, cls, name: str, presets: Mapping[str, Any] | No
 def flag_option(value: Any, name: str) -> bool:
     """An environment option that is a switch: ``True`` or ``False`` (NumPy's too); anything
     else raises (``bool("false")`` is True: a string is refused, not converted)."""
-    if not isinstance(value, (bool, np.bool_)):
-        raise InvalidConfiguration(f"{name} must be True or False, got {value!r}.")
-    return bool(value)
+    return values.flag(name, value)
 
 
 def episode_seed(rng: np.random.Generator) -> int:
@@ -94,7 +93,7 @@ class GainsEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise UnknownName("render mode", render_mode, self.metadata["render_modes"])
         self.space = space
-        self.score = score
+        self.score = dataclass_option(score, ScoreTerms, "score")
         self.render_mode = render_mode
         self.return_trajectory = flag_option(return_trajectory, "return_trajectory")
         self.timings_in_info = flag_option(timings_in_info, "timings_in_info")

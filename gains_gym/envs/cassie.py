@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from gains_core.errors import InvalidConfiguration
+from gains_core import values
 from gains_core.spaces import cassie_space
 from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed, flag_option
 from gains_gym.metrics import ScoreTerms, walking_metrics
@@ -390,11 +390,7 @@ class CassieGainsEnv(GainsEnv):
             return_trajectory=return_trajectory,
             timings_in_info=timings_in_info,
         )
-        if not np.isfinite(duration) or duration <= 0:
-            raise InvalidConfiguration(
-                f"duration must be a positive number of seconds, got {duration}."
-            )
-        self.duration = float(duration)
+        self.duration = values.positive("duration [s]", duration)
         self.command = VelocitySchedule.of(command)
         self.library = GaitLibrary.load(library or LIBRARY_PATH)
         self.hardware = dataclass_option(hardware, HardwareModel, "hardware", PRESETS)

@@ -31,6 +31,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration
 from gains_core.feedback import (
     NO_PREFERENCE,
@@ -87,46 +88,34 @@ class SyntheticOperator:
         n_levels: int = 3,
         ordinal: bool = True,
     ):
-        for name, value in (
-            ("preference_noise", preference_noise),
-            ("tie_margin", tie_margin),
-            ("threshold_noise", threshold_noise),
-        ):
-            if not np.isfinite(value) or value < 0:
-                raise InvalidConfiguration(f"{name} must be finite and >= 0, got {value}.")
-        ofp = flip_probability if ordinal_flip_probability is None else ordinal_flip_probability
-        for name, value in (
-            ("flip_probability", flip_probability),
-            ("ordinal_flip_probability", ofp),
-        ):
-            if not 0.0 <= value <= 1.0:
-                raise InvalidConfiguration(f"{name} must lie in [0, 1], got {value}.")
+        preference_noise = values.nonnegative("preference_noise", preference_noise)
+        tie_margin = values.nonnegative("tie_margin", tie_margin)
+        threshold_noise = values.nonnegative("threshold_noise", threshold_noise)
+        flip_probability = values.probability("flip_probability", flip_probability)
+        ofp = values.probability(
+            "ordinal_flip_probability",
+            flip_probability if ordinal_flip_probability is None else ordinal_flip_probability,
+        )
+        n_levels = values.integer("n_levels", n_levels, minimum=2)
         if thresholds is None:
             thresholds = getattr(utility, "label_thresholds", None)
             if thresholds is None:
                 thresholds = DEFAULT_THRESHOLDS
-        thr = np.asarray(thresholds, dtype=float)
-        if int(n_levels) != n_levels or n_levels < 2:
-            raise InvalidConfiguration(f"n_levels must be an integer >= 2, got {n_levels}.")
-        if (
-            thr.shape != (n_levels - 1,)
-            or not np.all(np.isfinite(thr))
-            or np.any(np.diff(thr) <= 0)
-        ):
+        thr = values.reals("thresholds", thresholds)
+        if thr.shape != (n_levels - 1,) or np.any(np.diff(thr) <= 0):
             raise InvalidConfiguration(
-                f"thresholds must be {n_levels - 1} finite increasing numbers, "
-                f"got {list(thresholds)}."
+                f"thresholds must be {n_levels - 1} finite increasing numbers, got {thresholds!r}."
             )
         self.utility = utility
-        self.seed = seed
-        self.preference_noise = float(preference_noise)
-        self.flip_probability = float(flip_probability)
-        self.tie_margin = float(tie_margin)
+        self.seed = values.seed(seed)
+        self.preference_noise = preference_noise
+        self.flip_probability = flip_probability
+        self.tie_margin = tie_margin
         self.thresholds = thr
-        self.threshold_noise = float(threshold_noise)
-        self.ordinal_flip_probability = float(ofp)
-        self.n_levels = int(n_levels)
-        self.ordinal = bool(ordinal)
+        self.threshold_noise = threshold_noise
+        self.ordinal_flip_probability = ofp
+        self.n_levels = n_levels
+        self.ordinal = values.flag("ordinal", ordinal)
         self.answers_choices = True
         self._rng = np.random.default_rng(seed)
         # Root of the per-iteration generators; from the OS when no seed is given.

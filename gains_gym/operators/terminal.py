@@ -31,7 +31,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from gains_core.errors import InvalidConfiguration, OperatorClosed
+from gains_core import values
+from gains_core.errors import OperatorClosed
 from gains_core.feedback import (
     NO_PREFERENCE,
     PREFER_FIRST,
@@ -75,10 +76,8 @@ class TerminalOperator:
         stdin: TextIO | None = None,
         stdout: TextIO | None = None,
     ):
-        if int(n_levels) != n_levels or n_levels < 2:
-            raise InvalidConfiguration(f"n_levels must be an integer >= 2, got {n_levels}.")
         self.utility = None  # a person: no true utility
-        self.n_levels = int(n_levels)
+        self.n_levels = values.integer("n_levels", n_levels, minimum=2)
         self.stdin = stdin
         self.stdout = stdout
         self.space: Any = None

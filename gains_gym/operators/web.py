@@ -55,6 +55,7 @@ from typing import Any
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration, InvalidFeedback, StoreError
 from gains_core.feedback import (
     NO_PREFERENCE,
@@ -246,18 +247,17 @@ class WebOperator:
         poll_interval: float = 0.1,
         timeout: float | None = None,
     ):
-        if isinstance(n_levels, bool) or int(n_levels) != n_levels or n_levels < 2:
-            raise InvalidConfiguration(f"n_levels must be an integer >= 2, got {n_levels!r}.")
-        if not (math.isfinite(poll_interval) and 0 < poll_interval <= 1):
+        self.n_levels = values.integer("n_levels", n_levels, minimum=2)
+        poll_interval = values.real("poll_interval [s]", poll_interval)
+        if not 0 < poll_interval <= 1:
             raise InvalidConfiguration(
                 f"poll_interval must be > 0 and at most 1 second (an unsafe answer is acted "
                 f"on within a second), got {poll_interval}."
             )
-        if timeout is not None and not timeout > 0:
-            raise InvalidConfiguration(f"timeout must be > 0 seconds or None, got {timeout}.")
-        self.n_levels = int(n_levels)
-        self.poll_interval = float(poll_interval)
-        self.timeout = timeout
+        self.poll_interval = poll_interval
+        self.timeout = (
+            None if timeout is None else values.real("timeout [s]", timeout, low=0.0, low_open=True)
+        )
         self._experiment: Any = None
         # the posterior after the latest learned answer: (records then, posterior)
         self._latest: tuple[int, dict[str, Any] | None] | None = None

@@ -50,7 +50,7 @@ def test_bad_options_are_rejected():
         AmberGainsEnv(initial_state={"position_noise": -0.1})
     with pytest.raises(InvalidConfiguration):
         AmberGainsEnv(hardware={"encoder_bits": 2})
-    with pytest.raises(InvalidConfiguration, match="True or False"):
+    with pytest.raises(InvalidConfiguration, match="true or false"):
         AmberGainsEnv(qp_interior_shortcut="false")  # bool("false") would be True
     with pytest.raises(InvalidConfiguration, match="timings_in_info"):
         AmberGainsEnv(timings_in_info="no")

@@ -117,7 +117,7 @@ def test_hardware_presets_and_pushes_are_options():
         CassieGainsEnv(hardware="labb")
     with pytest.raises(UnknownName, match="impulse"):
         CassieGainsEnv(pushes={"impluse": 10})
-    with pytest.raises(InvalidConfiguration, match="True or False"):
+    with pytest.raises(InvalidConfiguration, match="true or false"):
         CassieGainsEnv(qp_interior_shortcut="yes")
     env = CassieGainsEnv(duration=1.0, pushes={"impulse": 12.0, "window": [0.4, 0.4]})
     env.reset(seed=3)

@@ -349,7 +349,7 @@ def test_a_damaged_store_is_refused_clearly(tmp_path, capsys):
         (["--tuner", "random", "--tuner-option", "acquisition=eubo"], 2, "Unknown option"),
         (["--tuner", "sb3", "--tuner-option", "bogus=1"], 2, "Unknown option 'bogus'"),
         (["--operator-option", "bogus=1"], 2, "Unknown option 'bogus'"),
-        (["--tuner-option", 'lines="x"'], 2, "option value does not fit"),
+        (["--tuner-option", 'lines="x"'], 2, "lines must be an integer >= 0, got 'x'"),
         (["--out", "/etc/passwd"], 2, "is a file, not a folder"),
         (["--out", "/proc/nope"], 2, "no place for an experiment"),
     ],

@@ -36,6 +36,7 @@ from scipy.linalg import cho_solve, cholesky
 from scipy.special import ndtr, ndtri
 from scipy.stats import qmc
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration, UnknownName
 from gains_core.options import accepted_options, check_options
 
@@ -210,9 +211,7 @@ class ExpectedImprovement(PointwiseAcquisition):
     name = "ei"
 
     def __init__(self, xi: float = 0.0):
-        if not np.isfinite(xi):
-            raise InvalidConfiguration(f"xi must be finite, got {xi!r}.")
-        self.xi = float(xi)
+        self.xi = values.real("xi", xi)
 
     def scores(self, posterior, X, context):
         mean, var = posterior.predict(X)
@@ -230,9 +229,7 @@ class UpperConfidenceBound(PointwiseAcquisition):
     name = "ucb"
 
     def __init__(self, beta: float = 2.0):
-        if not np.isfinite(beta) or beta < 0:
-            raise InvalidConfiguration(f"beta must be >= 0, got {beta!r}.")
-        self.beta = float(beta)
+        self.beta = values.nonnegative("beta", beta)
 
     def scores(self, posterior, X, context):
         mean, var = posterior.predict(X)

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration, UnknownName
 
 __all__ = ["Kernel", "RBF", "Matern52", "KERNELS", "make_kernel"]
@@ -40,18 +41,11 @@ class Kernel(ABC):
     def __init__(
         self, lengthscales: Sequence[float] | np.ndarray, variance: float = 1.0, bias: float = 0.0
     ):
-        ell = np.atleast_1d(np.asarray(lengthscales, dtype=float))
-        if ell.ndim != 1 or ell.size == 0 or not np.all(np.isfinite(ell)) or np.any(ell <= 0):
-            raise InvalidConfiguration(
-                f"Kernel lengthscales must be positive finite numbers, got {lengthscales!r}."
-            )
-        if not np.isfinite(variance) or variance <= 0:
-            raise InvalidConfiguration(f"Kernel variance must be positive, got {variance!r}.")
-        if not np.isfinite(bias) or bias < 0:
-            raise InvalidConfiguration(f"Kernel bias variance must be >= 0, got {bias!r}.")
-        self.lengthscales = ell
-        self.variance = float(variance)
-        self.bias = float(bias)
+        self.lengthscales = np.atleast_1d(
+            values.reals("Kernel lengthscale", lengthscales, positive_only=True)
+        )
+        self.variance = values.positive("Kernel variance", variance)
+        self.bias = values.nonnegative("Kernel bias (variance)", bias)
 
     @property
     def dim(self) -> int:
@@ -150,9 +144,9 @@ def make_kernel(
         variance: prior variance of the varying part of the latent utility.
         bias: prior variance of a constant offset (see :class:`Kernel`).
     """
-    if name not in KERNELS:
-        raise UnknownName("kernel", name, KERNELS)
-    ell = np.asarray(lengthscale, dtype=float)
+    if not isinstance(name, str) or name not in KERNELS:
+        raise UnknownName("kernel", str(name), KERNELS)
+    ell = values.reals("lengthscale", lengthscale, positive_only=True)
     if ell.ndim == 0:
         ell = np.full(int(dim), float(ell))
     if ell.shape != (int(dim),):

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration
 from gains_core.spaces import Gain, GainSpace
 
@@ -132,10 +133,9 @@ def coarse_lattice(space: GainSpace, step: int) -> Lattice:
         InvalidConfiguration: ``step`` is not an integer >= 1 or does not divide
             ``levels - 1`` on every gain (the coarse grid must end on the space's faces).
     """
-    if isinstance(step, bool) or int(step) != step or step < 1:
-        raise InvalidConfiguration(f"coarse_step must be an integer >= 1, got {step!r}.")
+    step = values.integer("coarse_step", step, minimum=1)
     spans = space.levels - 1
-    if np.any(spans % int(step)):
+    if np.any(spans % step):
         raise InvalidConfiguration(
             f"coarse_step {step} must divide levels - 1 on every gain (levels "
             f"{space.levels.tolist()}); build the space with space.refined({int(step)}) from "

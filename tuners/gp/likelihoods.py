@@ -27,6 +27,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.special import expit, log_expit, logsumexp
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration, UnknownName
 
 __all__ = [
@@ -131,12 +132,8 @@ class PreferenceLikelihood(Likelihood):
     """
 
     def __init__(self, noise: float = 0.1, lapse: float = 0.0):
-        if not np.isfinite(noise) or noise <= 0:
-            raise InvalidConfiguration(f"Preference noise c_p must be positive, got {noise!r}.")
-        if not (np.isfinite(lapse) and 0.0 <= lapse < 0.5):
-            raise InvalidConfiguration(f"Preference lapse must lie in [0, 0.5), got {lapse!r}.")
-        self.noise = float(noise)
-        self.lapse = float(lapse)
+        self.noise = values.positive("Preference noise c_p", noise)
+        self.lapse = values.real("Preference lapse", lapse, low=0.0, high=0.5, high_open=True)
 
     def derivatives(self, z, y):
         logp, g, curvature = self.exact_derivatives(z, y)
@@ -218,8 +215,7 @@ class ChoiceLikelihood(Likelihood):
     grouped = True
 
     def __init__(self, noise: float, k: int):
-        if not np.isfinite(noise) or noise <= 0:
-            raise InvalidConfiguration(f"Choice noise c_p must be positive, got {noise!r}.")
+        noise = values.positive("Choice noise c_p", noise)
         if isinstance(k, bool) or int(k) != k or k < 2:
             raise InvalidConfiguration(f"A choice shows k >= 2 actions, got k={k!r}.")
         self.noise = float(noise)
@@ -301,20 +297,16 @@ class OrdinalLikelihood(Likelihood):
         lapse: float = 0.0,
         confusion: str = "uniform",
     ):
-        b = np.asarray(thresholds, dtype=float).reshape(-1)
-        if b.size == 0 or not np.all(np.isfinite(b)) or np.any(np.diff(b) <= 0):
+        b = values.reals("Ordinal thresholds", thresholds).reshape(-1)
+        if np.any(np.diff(b) <= 0):
             raise InvalidConfiguration(
                 f"Ordinal thresholds must be finite and strictly increasing, got {thresholds!r}."
             )
-        if not np.isfinite(noise) or noise <= 0:
-            raise InvalidConfiguration(f"Ordinal noise c_o must be positive, got {noise!r}.")
-        if not (np.isfinite(lapse) and 0.0 <= lapse < 1.0):
-            raise InvalidConfiguration(f"Ordinal lapse must lie in [0, 1), got {lapse!r}.")
-        if confusion not in self.CONFUSIONS:
-            raise UnknownName("ordinal confusion", confusion, self.CONFUSIONS)
+        self.noise = values.positive("Ordinal noise c_o", noise)
+        self.lapse = values.real("Ordinal lapse", lapse, low=0.0, high=1.0, high_open=True)
+        if not isinstance(confusion, str) or confusion not in self.CONFUSIONS:
+            raise UnknownName("ordinal confusion", str(confusion), self.CONFUSIONS)
         self.thresholds = b
-        self.noise = float(noise)
-        self.lapse = float(lapse)
         self.confusion = confusion
         self._edges = np.concatenate([[-np.inf], b, [np.inf]])
         R = b.size + 1
@@ -429,8 +421,7 @@ class GaussianLikelihood(Likelihood):
     """
 
     def __init__(self, noise_variance: float = 1e-2):
-        if not np.isfinite(noise_variance) or noise_variance <= 0:
-            raise InvalidConfiguration(f"noise_variance must be positive, got {noise_variance!r}.")
+        noise_variance = values.positive("noise_variance", noise_variance)
         self.noise_variance = float(noise_variance)
 
     def derivatives(self, z, y):

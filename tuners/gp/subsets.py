@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration
 from gains_core.spaces import GainSpace
 
@@ -109,11 +110,7 @@ class SubsetRule:
 
     def __post_init__(self) -> None:
         for name in ("lines", "neighbour_radius", "n_random"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or int(value) != value or value < 0:
-                raise InvalidConfiguration(
-                    f"SubsetRule.{name} must be an integer >= 0, got {value!r}."
-                )
+            values.integer(f"SubsetRule.{name}", getattr(self, name), minimum=0)
 
     def __call__(
         self,
