@@ -121,8 +121,7 @@ class ExperimentConfig:
             options = getattr(self, f"{kind}_options")
             if not isinstance(options, Mapping):
                 raise InvalidConfiguration(
-                    f"{kind}_options must be a mapping of option names to values, got "
-                    f"{options!r}."
+                    f"{kind}_options must be a mapping of option names to values, got {options!r}."
                 )
 
     def check_options(self) -> None:
