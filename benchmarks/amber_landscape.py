@@ -163,17 +163,18 @@ def report(summary: dict, hardware: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    from benchmarks._cli import count, index, seconds
     from gains_gym.envs.amber import CHATTER_THRESHOLD
     from robots.amber.hardware import PRESETS
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=200)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--samples", type=index, default=200)
+    parser.add_argument("--seed", type=index, default=0)
+    parser.add_argument("--duration", type=seconds, default=10.0)
     parser.add_argument("--chatter", type=float, default=CHATTER_THRESHOLD)
     parser.add_argument("--hardware", nargs="+", default=["lab", "ideal"], choices=sorted(PRESETS))
-    parser.add_argument("--learned-starts", type=int, default=10)
-    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--learned-starts", type=count, default=10)
+    parser.add_argument("--workers", type=count, default=1)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     if args.samples < 0 or args.duration <= 0 or args.workers < 1 or args.learned_starts < 1:
@@ -224,4 +225,10 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

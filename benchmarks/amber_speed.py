@@ -75,11 +75,13 @@ def _episodes(gains, config, gait, dyn, repeat: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    from benchmarks._cli import count, seconds
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--duration", type=seconds, default=10.0)
     parser.add_argument("--solver", default="piqp")
-    parser.add_argument("--repeats", type=int, default=5000, help="solver calls timed")
-    parser.add_argument("--repeat", type=int, default=3, help="episodes timed per mode")
+    parser.add_argument("--repeats", type=count, default=5000, help="solver calls timed")
+    parser.add_argument("--repeat", type=count, default=3, help="episodes timed per mode")
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
@@ -139,4 +141,10 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

@@ -158,14 +158,16 @@ def summarise(results: list[dict], shapes: list[str]) -> str:
 def main(argv: list[str] | None = None) -> list[dict]:
     from concurrent.futures import ProcessPoolExecutor
 
+    from benchmarks._cli import count, index
+
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--space", type=int, default=12, choices=sorted(ITERATIONS))
     parser.add_argument("--shapes", nargs="+", default=["distance", "multimodal", "narrow"])
-    parser.add_argument("--seeds", type=int, default=20)
-    parser.add_argument("--first-seed", type=int, default=100)
+    parser.add_argument("--seeds", type=count, default=20)
+    parser.add_argument("--first-seed", type=index, default=100)
     parser.add_argument("--noise-free", action="store_true")
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--iterations", type=int, default=None, help="default: 100 / 50")
+    parser.add_argument("--workers", type=count, default=2)
+    parser.add_argument("--iterations", type=count, default=None, help="default: 100 / 50")
     args = parser.parse_args(argv)
     flip = 0.0 if args.noise_free else 0.1
     iterations = args.iterations or ITERATIONS[args.space]
@@ -193,4 +195,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

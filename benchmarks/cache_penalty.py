@@ -75,9 +75,11 @@ def _dispatch_us(calls: int) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    from benchmarks._cli import count
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--touch", type=int, nargs="+", default=[256, 1024, 16384], help="kB")
-    parser.add_argument("--calls", type=int, default=2000)
+    parser.add_argument("--touch", type=count, nargs="+", default=[256, 1024, 16384], help="kB")
+    parser.add_argument("--calls", type=count, default=2000)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
 
@@ -130,4 +132,10 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

@@ -111,11 +111,13 @@ def record(duration: float, vx: float, vy: float) -> dict:
 
 
 def main() -> None:
+    from benchmarks._cli import count, seconds
+
     parser = argparse.ArgumentParser()
-    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--duration", type=seconds, default=10.0)
     parser.add_argument("--vx", type=float, default=0.3)
     parser.add_argument("--vy", type=float, default=0.0)
-    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--seeds", type=count, default=5)
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
@@ -148,4 +150,10 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

@@ -104,6 +104,7 @@ def _episode_job(job: tuple) -> dict:
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
+    from benchmarks._cli import count, index, seconds
     from robots.cassie.hardware import PRESETS
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -113,9 +114,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--commands", nargs="+", default=list(COMMANDS), help="vx,vy [m/s]")
     parser.add_argument("--gains", nargs="+", default=["learned", "low", "high"])
     parser.add_argument("--hardware", nargs="+", default=["lab", "ideal"], choices=sorted(PRESETS))
-    parser.add_argument("--duration", type=float, default=5.0)
-    parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--duration", type=seconds, default=5.0)
+    parser.add_argument("--seed", type=index, default=1)
+    parser.add_argument("--workers", type=count, default=1)
     parser.add_argument("--spring-compensation", type=float, default=None)
     parser.add_argument("--swing-compensation", type=float, default=None)
     parser.add_argument("--hold-swing-springs", action=argparse.BooleanOptionalAction)
@@ -172,4 +173,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

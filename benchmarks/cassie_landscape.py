@@ -179,13 +179,15 @@ def plot(summaries: dict, records: dict, path: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    from benchmarks._cli import count, index, seconds
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=100)
-    parser.add_argument("--corners", type=int, default=16)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--samples", type=index, default=100)
+    parser.add_argument("--corners", type=index, default=16)
+    parser.add_argument("--seed", type=index, default=0)
+    parser.add_argument("--duration", type=seconds, default=10.0)
     parser.add_argument("--hardware", nargs="+", default=["lab", "ideal"])
-    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--workers", type=count, default=1)
     parser.add_argument("--json", default=None)
     parser.add_argument("--plot", default=None)
     args = parser.parse_args(argv)
@@ -246,4 +248,10 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

@@ -18,8 +18,10 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
 def main() -> None:
+    from benchmarks._cli import seconds
+
     parser = argparse.ArgumentParser()
-    parser.add_argument("--duration", type=float, default=2.0)
+    parser.add_argument("--duration", type=seconds, default=2.0)
     parser.add_argument("--vx", type=float, default=0.0)
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
@@ -76,4 +78,10 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

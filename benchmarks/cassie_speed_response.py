@@ -84,14 +84,16 @@ def _episode_job(job: tuple) -> dict:
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
+    from benchmarks._cli import count, index
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--gains", nargs="+", default=["learned"], choices=("learned", "low", "high")
     )
     parser.add_argument("--hardware", default="lab")
-    parser.add_argument("--seeds", type=int, default=4)
-    parser.add_argument("--first-seed", type=int, default=100)
-    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--seeds", type=count, default=4)
+    parser.add_argument("--first-seed", type=index, default=100)
+    parser.add_argument("--workers", type=count, default=1)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.workers < 1:
@@ -125,4 +127,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

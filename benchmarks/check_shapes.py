@@ -312,6 +312,7 @@ def _plot(curves: dict, path: Path, title: str) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
+    from benchmarks._cli import count, index
     from gains_gym.check_shapes import CHECK_SHAPES
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -324,19 +325,19 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--shapes", nargs="+", default=list(CHECK_SHAPES), choices=CHECK_SHAPES)
     parser.add_argument("--tuners", nargs="+", default=list(TUNERS), choices=list(TUNERS))
-    parser.add_argument("--seeds", type=int, default=None, help="number of seeds (default 40)")
+    parser.add_argument("--seeds", type=count, default=None, help="number of seeds (default 40)")
     parser.add_argument(
         "--first-seed",
-        type=int,
+        type=index,
         default=0,
         help="seeds FIRST .. FIRST+N-1 (default 0); the tuners' defaults are chosen on seeds "
         "100 and up, which are not reported",
     )
     parser.add_argument(
-        "--iterations", type=int, default=None, help="default 100 (--space 12) or 50 (6)"
+        "--iterations", type=count, default=None, help="default 100 (--space 12) or 50 (6)"
     )
     parser.add_argument("--noise-free", action="store_true", help="no flipped answers")
-    parser.add_argument("--workers", type=int, default=1, choices=(1, 2))
+    parser.add_argument("--workers", type=count, default=1, choices=(1, 2))
     parser.add_argument("--out", default="results/check_shapes")
     parser.add_argument(
         "--fresh", action="store_true", help="discard finished cells kept from earlier runs"
@@ -467,4 +468,10 @@ def format_report(report: dict) -> str:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

@@ -202,16 +202,17 @@ def _gains(robot: str, given: list[str], parser: argparse.ArgumentParser) -> lis
 
 
 def main(argv=None) -> dict:
+    from benchmarks._cli import count, index, seconds
     from benchmarks._parallel import parallel_map
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--robot", default="amber", choices=sorted(EFFECTS))
     parser.add_argument("--gains", nargs="+", default=["learned"])
-    parser.add_argument("--starts", type=int, default=10)
-    parser.add_argument("--first-episode", type=int, default=20_000)
-    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--starts", type=count, default=10)
+    parser.add_argument("--first-episode", type=index, default=20_000)
+    parser.add_argument("--duration", type=seconds, default=10.0)
     parser.add_argument("--variants", nargs="+", default=None, help="default: all of the robot's")
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--workers", type=count, default=2)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     if args.starts < 1 or args.duration <= 0 or args.workers < 1:
@@ -239,4 +240,10 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

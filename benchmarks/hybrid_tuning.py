@@ -438,31 +438,33 @@ def format_report(report: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    from benchmarks._cli import count, index, seconds
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--part", nargs="+", default=["checks", "amber"], choices=["checks", *ROBOTS]
     )
-    parser.add_argument("--check-seeds", type=int, default=40)
-    parser.add_argument("--amber-seeds", type=int, default=10)
-    parser.add_argument("--cassie-seeds", type=int, default=6)
-    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--check-seeds", type=count, default=40)
+    parser.add_argument("--amber-seeds", type=count, default=10)
+    parser.add_argument("--cassie-seeds", type=count, default=6)
+    parser.add_argument("--first-seed", type=index, default=0)
     parser.add_argument(
         "--tuners", nargs="+", default=list(TUNERS), choices=TUNERS, help="hybrid and others"
     )
     parser.add_argument(
-        "--iterations", type=int, default=ITERATIONS, help="of the checks and of AMBER"
+        "--iterations", type=count, default=ITERATIONS, help="of the checks and of AMBER"
     )
-    parser.add_argument("--cassie-iterations", type=int, default=ROBOTS["cassie"]["iterations"])
+    parser.add_argument("--cassie-iterations", type=count, default=ROBOTS["cassie"]["iterations"])
     parser.add_argument(
-        "--duration", type=float, default=AMBER_OPTIONS["duration"], help="episode length [s]"
+        "--duration", type=seconds, default=AMBER_OPTIONS["duration"], help="episode length [s]"
     )
     parser.add_argument(
         "--judge-episodes",
-        type=int,
+        type=index,
         default=5,
         help="episodes each robot best guess is judged on (0: its reference episode only)",
     )
-    parser.add_argument("--workers", type=int, default=2, choices=(1, 2))
+    parser.add_argument("--workers", type=count, default=2, choices=(1, 2))
     parser.add_argument("--out", default="results/hybrid")
     args = parser.parse_args(argv)
     if args.judge_episodes < 0:
@@ -511,4 +513,10 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

@@ -160,14 +160,15 @@ def format_report(report: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    from benchmarks._cli import count, index
     from benchmarks.check_shapes import _curves, _plot, _run_cells
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--space", type=int, nargs="+", default=[6, 12], choices=sorted(ITERATIONS))
-    parser.add_argument("--seeds", type=int, default=40)
-    parser.add_argument("--first-seed", type=int, default=0)
-    parser.add_argument("--iterations", type=int, default=None, help="default: per space")
-    parser.add_argument("--workers", type=int, default=1, choices=(1, 2))
+    parser.add_argument("--seeds", type=count, default=40)
+    parser.add_argument("--first-seed", type=index, default=0)
+    parser.add_argument("--iterations", type=count, default=None, help="default: per space")
+    parser.add_argument("--workers", type=count, default=1, choices=(1, 2))
     parser.add_argument("--out", default="results/kway")
     args = parser.parse_args(argv)
     if args.seeds < 1:
@@ -219,4 +220,10 @@ def _truncated(entry: dict, iterations: int) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

@@ -187,6 +187,8 @@ def _table(problem: str, curves: dict, at: list[int]) -> list[dict]:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    from benchmarks._cli import count, index
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problems", nargs="+", default=list(ITERATIONS), choices=list(ITERATIONS))
     parser.add_argument(
@@ -196,15 +198,15 @@ def main(argv: list[str] | None = None) -> dict:
         choices=list(TUNERS),
         help="default: every tuner whose packages are installed (botorch is optional)",
     )
-    parser.add_argument("--seeds", type=int, default=10, help="number of seeds")
+    parser.add_argument("--seeds", type=count, default=10, help="number of seeds")
     parser.add_argument(
         "--first-seed",
-        type=int,
+        type=index,
         default=0,
         help="seeds FIRST .. FIRST+N-1 (default 0; the tuners' defaults were chosen on 100-159)",
     )
-    parser.add_argument("--iterations", type=int, default=None, help="override per problem")
-    parser.add_argument("--workers", type=int, default=1, choices=(1, 2))
+    parser.add_argument("--iterations", type=count, default=None, help="override per problem")
+    parser.add_argument("--workers", type=count, default=1, choices=(1, 2))
     parser.add_argument("--out", default="results/learning")
     parser.add_argument(
         "--fresh", action="store_true", help="discard finished cells kept from earlier runs"
@@ -311,4 +313,10 @@ def _format(report: dict) -> str:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

@@ -147,12 +147,14 @@ def run(robot: str, duration: float, repeats: int, mode: str, folder: Path) -> d
 
 
 def main(argv: list[str] | None = None) -> int:
+    from benchmarks._cli import count, index, seconds
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="+", default=["amber", "cassie"])
-    parser.add_argument("--duration", type=float, default=3.0)
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--duration", type=seconds, default=3.0)
+    parser.add_argument("--repeats", type=count, default=5)
     parser.add_argument(
-        "--old-repeats", type=int, default=1, help="answers timed on the old path (0: none)"
+        "--old-repeats", type=index, default=1, help="answers timed on the old path (0: none)"
     )
     parser.add_argument("--out", help="folder for the experiments (default: a temporary one)")
     args = parser.parse_args(argv)
@@ -193,4 +195,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

@@ -142,6 +142,7 @@ def format_report(report: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    from benchmarks._cli import count, index, seconds
     from benchmarks.amber_experiment import _run_cells
     from gains_gym.personas import PERSONAS, persona_options
 
@@ -150,11 +151,11 @@ def main(argv: list[str] | None = None) -> dict:
         "--personas", nargs="+", default=["expert", "naive"], choices=sorted(PERSONAS)
     )
     parser.add_argument("--tuners", nargs="+", default=list(TUNERS))
-    parser.add_argument("--seeds", type=int, default=6)
-    parser.add_argument("--first-seed", type=int, default=0)
-    parser.add_argument("--iterations", type=int, default=50)
-    parser.add_argument("--duration", type=float, default=10.0, help="episode length [s]")
-    parser.add_argument("--workers", type=int, default=2, choices=(1, 2))
+    parser.add_argument("--seeds", type=count, default=6)
+    parser.add_argument("--first-seed", type=index, default=0)
+    parser.add_argument("--iterations", type=count, default=50)
+    parser.add_argument("--duration", type=seconds, default=10.0, help="episode length [s]")
+    parser.add_argument("--workers", type=count, default=2, choices=(1, 2))
     parser.add_argument("--out", default="results/personas")
     args = parser.parse_args(argv)
     if args.seeds < 2 or args.iterations < 1 or not args.duration > 0:
@@ -185,4 +186,10 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

@@ -33,6 +33,7 @@ ITERATIONS = {"amber": 50, "cassie": 100}
 
 
 def main(argv: list[str] | None = None) -> int:
+    from benchmarks._cli import count, seconds
     from benchmarks.learning_curves import TUNERS as VARIANTS  # label -> (tuner, options)
     from gains_gym.problems import make_problem
     from gains_gym.sweep import SweepSpec, Variant, format_report, run_sweep, sweep_report
@@ -45,10 +46,10 @@ def main(argv: list[str] | None = None) -> int:
         default=["ordinal", "random"],
         help=f"registered tuner names, or {sorted(VARIANTS)} (tuners with options)",
     )
-    parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--iterations", type=int)
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--duration", type=float, help="episode length [s] (default: the env's)")
+    parser.add_argument("--seeds", type=count, default=3)
+    parser.add_argument("--iterations", type=count)
+    parser.add_argument("--workers", type=count, default=2)
+    parser.add_argument("--duration", type=seconds, help="episode length [s] (default: the env's)")
     parser.add_argument(
         "--problem-option",
         action="append",
@@ -138,4 +139,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

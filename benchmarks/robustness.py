@@ -132,16 +132,18 @@ def _map(fn, jobs, workers):
 
 
 def main(argv: list[str] | None = None) -> dict:
+    from benchmarks._cli import count, index, seconds
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", choices=("cassie", "amber"), default="cassie")
     parser.add_argument("--hardware", default="lab")
-    parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--first-seed", type=int, default=100)
-    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--seeds", type=count, default=10)
+    parser.add_argument("--first-seed", type=index, default=100)
+    parser.add_argument("--duration", type=seconds, default=10.0)
     parser.add_argument("--impulses", type=float, nargs="+", default=None)
     parser.add_argument("--directions", type=float, nargs="+", default=None)
-    parser.add_argument("--push-seeds", type=int, default=20)
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--push-seeds", type=index, default=20)
+    parser.add_argument("--workers", type=count, default=2)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.push_seeds < 0 or args.duration <= 0 or args.workers < 1:
@@ -233,4 +235,10 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

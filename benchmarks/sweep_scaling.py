@@ -34,11 +34,12 @@ TUNERS = [
 
 
 def main(argv: list[str] | None = None) -> int:
+    from benchmarks._cli import count
     from gains_gym.sweep import SweepSpec, format_report, run_sweep, sweep_report
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--iterations", type=int, default=100)
+    parser.add_argument("--seeds", type=count, default=10)
+    parser.add_argument("--iterations", type=count, default=100)
     parser.add_argument("--out", default="results/sweep")
     parser.add_argument("--skip-ray", action="store_true", help="only the local backends")
     args = parser.parse_args(argv)
@@ -93,4 +94,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

@@ -65,11 +65,13 @@ def _episode(job):
 
 
 def main(argv=None) -> dict:
+    from benchmarks._cli import count, seconds
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="+", default=["amber", "cassie"])
-    parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--duration", type=float, default=10.0)
-    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--seeds", type=count, default=3)
+    parser.add_argument("--duration", type=seconds, default=10.0)
+    parser.add_argument("--workers", type=count, default=1)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     from benchmarks._parallel import parallel_map
@@ -106,4 +108,10 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

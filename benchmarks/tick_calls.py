@@ -155,9 +155,11 @@ def _tick_median_us(tr) -> float:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    from benchmarks._cli import seconds
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="+", default=["amber", "cassie"])
-    parser.add_argument("--duration", type=float, default=1.0, help="episode length [s]")
+    parser.add_argument("--duration", type=seconds, default=1.0, help="episode length [s]")
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     report = {}
@@ -183,4 +185,10 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

@@ -395,14 +395,18 @@ def _print(name: str, res: dict, indent: str = "") -> None:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    from benchmarks._cli import count, seconds
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=3.0, help="episode length [s]")
+    parser.add_argument("--duration", type=seconds, default=3.0, help="episode length [s]")
     parser.add_argument(
         "--robots", nargs="+", default=["amber", "cassie"], choices=["amber", "cassie"]
     )
-    parser.add_argument("--repeat", type=int, default=3, help="runs per episode (least disturbed)")
     parser.add_argument(
-        "--pairs", type=int, default=9,
+        "--repeat", type=count, default=3, help="runs per episode (least disturbed)"
+    )
+    parser.add_argument(
+        "--pairs", type=count, default=9,
         help="back-to-back (default, ideal) episode pairs for the hardware model's overhead",
     )  # fmt: skip
     parser.add_argument("--json", default=None, help="write the figures to this file")
@@ -428,4 +432,10 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)

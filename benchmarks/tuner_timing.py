@@ -116,9 +116,11 @@ def time_variant(name: str, options: dict, seeds: int, repeats: int, iteration: 
 
 
 def main(argv: list[str] | None = None) -> dict:
+    from benchmarks._cli import count
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--repeats", type=int, default=15)
+    parser.add_argument("--seeds", type=count, default=5)
+    parser.add_argument("--repeats", type=count, default=15)
     parser.add_argument(
         "--variants",
         nargs="+",
@@ -163,4 +165,10 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # as a file: `benchmarks.`
+    from benchmarks._cli import run_command
+
+    run_command(main)
