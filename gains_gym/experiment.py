@@ -133,7 +133,8 @@ class ExperimentConfig:
             UnknownOption: an option without a name or one that is not taken; the message
                 suggests the closest valid name and lists them all.
             InvalidConfiguration: an option named ``seed`` (the experiment's ``seed`` is
-                every part's seed).
+                every part's seed), or a dry run (``dry_run``: nothing sent, no metrics)
+                with the synthetic operator.
         """
         from gains_gym.operators import OPERATORS
         from gains_gym.problems import PROBLEMS
@@ -145,6 +146,12 @@ class ExperimentConfig:
         OPERATORS.check_options(
             self.operator, self.operator_options, positional=1, reserved=reserved
         )
+        if self.operator == "synthetic" and self.problem_options.get("dry_run") is True:
+            raise InvalidConfiguration(
+                "A dry run sends nothing, so no metrics come back for a synthetic operator to "
+                "judge: answer yourself (--operator terminal or --operator web), or leave "
+                "--dry-run out."
+            )
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

@@ -559,7 +559,7 @@ def plot_posterior_pairs(
     :func:`posterior_pairs_figure`).
 
     Returns:
-        ``path``, or ``None`` when the tuner has no ``posterior_mean``.
+        ``path``, or ``None`` when there is no figure (see :func:`posterior_pairs_figure`).
     """
     fig = posterior_pairs_figure(tuner, best, pairs=pairs, max_pairs=max_pairs)
     return None if fig is None else _save(fig, path)
@@ -581,7 +581,8 @@ def posterior_pairs_figure(
             others, up to ``max_pairs``).
 
     Returns:
-        The figure, or ``None`` when the tuner has no ``posterior_mean``.
+        The figure, or ``None`` when the tuner has no ``posterior_mean`` or there is no
+        pair of gains (a space of one gain).
     """
     if posterior_mean_function(tuner) is None:
         return None
@@ -591,6 +592,8 @@ def posterior_pairs_figure(
         chosen += [p for p in combinations(range(space.dim), 2) if p not in chosen]
         pairs = chosen[:max_pairs]
     pairs = list(pairs)
+    if not pairs:  # a space of one gain has no pair to show
+        return None
     center = space.validate(best)
     grids = [posterior_pair_grid(tuner, center, i, j) for i, j in pairs]
     means = np.concatenate([g[2].ravel() for g in grids]) if grids else np.zeros(1)

@@ -139,16 +139,35 @@ def test_dry_run_prints_and_sends_nothing(tmp_path, monkeypatch, capsys):
 def test_dry_run_from_the_cli(tmp_path):
     log = tmp_path / "robot.log"
     env = {**os.environ, "FAKE_ROBOT_LOG": str(log)}
+    args = [sys.executable, "-m", "gains_gym.cli", "tune", "--robot", "external", "--space",
+            str(space_file(tmp_path)), "--dry-run", "--tuner", "random", "--iterations", "2",
+            "--problem-option", f"command={command()}"]  # fmt: skip
+    # a synthetic operator judges metrics, which a dry run cannot have: refused at once
     done = subprocess.run(
-        [sys.executable, "-m", "gains_gym.cli", "tune", "--robot", "external", "--space",
-         str(space_file(tmp_path)), "--dry-run", "--tuner", "random", "--iterations", "2",
-         "--problem-option", f"command={command()}", "--problem-option",
-         'utility_weights={"kp": 1}', "--out", str(tmp_path / "dry"), "--no-plots", "--quiet"],
-        env=env, capture_output=True, text=True,
+        [*args, "--out", str(tmp_path / "synthetic")], env=env, capture_output=True, text=True
+    )
+    assert done.returncode == 2, done.stderr
+    assert "A dry run sends nothing, so no metrics come back" in done.stderr
+    assert done.stdout == "" and not (tmp_path / "synthetic").exists()
+    # a person answers at the terminal: level 2, no note; then "more", level 2, no note
+    done = subprocess.run(
+        [*args, "--operator", "terminal", "--out", str(tmp_path / "dry"), "--quiet"],
+        env=env, input="2\n\nm\n2\n\n", capture_output=True, text=True,
     )  # fmt: skip
-    # the synthetic utility needs metrics a dry run cannot have: it stops with a message
-    assert "dry run, would send" in done.stdout
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.count('"purpose": "safe"') == 1
+    assert done.stdout.count('"purpose": "episode"') == 2  # (and ramps between them)
     assert not log.exists()
+
+
+def test_a_space_of_one_gain_has_no_posterior_pairs_plot(tmp_path):
+    from gains_core.spaces import Gain, GainSpace
+    from gains_gym.plots import plot_posterior_pairs
+    from tuners import make_tuner
+
+    tuner = make_tuner("ordinal", GainSpace((Gain("kp", 0.0, 1.0, 5),), name="one"), seed=0)
+    assert plot_posterior_pairs(tuner, tuner.best(), tmp_path / "pairs.png") is None
+    assert not (tmp_path / "pairs.png").exists()
 
 
 def test_file_way_waits_for_the_result(tmp_path):
