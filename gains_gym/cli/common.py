@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, TextIO
 
 from gains_core.errors import InvalidConfiguration
@@ -41,6 +43,27 @@ def _parse_options(items: Sequence[str] | None) -> dict[str, Any]:
         except json.JSONDecodeError:
             out[key] = raw
     return out
+
+
+def check_output_folder(folder: Path, given: Any, what: str) -> None:
+    """Refuse a folder that ``what`` (``"an experiment"``, ``"a video"``) cannot be written
+    into, before anything runs: a system folder, a file in the way, or no write access to
+    the nearest existing folder. ``given`` is the ``--out`` as the user wrote it."""
+    resolved = folder.resolve()
+    if resolved.parts[1:2] in (("proc",), ("sys",), ("dev",)):
+        raise InvalidConfiguration(
+            f"--out {given}: {resolved.parts[1]} is no place for {what}; choose a folder of "
+            f"your own."
+        )
+    nearest = next(p for p in (resolved, *resolved.parents) if p.exists())
+    if not nearest.is_dir():
+        raise InvalidConfiguration(
+            f"--out {given}: {nearest} is a file, not a folder; choose another output."
+        )
+    if not os.access(nearest, os.W_OK | os.X_OK):
+        raise InvalidConfiguration(
+            f"--out {given}: {nearest} is not writable; choose another output."
+        )
 
 
 def _say(text: str) -> None:

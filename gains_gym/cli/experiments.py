@@ -4,7 +4,6 @@ its end (serving the operator's page for the web operator), or only serve its pa
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
 import time
 from pathlib import Path
@@ -20,6 +19,7 @@ from gains_gym.cli.common import (
     _make_problem,
     _parse_options,
     _say,
+    check_output_folder,
 )
 from gains_gym.cli.results import _outputs, _print_summary, _summary
 
@@ -221,21 +221,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
 def _check_out(out_dir: Path) -> None:
     """Refuse an output that cannot be an experiment folder, before anything is built."""
-    resolved = out_dir.resolve()
-    if resolved.parts[1:2] in (("proc",), ("sys",), ("dev",)):
-        raise InvalidConfiguration(
-            f"--out {out_dir}: {resolved.parts[1]} is no place for an experiment; choose a "
-            f"folder of your own."
-        )
-    nearest = next(p for p in (resolved, *resolved.parents) if p.exists())
-    if not nearest.is_dir():
-        raise InvalidConfiguration(
-            f"--out {out_dir}: {nearest} is a file, not a folder; choose another output."
-        )
-    if not os.access(nearest, os.W_OK | os.X_OK):
-        raise InvalidConfiguration(
-            f"--out {out_dir}: {nearest} is not writable; choose another output."
-        )
+    check_output_folder(out_dir, out_dir, "an experiment")
 
 
 def cmd_resume(args: argparse.Namespace) -> int:

@@ -19,6 +19,7 @@ from gains_gym.cli.common import (
     _parse_options,
     _say,
     _table,
+    check_output_folder,
 )
 
 
@@ -76,7 +77,13 @@ def cmd_play(args: argparse.Namespace) -> int:
     if args.duration is not None:
         options["duration"] = args.duration
     problem = _make_problem(robot, args.seed, options)
+    default = folder / "videos" / "play.mp4" if folder is not None else Path("play.mp4")
+    out = Path(args.out) if args.out else default
+    if out.suffix.lower() != ".mp4":
+        out = out / "play.mp4"
     try:
+        if _has_robot(problem):  # before the episode: a video that cannot be written
+            check_output_folder(out.parent, args.out or out, "a video")
         gains = _load_gains(args.gains, problem.space) if args.gains else None
         if gains is None:
             gains = problem.space.index_to_value((problem.space.levels - 1) // 2)
@@ -97,10 +104,6 @@ def cmd_play(args: argparse.Namespace) -> int:
         if not _has_robot(problem):
             _say(f"{robot} has no robot: no video.")
             return EXIT_OK
-        default = folder / "videos" / "play.mp4" if folder is not None else Path("play.mp4")
-        out = Path(args.out) if args.out else default
-        if out.suffix.lower() != ".mp4":
-            out = out / "play.mp4"
         from gains_gym.video import episode_video
 
         written = episode_video(

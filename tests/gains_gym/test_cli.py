@@ -170,6 +170,25 @@ def test_play_refuses_bad_gains_clearly(capsys):
     assert "Unknown option 'duration' for problem 'check-6'" in capsys.readouterr().err
 
 
+def test_play_refuses_a_video_path_it_cannot_write_before_the_episode(
+    tmp_path, capsys, monkeypatch
+):
+    from gains_gym.problems import EnvProblem
+
+    def no_episode(*args, **kwargs):
+        raise AssertionError("the episode ran before the video path was checked")
+
+    monkeypatch.setattr(EnvProblem, "evaluate", no_episode)
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    for out, words in (
+        ("/proc/x.mp4", "proc is no place for a video"),
+        (str(blocker / "v.mp4"), "is a file, not a folder"),
+    ):
+        code = main(["play", "--robot", "amber", "--duration", "5", "--out", out])
+        assert code == EXIT_USAGE and words in capsys.readouterr().err
+
+
 def test_bench_lists_runs_and_reports_failures(tmp_path, capsys):
     from gains_gym.cli import EXIT_BENCH_FAILED
 
