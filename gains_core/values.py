@@ -15,13 +15,17 @@ and what was given; they return the value in its canonical type.
 * :func:`reals` -- a finite number or a sequence of them, as a float array.
 * :func:`names` -- a sequence of names, or one string of comma-separated names.
 * :func:`seed` -- ``None`` or a non-negative integer, for ``numpy.random.default_rng``.
+* :func:`fields_of` -- the entries of a mapping that will build a dataclass, each checked
+  against its field's annotation when that is ``int``, ``float`` or ``bool`` (or one of
+  them ``| None``); the dataclass's own checks (ranges) come after.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -38,6 +42,7 @@ __all__ = [
     "reals",
     "names",
     "seed",
+    "fields_of",
 ]
 
 
@@ -149,3 +154,37 @@ def seed(value: Any) -> int | None:
     if value is None:
         return None
     return integer("seed", value, minimum=0)
+
+
+_SCALARS = {"int": "int", "float": "float", "bool": "bool"}
+
+
+def fields_of(name: str, cls: type, mapping: Mapping[str, Any]) -> dict[str, Any]:
+    """The entries of ``mapping`` (field names of the dataclass ``cls``, already checked by
+    name) with those whose field is annotated ``int``, ``float`` or ``bool`` (optionally
+    ``| None``) checked by type: ``"x"`` for a ``float`` field raises
+    :class:`InvalidConfiguration` naming ``name`` and the field, instead of a ``TypeError``
+    from inside the dataclass's own checks. Other fields pass unchanged.
+
+    Args:
+        name: what the mapping configures, for messages (``"hardware"``).
+    """
+    types = {
+        f.name: f.type.__name__ if isinstance(f.type, type) else str(f.type).replace(" ", "")
+        for f in dataclasses.fields(cls)
+    }  # "float", "int | None" written as annotations, or the types themselves
+    out = dict(mapping)
+    for key, value in out.items():
+        annotation = types.get(key, "")
+        optional = annotation.endswith("|None")
+        kind = _SCALARS.get(annotation[: -len("|None")] if optional else annotation)
+        if kind is None or (optional and value is None):
+            continue
+        label = f"{name} option {key!r}"
+        if kind == "int":
+            out[key] = integer(label, value)
+        elif kind == "float":
+            out[key] = real(label, value)
+        else:
+            out[key] = flag(label, value)
+    return out

@@ -33,6 +33,7 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration, UnknownName
 
 __all__ = [
@@ -331,7 +332,7 @@ def as_arena(value: Any) -> Arena:
             raise InvalidConfiguration(
                 f"Unknown field(s) {unknown} for terrain {kind!r}; valid: {sorted(names)}."
             )
-        return cls(**spec)
+        return cls(**values.fields_of(f"terrain {kind!r}", cls, spec))
     raise InvalidConfiguration(
         f"terrain must be a name {[*ARENAS, 'curb']}, a mapping with 'kind', or an Arena; "
         f"got {value!r}."

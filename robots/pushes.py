@@ -20,6 +20,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration, UnknownName
 
 __all__ = ["Push", "PushSchedule", "PushPlan", "push_outcomes", "as_push_plan"]
@@ -241,12 +242,15 @@ def as_push_plan(value: Any, *, body: str, directions: tuple[float, ...]) -> Pus
         unknown = sorted(set(value) - known)
         if unknown:
             raise UnknownName("push option", unknown[0], known)
-        opts = {"body": body, "directions": directions, **dict(value)}
+        given = values.fields_of("pushes", PushPlan, value)
+        opts = {"body": body, "directions": directions, **given}
         for key in ("window", "directions"):
             if key in opts:
-                opts[key] = tuple(float(x) for x in np.atleast_1d(opts[key]))
-        if isinstance(opts.get("impulse"), (list, tuple)):
-            opts["impulse"] = tuple(float(x) for x in opts["impulse"])
+                row = values.reals(f"pushes option {key!r}", opts[key]).reshape(-1)
+                opts[key] = tuple(row.tolist())
+        if "impulse" in opts:
+            impulse = values.reals("pushes option 'impulse'", opts["impulse"])
+            opts["impulse"] = float(impulse) if impulse.ndim == 0 else tuple(impulse.tolist())
         return PushPlan(**opts)
     raise InvalidConfiguration(
         f"pushes must be None, a PushPlan or a mapping of its fields; got {value!r}."

@@ -43,7 +43,7 @@ def dataclass_option(value: Any, cls, name: str, presets: Mapping[str, Any] | No
         unknown = sorted(set(value) - known)
         if unknown:
             raise UnknownName(f"{name} option", unknown[0], known)
-        return replace(cls(), **dict(value))
+        return replace(cls(), **values.fields_of(name, cls, value))
     raise InvalidConfiguration(
         f"{name} must be a {cls.__name__}, a mapping of its fields or None; got {value!r}."
     )

@@ -138,3 +138,47 @@ def test_every_numeric_operator_option_refuses_a_string_with_its_name(name):
     for option in numeric:
         with pytest.raises(InvalidConfiguration, match=option):
             make_operator(name, utility, seed=0, **{option: "x"})
+
+
+def test_fields_of_checks_the_scalar_fields_of_a_dataclass_by_their_annotation():
+    from dataclasses import dataclass
+
+    @dataclass
+    class Plan:
+        count: int = 1
+        spread: float = 0.5
+        on: bool = True
+        cutoff: float | None = None
+        body: str = "pelvis"
+
+    assert values.fields_of("plan", Plan, {"count": 2.0, "cutoff": None, "body": 3}) == {
+        "count": 2,
+        "cutoff": None,
+        "body": 3,  # not a scalar annotation: the dataclass checks it
+    }
+    for key, bad in (("count", 1.5), ("spread", "x"), ("on", "false"), ("cutoff", "1")):
+        with pytest.raises(InvalidConfiguration, match=f"plan option '{key}' must be"):
+            values.fields_of("plan", Plan, {key: bad})
+
+
+@pytest.mark.parametrize(
+    ("env_id", "option", "value", "words"),
+    [
+        ("gains_gym/AmberGains-v0", "hardware", {"joint_friction": "x"}, "'joint_friction'"),
+        ("gains_gym/AmberGains-v0", "initial_state", {"index": 0.5}, "'index'"),
+        ("gains_gym/AmberGains-v0", "terrain", {"kind": "slope", "angle": "x"}, "'angle'"),
+        ("gains_gym/AmberGains-v0", "pushes", {"impulse": "x"}, "'impulse'"),
+        ("gains_gym/AmberGains-v0", "pushes", {"count": "2"}, "'count'"),
+        ("gains_gym/AmberGains-v0", "score", "x", "score must be a ScoreTerms"),
+        ("gains_gym/AmberGains-v0", "duration", "5", "duration"),
+        ("gains_gym/CassieGains-v0", "hardware", {"estimator": "no"}, "'estimator'"),
+        ("gains_gym/CassieGains-v0", "duration", [1], "duration"),
+    ],
+)
+def test_an_environment_option_of_the_wrong_type_names_itself(env_id, option, value, words):
+    import gymnasium as gym
+
+    import gains_gym  # noqa: F401  (registers the environments)
+
+    with pytest.raises(InvalidConfiguration, match=words):
+        gym.make(env_id, **{option: value})
