@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from gains_core import values
 from gains_core.errors import InvalidConfiguration, MissingDependency, StoreError
 from gains_gym.experiment import Experiment, ExperimentConfig
 
@@ -114,10 +115,19 @@ class SweepSpec:
         object.__setattr__(self, "tuners", tuple(Variant.coerce(t) for t in self.tuners))
         object.__setattr__(self, "operators", tuple(Variant.coerce(o) for o in self.operators))
         object.__setattr__(self, "problems", tuple(self.problems))
-        object.__setattr__(self, "seeds", tuple(int(s) for s in self.seeds))
+        object.__setattr__(
+            self, "seeds", tuple(values.integer("seed", s, minimum=0) for s in self.seeds)
+        )
+        object.__setattr__(
+            self, "iterations", values.integer("iterations", self.iterations, minimum=1)
+        )
         for axis in ("problems", "tuners", "operators", "seeds"):
             if not getattr(self, axis):
                 raise InvalidConfiguration(f"A sweep needs at least one entry in {axis}.")
+        for axis in ("problems", "seeds"):
+            entries = getattr(self, axis)
+            if len(set(entries)) != len(entries):
+                raise InvalidConfiguration(f"Sweep {axis} must be unique, got {list(entries)}.")
         for axis in ("tuners", "operators"):
             labels = [v.label for v in getattr(self, axis)]
             if len(set(labels)) != len(labels):

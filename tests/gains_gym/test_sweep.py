@@ -72,6 +72,17 @@ def test_bad_sweeps():
         SweepSpec(problems=["check-6"], tuners=["random", "random"], seeds=[0], iterations=3)
     with pytest.raises(UnknownName):
         run_sweep(SPEC, backend="slurm")
+    base = {"problems": ["check-6"], "tuners": ["random"], "seeds": [0], "iterations": 3}
+    for change, words in (
+        ({"seeds": [-1]}, "seed must be an integer >= 0"),
+        ({"seeds": ["a"]}, "seed must be an integer >= 0, got 'a'"),
+        ({"seeds": [0, 0]}, "seeds must be unique"),
+        ({"problems": ["check-6", "check-6"]}, "problems must be unique"),
+        ({"iterations": 0}, "iterations must be an integer >= 1"),
+        ({"iterations": "3"}, "iterations must be an integer >= 1, got '3'"),
+    ):
+        with pytest.raises(InvalidConfiguration, match=words):
+            SweepSpec(**{**base, **change})
 
 
 def test_foreign_sweep_store_refused(tmp_path):
