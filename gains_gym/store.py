@@ -39,7 +39,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from gains_core.errors import StoreError
+from gains_core import values
+from gains_core.errors import InvalidConfiguration, StoreError
 
 __all__ = ["ExperimentStore", "STORE_FORMAT", "STORE_VERSION", "runner_alive"]
 
@@ -283,6 +284,41 @@ class ExperimentStore:
             return json.loads(raw) if raw is not None else {}
         except json.JSONDecodeError as exc:
             raise StoreError(f"{self.path}: the stored configuration is corrupt ({exc}).") from exc
+
+    def extend(self, iterations: int) -> None:
+        """Raise the experiment's configured iterations to ``iterations``: a finished (or
+        running-out) experiment continues where it stopped, its records untouched. Each
+        extension is kept in the meta ``"extensions"`` (``{"from", "to", "time"}``).
+
+        Raises:
+            InvalidConfiguration: ``iterations`` is not an integer, or is fewer than
+                configured (an experiment runs longer, never shorter).
+        """
+        config = self.config
+        experiment = dict(config.get("experiment") or {})
+        old = int(experiment.get("iterations", 0) or 0)
+        new = values.integer("iterations", iterations, minimum=1)
+        if new < old:
+            raise InvalidConfiguration(
+                f"--iterations {new} is fewer than the experiment's {old}: an experiment can "
+                f"be continued for more iterations, not cut short."
+            )
+        if new == old:
+            return
+        experiment["iterations"] = new
+        extension = {"from": old, "to": new, "time": time.time()}
+        extensions = [*self.get_meta("extensions", []), extension]
+
+        def write(db) -> None:
+            db.execute(
+                "UPDATE meta SET value = ? WHERE key = 'config'",
+                (_dumps({**config, "experiment": experiment}),),
+            )
+            db.execute(
+                "INSERT OR REPLACE INTO meta VALUES ('extensions', ?)", (_dumps(extensions),)
+            )
+
+        self._transaction(write)
 
     def set_meta(self, key: str, value: Any) -> None:
         """Store an extra JSON value under ``key`` (e.g. ``"status"``)."""

@@ -231,16 +231,22 @@ def cmd_resume(args: argparse.Namespace) -> int:
     path = _store_path(Path(args.path))
     force = bool(getattr(args, "force", False))
     # Before anything is replayed or written: the whole store is checked, then the lock.
+    more = getattr(args, "iterations", None)  # `serve` resumes without the option
     with ExperimentStore.open(path) as store:
         done = store.verify()
         runner = store.runner()
         total = int(store.config.get("experiment", {}).get("iterations", 0) or 0)
-    if runner is not None and not force:
-        raise StoreError(
-            f"{path} is being run by process {runner.get('pid')} on {runner.get('host')}; "
-            f"wait for it to finish or stop it first (if it is gone, `gains-gym resume "
-            f"--force` takes the experiment over)."
-        )
+        if runner is not None and not force:
+            raise StoreError(
+                f"{path} is being run by process {runner.get('pid')} on {runner.get('host')}; "
+                f"wait for it to finish or stop it first (if it is gone, `gains-gym resume "
+                f"--force` takes the experiment over)."
+            )
+        if more is not None and more != total:
+            store.extend(more)  # refuses fewer iterations than configured
+            if not args.quiet:
+                _say(f"{path}: continued to {more} iterations (configured: {total}).")
+            total = more
     if total and done >= total and (path.parent / "summary.json").is_file():
         _say(
             f"{path} is already finished ({done} of {total} iterations); nothing to resume. "

@@ -140,10 +140,18 @@ def build_parser() -> argparse.ArgumentParser:
         "resume",
         help="continue an interrupted experiment",
         description="Continue an interrupted experiment: its records are replayed into a fresh "
-        "tuner (same seed, same asks) and it runs on to its configured iterations, with the "
-        "same operator (the page is served again for the web operator).",
+        "tuner (same seed, same asks) and it runs on to its configured iterations (or to "
+        "--iterations), with the same operator (the page is served again for the web "
+        "operator).",
     )
     resume.add_argument("path", help="experiment folder or its experiment.sqlite")
+    resume.add_argument(
+        "--iterations",
+        type=int,
+        metavar="N",
+        help="run on to N iterations in all: more than configured continues an experiment "
+        "that has finished (its records and answers kept; the store notes the extension)",
+    )
     resume.add_argument(
         "--force",
         action="store_true",

@@ -333,3 +333,29 @@ def test_interrupted_counts_what_the_store_holds(tmp_path, capsys, monkeypatch):
         held = len(store)
     assert held == 3
     assert f"Interrupted after {held} iterations" in capsys.readouterr().err
+
+
+def test_resume_with_more_iterations_continues_a_finished_experiment(tmp_path, capsys):
+    """A finished run of 5 continued to 8 asks and records what a run of 8 does; fewer
+    iterations than configured are refused and change nothing."""
+    from gains_gym.cli import EXIT_USAGE
+
+    args = ["tune", "--robot", "check-6", "--seed", "3", "--quiet", "--no-plots"]
+    assert main([*args, "--iterations", "8", "--out", str(tmp_path / "straight")]) == EXIT_OK
+    assert main([*args, "--iterations", "5", "--out", str(tmp_path / "longer")]) == EXIT_OK
+    longer = tmp_path / "longer"
+    assert main(["resume", str(longer), "--iterations", "4"]) == EXIT_USAGE
+    assert "fewer than the experiment's 5" in capsys.readouterr().err
+    with ExperimentStore.open(longer / "experiment.sqlite") as store:
+        assert len(store) == 5 and store.config["experiment"]["iterations"] == 5
+    assert main(["resume", str(longer), "--iterations", "8", "--quiet"]) == EXIT_OK
+    with ExperimentStore.open(tmp_path / "straight" / "experiment.sqlite") as store:
+        straight = store.records()
+    with ExperimentStore.open(longer / "experiment.sqlite") as store:
+        continued = store.records()
+        assert store.config["experiment"]["iterations"] == 8
+        (extension,) = store.get_meta("extensions")
+        assert (extension["from"], extension["to"]) == (5, 8)
+    assert [r["gains"] for r in continued] == [r["gains"] for r in straight]
+    assert [r["feedback"] for r in continued] == [r["feedback"] for r in straight]
+    assert json.loads((longer / "summary.json").read_text())["iterations"] == 8
