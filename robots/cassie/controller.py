@@ -587,14 +587,21 @@ class CassieController:
         return now
 
     def qp_input(
-        self, t: float, q: np.ndarray, v: np.ndarray, v_world_xy: np.ndarray
+        self,
+        t: float,
+        q: np.ndarray,
+        v: np.ndarray,
+        v_world_xy: np.ndarray,
+        tau: float | None = None,
     ) -> tuple[IdClfQpInput, np.ndarray]:
         """The ID-CLF-QP+'s input at one tick and ``M^-1`` (22, 22) (``inp.M`` is None).
 
+        ``tau``: the step phase at ``t`` when the caller has it (:meth:`phase`).
         At the step's first call the post-impact correction is fixed. The arrays are
         buffers, overwritten by the next call.
         """
-        tau = self.phase(t)
+        if tau is None:
+            tau = self.phase(t)
         st = self.stance
         M_inv, H = self.dyn.compute(q, v)
         J_h, Jdv_h = self._holonomic_terms(v)
@@ -655,7 +662,7 @@ class CassieController:
             QP failed).
         """
         tau = self.phase(t)
-        inp, M_inv = self.qp_input(t, q, v, v_world_xy)
+        inp, M_inv = self.qp_input(t, q, v, v_world_xy, tau)
         if self.qp is not None:
             qp = self.qp.build(inp, M_inv, fixed=(self._toe[self.stance],))
             res, x = self.qp.solve(qp)
