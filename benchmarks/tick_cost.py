@@ -4,8 +4,14 @@ For each robot (the paper's gains, seed 0, a ``--duration`` s episode through th
 ``simulate`` with its defaults, then again with the ideal hardware), in one run pinned to
 one core:
 
-* ``bare_step_us``: the median of a bare ``mj_step`` of the same MuJoCo model, replayed on
-  the episode's states and torques (state, control, step; nothing else);
+* ``bare_step_us``: the median of a bare ``mj_step`` of the episode's own plant (its model
+  with the hardware preset's plant effects: AMBER's compliant gear trains, 11 degrees of
+  freedom, and load-dependent friction; Cassie's joint friction and mass errors), replayed
+  on the states it stepped from (:mod:`robots.plant_steps`, recorded with the QPs; state,
+  control, step; nothing else). Until 2026-12-24 this replayed the episode's link states
+  on the model file instead (the rigid model without the plant effects), which made the
+  bare step of a ``lab`` episode too cheap: AMBER 6.5 against 7.9 us, Cassie without the
+  friction rows;
 * ``bare_solve_us``: the median of the bare solver call (PIQP's ``setup`` + ``solve`` on
   a kept solver, the data prepared beforehand) on the QPs that the episode's ticks built
   (recorded by :func:`robots.control.qp.recording` in a second, identical run);
@@ -40,6 +46,7 @@ costs. Run::
 from __future__ import annotations
 
 import argparse
+import copy
 import inspect
 import json
 import os
@@ -85,22 +92,6 @@ def _bare_solve_us(records) -> float:
         t0 = time.perf_counter()
         solver.setup(*args)
         solver.solve()
-        times.append(time.perf_counter() - t0)
-    return _us(times)
-
-
-def _bare_step_us(model, qpos, qvel, ctrl) -> float:
-    """Median of ``mj_step`` from each recorded ``(qpos, qvel, ctrl)``."""
-    import mujoco
-
-    d = mujoco.MjData(model)
-    times = []
-    for q, v, u in zip(qpos, qvel, ctrl, strict=True):
-        d.qpos[:] = q
-        d.qvel[:] = v
-        d.ctrl[:] = u
-        t0 = time.perf_counter()
-        mujoco.mj_step(model, d)
         times.append(time.perf_counter() - t0)
     return _us(times)
 
@@ -199,9 +190,9 @@ def amber(duration: float, repeat: int, pairs: int = 9) -> dict:
     import numpy as np
 
     from gains_gym.envs.amber import PAPER_GAINS
+    from robots import plant_steps
     from robots.amber import hardware
     from robots.amber.gait import load_gait
-    from robots.amber.model import load_mujoco, set_torque_limit
     from robots.amber.simulate import SimulationConfig, simulate
     from robots.control.qp import recording
 
@@ -209,14 +200,11 @@ def amber(duration: float, repeat: int, pairs: int = 9) -> dict:
     simulate(PAPER_GAINS, SimulationConfig(duration=0.2), gait=gait)  # warm-up
 
     def case(config: SimulationConfig) -> dict:
-        with recording() as qps:
+        with recording() as qps, plant_steps.recording() as steps:
             simulate(PAPER_GAINS, config, gait=gait)
-        m, _ = load_mujoco()
-        set_torque_limit(m, config.torque_limit)
-        hardware.apply_plant(m, config.hardware)
 
         def bare(tr):
-            return _bare_step_us(m, tr.q, tr.v, tr.u), _bare_solve_us(qps)
+            return plant_steps.bare_step_us(steps), _bare_solve_us(qps)
 
         tr, out = _paired(lambda: simulate(PAPER_GAINS, config, gait=gait), bare, repeat)
         ex, step = tr.extra, out["bare_step_us"]
@@ -330,10 +318,11 @@ def cassie(duration: float, repeat: int, pairs: int = 9) -> dict:
     """Cassie's figures with ``simulate``'s default and with the ideal hardware."""
     import numpy as np
 
+    from robots import plant_steps
     from robots.cassie import constants as C
     from robots.cassie.controller import PAPER_GAINS, ControllerConfig
     from robots.cassie.gait_library import GaitLibrary
-    from robots.cassie.model import actuator_name, load_mujoco
+    from robots.cassie.model import actuator_name
     from robots.cassie.simulate import simulate
     from robots.control.qp import recording
 
@@ -344,17 +333,14 @@ def cassie(duration: float, repeat: int, pairs: int = 9) -> dict:
         def run():
             return simulate(PAPER_GAINS, duration=duration, library=lib, **kwargs)
 
-        with recording() as qps:
+        with recording() as qps, plant_steps.recording() as steps:
             run()
-        m = load_mujoco()
+        m = copy.deepcopy(steps[0].model)  # the episode's plant, for the replayed parts
         gear = np.array([C.GEAR[j] for _ in C.LEGS for j in C.MOTOR_JOINTS])
         act = [m.actuator(actuator_name(leg, j)).id for leg in C.LEGS for j in C.MOTOR_JOINTS]
 
         def bare(tr):
-            ctrl = np.zeros((len(tr.t) - 1, m.nu))
-            ctrl[:, act] = tr.u[1:] / gear
-            # tick k starts where tick k - 1 ended
-            return _bare_step_us(m, tr.q[:-1], tr.v[:-1], ctrl), _bare_solve_us(qps)
+            return plant_steps.bare_step_us(steps), _bare_solve_us(qps)
 
         tr, out = _paired(run, bare, repeat)
         if parts:

@@ -38,6 +38,7 @@ from robots.amber.model import (
 )
 from robots.arenas import FLAT, Arena, ground_geoms
 from robots.control.qp import DEFAULT_SOLVER
+from robots.plant_steps import record as record_step
 from robots.pushes import PushSchedule
 from robots.trajectory import Trajectory
 
@@ -302,6 +303,7 @@ class _Plant:
 
     def step(self) -> None:
         """One MuJoCo step; the link coordinates follow."""
+        record_step(self.m, self.d)  # for bare-step timings; nothing unless recording
         mujoco.mj_step(self.m, self.d)
         if not self.layout.rigid:  # one compiled call (two ndarray.take: 1.5 us, this 0.7)
             _gather_links(

@@ -46,6 +46,7 @@ from robots.cassie.imu import _sample as _imu_sample
 from robots.cassie.model import IMU_SENSORS, actuator_name, joint_name, load_mujoco
 from robots.cassie.outputs import OUTPUT_NAMES, TUNED
 from robots.cassie.rigid_model import euler_rates_to_body, euler_zyx_to_matrix
+from robots.plant_steps import record as record_step
 from robots.pushes import PushSchedule
 from robots.trajectory import Trajectory
 
@@ -550,6 +551,7 @@ def simulate(
         striking = tau > ctrl.cfg.min_swing_phase  # a strike can end this tick
         if striking:
             events.before_step(sw)
+        record_step(m, d)  # for bare-step timings; nothing unless recording
         t2 = time.perf_counter()
         mujoco.mj_step(m, d)
         t3 = time.perf_counter()
