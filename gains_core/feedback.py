@@ -236,8 +236,16 @@ class Feedback:
                     f"{type(part).__name__}.gains {part.gains} do not match Feedback.gains "
                     f"{self.gains}."
                 )
-        if self.preference is not None and len(self.preference.first) != len(self.gains):
-            raise InvalidFeedback("Preference gains have a different length than Feedback.gains.")
+        if self.preference is not None:
+            if len(self.preference.first) != len(self.gains):
+                raise InvalidFeedback(
+                    "Preference gains have a different length than Feedback.gains."
+                )
+            if not np.allclose(self.preference.first, self.gains):
+                raise InvalidFeedback(
+                    f"Preference.first {self.preference.first} must be the current action "
+                    f"Feedback.gains {self.gains} (it is compared with Preference.second)."
+                )
         if self.choice is not None:
             if self.preference is not None:
                 raise InvalidFeedback(

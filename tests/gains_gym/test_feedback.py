@@ -35,6 +35,8 @@ def test_round_trip_through_dict():
         lambda: OrdinalLabel((np.nan,), 1),
         lambda: MetricReport((1.0,), {}, score=float("nan")),
         lambda: Feedback((1.0,), ordinal=OrdinalLabel((2.0,), 1)),
+        # the preference compares the current action (first) with another one
+        lambda: Feedback((1.0,), preference=Preference((2.0,), (1.0,), 1)),
         lambda: feedback_from_dict({"ordinal": {"level": 1}}),
     ],
 )
