@@ -258,8 +258,13 @@ class GainSpace:
 
     # ------------------------------------------------------------------ dict forms
     def as_dict(self, values: Any) -> dict[str, float]:
-        """A gain vector as ``{name: value}``."""
+        """A gain vector ``(v,)`` as ``{name: value}`` (any other shape raises InvalidGains)."""
         x = np.asarray(values, dtype=float)
+        if x.shape != (self.dim,):
+            raise InvalidGains(
+                f"Gains for space {self.name!r} must have shape ({self.dim},) in the order "
+                f"({', '.join(self.names)}); got shape {x.shape}."
+            )
         return {n: float(v) for n, v in zip(self.names, x, strict=True)}
 
     def from_dict(self, mapping: Mapping[str, float]) -> np.ndarray:

@@ -70,6 +70,8 @@ def test_dict_forms_and_unknown_names():
         space.grid("nope")
     with pytest.raises(UnknownName, match="Valid choices: amber, cassie"):
         make_space("ambr")
+    with pytest.raises(InvalidGains, match=r"must have shape \(6,\)"):
+        space.as_dict(x[:3])
 
 
 def test_config_round_trip():
