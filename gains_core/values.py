@@ -101,10 +101,14 @@ def probability(name: str, value: Any, *, below_one: bool = False) -> float:
 
 def integer(name: str, value: Any, *, minimum: int | None = None) -> int:
     """A whole number (an integral float such as ``3.0`` too) at least ``minimum``."""
-    if _is_number(value) and math.isfinite(float(value)) and float(value) == int(value):
-        n = int(value)
-        if minimum is None or n >= minimum:
-            return n
+    n = None
+    if _is_number(value):
+        if isinstance(value, numbers.Integral):  # exact, however large (a 128-bit seed)
+            n = int(value)
+        elif math.isfinite(float(value)) and float(value).is_integer():
+            n = int(value)
+    if n is not None and (minimum is None or n >= minimum):
+        return n
     at_least = "" if minimum is None else f" >= {minimum}"
     raise InvalidConfiguration(f"{name} must be an integer{at_least}, got {value!r}.")
 

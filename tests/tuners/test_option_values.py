@@ -33,7 +33,7 @@ torch.set_num_threads(1)
         (lambda v: values.flag("x", v), [True, False, np.bool_(True)], ["false", 0, 1, None]),
         (lambda v: values.reals("x", v), [1.0, [1, 2], np.ones(3), (0.5,)],
          ["a", [], ["a"], [1, float("nan")], [[1, 2]], None]),
-        (lambda v: values.seed(v), [None, 0, 12], [-1, 1.5, "3"]),
+        (lambda v: values.seed(v), [None, 0, 12, 2**127 + 1, np.uint64(2**63)], [-1, 1.5, "3"]),
     ],
 )  # fmt: skip
 def test_each_check_takes_its_values_and_names_the_option_otherwise(check, good, bad):
