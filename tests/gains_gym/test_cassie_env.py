@@ -42,6 +42,11 @@ def test_bad_gains_are_rejected_with_a_clear_error():
         CassieGainsEnv(duration=-1.0)
     with pytest.raises(InvalidConfiguration):
         CassieGainsEnv(command=(1.0, 2.0, 3.0, 4.0))
+    # beyond the gait library's grid (vx -0.6..1.2, vy -0.4..0.4 m/s) the controller clamps
+    for command in ((9.0, 0.0), (0.0, -0.5), [(0.0, 0.3, 0.0), (2.0, 1.5, 0.0)]):
+        with pytest.raises(InvalidConfiguration, match="outside the gait library's velocities"):
+            CassieGainsEnv(command=command)
+    CassieGainsEnv(command=(1.2, 0.4))  # its corner is fine
 
 
 def test_short_walk_reward_terms_and_utility():
