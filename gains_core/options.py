@@ -23,14 +23,16 @@ from typing import Any
 
 from gains_core.errors import InvalidConfiguration, UnknownOption
 
-__all__ = ["accepted_options", "signature_options", "check_options"]
+__all__ = ["accepted_options", "signature_parameters", "signature_options", "check_options"]
 
 _NAMED = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
 
 
-def signature_options(func: Callable[..., Any], *, skip: int = 0) -> tuple[frozenset[str], bool]:
-    """The keyword parameters of ``func`` after its first ``skip`` positional ones, and
-    whether it also takes ``**kwargs``."""
+def signature_parameters(
+    func: Callable[..., Any], *, skip: int = 0
+) -> tuple[tuple[inspect.Parameter, ...], bool]:
+    """The keyword parameters of ``func`` after its first ``skip`` positional ones (with
+    their defaults), and whether it also takes ``**kwargs``."""
     params = list(inspect.signature(func).parameters.values())
     positional = [
         p
@@ -38,8 +40,14 @@ def signature_options(func: Callable[..., Any], *, skip: int = 0) -> tuple[froze
         if p.kind in (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
     ]
     bound = {p.name for p in positional[:skip]}
-    names = frozenset(p.name for p in params if p.kind in _NAMED and p.name not in bound)
-    return names, any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params)
+    named = tuple(p for p in params if p.kind in _NAMED and p.name not in bound)
+    return named, any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params)
+
+
+def signature_options(func: Callable[..., Any], *, skip: int = 0) -> tuple[frozenset[str], bool]:
+    """The names of :func:`signature_parameters`, and whether ``func`` takes ``**kwargs``."""
+    named, var_keyword = signature_parameters(func, skip=skip)
+    return frozenset(p.name for p in named), var_keyword
 
 
 def accepted_options(factory: Callable[..., Any], *, positional: int = 0) -> frozenset[str] | None:

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import copy
 import functools
+import inspect
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from typing import Any, ClassVar
@@ -35,7 +36,7 @@ import numpy as np
 from gains_core import values
 from gains_core.errors import InvalidFeedback, InvalidGains, TunerStateError
 from gains_core.feedback import Feedback, feedback_from_dict, feedback_to_dict
-from gains_core.options import check_options, signature_options
+from gains_core.options import check_options, signature_parameters
 from gains_core.questions import COMPARISONS, QuestionRule
 from gains_core.registry import Registry
 from gains_core.spaces import GainSpace
@@ -248,21 +249,26 @@ _RESERVED_OPTIONS = {"seed": "the tuner's seed argument"}
 
 
 @functools.cache
-def _constructor_options(cls: type[Tuner]) -> frozenset[str]:
-    """Keyword parameters of the constructors of ``cls`` and of the bases its ``**kwargs``
-    reach (see :meth:`Tuner.option_names`)."""
-    names = {"seed"}
+def constructor_parameters(cls: type[Tuner]) -> tuple[inspect.Parameter, ...]:
+    """Keyword parameters (with their defaults) of the constructors of ``cls`` and of the
+    bases its ``**kwargs`` reach, the class's own first (see :meth:`Tuner.option_names`)."""
+    out: list[inspect.Parameter] = []
     for klass in cls.__mro__:
         if klass is Tuner or klass is object:
             break
         init = klass.__dict__.get("__init__")
         if init is None:
             continue
-        own, forwards = signature_options(init, skip=2)  # self, space
-        names |= own
+        own, forwards = signature_parameters(init, skip=2)  # self, space
+        out.extend(own)
         if not forwards:
             break
-    return frozenset(names)
+    return tuple(out)
+
+
+def _constructor_options(cls: type[Tuner]) -> frozenset[str]:
+    """The option names of :func:`constructor_parameters` and ``seed``."""
+    return frozenset({"seed", *(p.name for p in constructor_parameters(cls))})
 
 
 TUNERS: Registry[Tuner] = Registry("tuner", group="gains_gym.tuners")

@@ -15,7 +15,7 @@ from gains_gym.operators import OPERATORS, SyntheticOperator, make_operator
 from gains_gym.tuner_conformance import small_space
 from gains_gym.utilities import DistanceUtility
 from tuners import TUNERS, make_tuner
-from tuners.base import Tuner
+from tuners.base import Tuner, constructor_parameters
 
 torch.set_num_threads(1)
 
@@ -56,21 +56,11 @@ def test_names_take_a_list_or_one_comma_separated_string():
 
 def _numeric_defaults(cls: type[Tuner]) -> dict[str, float]:
     """The options of ``cls`` (and the bases its ``**options`` reach) whose default is a
-    number (not a bool)."""
+    number (not a bool); the nearest constructor's default where several declare one."""
     out: dict[str, float] = {}
-    for klass in cls.__mro__:
-        if klass is Tuner or klass is object:
-            break
-        init = klass.__dict__.get("__init__")
-        if init is None:
-            continue
-        params = inspect.signature(init).parameters.values()
-        for p in params:
-            default = p.default
-            if isinstance(default, (int, float)) and not isinstance(default, bool):
-                out.setdefault(p.name, default)
-        if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
-            break
+    for p in constructor_parameters(cls):
+        if isinstance(p.default, (int, float)) and not isinstance(p.default, bool):
+            out.setdefault(p.name, p.default)
     return out
 
 
