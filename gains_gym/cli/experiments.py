@@ -186,7 +186,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     out_dir = Path(args.out or f"runs/{config.problem}-{config.tuner}-seed{config.seed}")
     if (out_dir / STORE_NAME).exists():
         Experiment.create(config, out_dir / STORE_NAME)  # refuses, saying how to resume
-    _check_out(out_dir)
+    check_output_folder(out_dir, out_dir, "an experiment")  # before anything is built
     _make_problem(config.problem, config.seed, dict(config.problem_options)).close()
     existed = out_dir.exists()
     try:
@@ -217,11 +217,6 @@ def cmd_tune(args: argparse.Namespace) -> int:
                     except OSError:
                         pass
         raise
-
-
-def _check_out(out_dir: Path) -> None:
-    """Refuse an output that cannot be an experiment folder, before anything is built."""
-    check_output_folder(out_dir, out_dir, "an experiment")
 
 
 def cmd_resume(args: argparse.Namespace) -> int:

@@ -31,7 +31,7 @@ import numpy as np
 from gains_core import values
 from gains_core.errors import UnknownName
 from gains_core.spaces import amber_space
-from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed, flag_option
+from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed
 from gains_gym.ground_metrics import ground_metrics
 from gains_gym.metrics import ScoreTerms, walking_metrics
 from robots.arenas import as_arena
@@ -263,7 +263,7 @@ class AmberGainsEnv(GainsEnv):
             torque_limit=values.positive("torque_limit [N m]", torque_limit),
             hardware=hw,
             solver=solver,
-            qp_interior_shortcut=flag_option(qp_interior_shortcut, "qp_interior_shortcut"),
+            qp_interior_shortcut=values.flag("qp_interior_shortcut", qp_interior_shortcut),
             arena=as_arena(terrain),
         )
         self.initial_state = dataclass_option(initial_state, InitialState, "initial_state")

@@ -23,7 +23,7 @@ from gains_core.spaces import GainSpace
 from gains_gym.metrics import ScoreTerms
 from robots.trajectory import Trajectory
 
-__all__ = ["GainsEnv", "dataclass_option", "episode_seed", "flag_option"]
+__all__ = ["GainsEnv", "dataclass_option", "episode_seed"]
 
 
 def dataclass_option(value: Any, cls, name: str, presets: Mapping[str, Any] | None = None):
@@ -47,12 +47,6 @@ def dataclass_option(value: Any, cls, name: str, presets: Mapping[str, Any] | No
     raise InvalidConfiguration(
         f"{name} must be a {cls.__name__}, a mapping of its fields or None; got {value!r}."
     )
-
-
-def flag_option(value: Any, name: str) -> bool:
-    """An environment option that is a switch: ``True`` or ``False`` (NumPy's too); anything
-    else raises (``bool("false")`` is True: a string is refused, not converted)."""
-    return values.flag(name, value)
 
 
 def episode_seed(rng: np.random.Generator) -> int:
@@ -95,8 +89,8 @@ class GainsEnv(gym.Env):
         self.space = space
         self.score = dataclass_option(score, ScoreTerms, "score")
         self.render_mode = render_mode
-        self.return_trajectory = flag_option(return_trajectory, "return_trajectory")
-        self.timings_in_info = flag_option(timings_in_info, "timings_in_info")
+        self.return_trajectory = values.flag("return_trajectory", return_trajectory)
+        self.timings_in_info = values.flag("timings_in_info", timings_in_info)
         self.action_space = gym.spaces.Box(space.low, space.high, dtype=np.float64)
         self.observation_space = gym.spaces.Box(
             -np.inf, np.inf, shape=(len(self.metric_names),), dtype=np.float64

@@ -43,7 +43,7 @@ import numpy as np
 from gains_core import values
 from gains_core.errors import InvalidConfiguration
 from gains_core.spaces import cassie_space
-from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed, flag_option
+from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed
 from gains_gym.metrics import ScoreTerms, walking_metrics
 from robots.arenas import as_arena
 from robots.trajectory import Trajectory
@@ -414,7 +414,7 @@ class CassieGainsEnv(GainsEnv):
         self.hardware = dataclass_option(hardware, HardwareModel, "hardware", PRESETS)
         self.pushes = as_push_plan(pushes, body="pelvis", directions=(0.0, 90.0, 180.0, 270.0))
         self.arena = as_arena(terrain)
-        self.qp_interior_shortcut = flag_option(qp_interior_shortcut, "qp_interior_shortcut")
+        self.qp_interior_shortcut = values.flag("qp_interior_shortcut", qp_interior_shortcut)
         self._model = None
         self._dynamics = None
 
