@@ -38,7 +38,8 @@ class ControlStep:
     Attributes:
         u: torques in MuJoCo actuator order (left hip, left knee, right hip, right knee)
             [N m] (4,).
-        outputs: the output state (y, dy, tau, Lie derivatives).
+        outputs: the output state (y, dy, tau, Lie derivatives); its arrays are the
+            controller's, rewritten by the next tick.
         V, Vdot: CLF value and the planned ``Vdot``.
         found: whether the QP solved (False: last torque, clipped).
         dynamics_time, qp_time: seconds in the dynamics/outputs and in the QP (build + solve).
@@ -93,7 +94,9 @@ class AmberController:
         # Output order -> MuJoCo actuator order, per stance leg: u_act = u_out[perm].
         self._perm = tuple(np.argsort(actuated_indices(st) - 3) for st in (0, 1))
         self._last = np.zeros(4)  # last torque in output order
-        self._eta = np.zeros(8)
+        # eta = [y, dy]: a view of the outputs' first two rows (C-ordered), written by each
+        # tick
+        self._eta = self.outputs.rows[:2].reshape(-1)
 
     def reset(self) -> None:
         self._last[:] = 0.0
@@ -102,11 +105,8 @@ class AmberController:
         """One tick: outputs from ``(q, v)`` (measured qpos/qvel, (7,)) and the QP torque."""
         t0 = time.perf_counter()
         out = self.outputs.from_terms(q, v, stance, self.dynamics.compute(q, v, stance))
-        eta = self._eta
-        eta[:4] = out.y
-        eta[4:] = out.dy
         t1 = time.perf_counter()
-        sol = self.qp.solve(eta, out.lf2y, out.lglfy, fallback=self._last)
+        sol = self.qp.solve(self._eta, out.lf2y, out.lglfy, fallback=self._last)
         t2 = time.perf_counter()
         self._last[:] = sol.u
         return ControlStep(

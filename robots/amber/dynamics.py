@@ -9,10 +9,16 @@ with ``J`` the stance foot's ``(x, z)`` Jacobian (2, 7) and ``B`` (7, 4) selecti
 actuated joints. Eliminating ``lambda`` gives ``qdd = a(x) + N(q) B u`` with
 ``N = D^-1 - D^-1 J' (J D^-1 J')^-1 J D^-1`` and ``a = -N H - D^-1 J' (J D^-1 J')^-1 Jdot v``.
 
-Pinocchio computes all of it in C++ (one ``computeAllTerms`` pass, then its contact
-dynamics): ``N`` is the upper-left block of the inverse KKT matrix ``[[D, J'], [J, 0]]^-1``
-and ``a`` the constrained acceleration at ``u = 0``, so the controller's tick spends a few
-microseconds here instead of a dozen small NumPy products.
+Pinocchio computes the terms in C++: one ``computeAllTerms`` pass gives ``D`` (its upper
+triangle), ``H`` and the joint Jacobians, from which the foot's Jacobian follows, and
+``getFrameClassicalAcceleration`` gives ``Jdot v``. One compiled kernel
+(:func:`_constrained_terms`) then reads them through views of Pinocchio's arrays (kept
+from the start: fetching an array from ``pinocchio.Data`` costs about 0.4 us a call) and
+forms the inverse KKT matrix ``[[D, J'], [J, 0]]^-1`` by the Cholesky factor of ``D`` and
+the Schur complement ``J D^-1 J'``: ``N`` is its upper-left block and ``a`` the
+constrained acceleration at ``u = 0``. Pinocchio's own contact dynamics
+(``forwardDynamics`` and ``getKKTContactDynamicMatrixInverse``) give the same numbers to
+round-off (tested) at twice the cost of a tick's dynamics.
 """
 
 from __future__ import annotations
@@ -20,10 +26,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 import pinocchio as pin
 
 from robots.amber.model import FOOT_SITES, MJCF_PATH
+from robots.control.cholesky import cholesky, cholesky_solve
 
 __all__ = ["AmberDynamics", "ConstrainedDynamics"]
 
@@ -77,6 +85,15 @@ class AmberDynamics:
         self._zero = np.zeros(nv)
         self._frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         self._lower = np.tril(np.ones((nv, nv), dtype=bool), -1)
+        # Views of Pinocchio's arrays, written by each pass: D' (its lower triangle holds
+        # D's upper one), H, the joint Jacobians in the world frame (6, nv) and each
+        # foot's position.
+        self._d_transposed = self.data.M.T
+        self._nle = self.data.nle
+        self._joint_jacobians = self.data.J
+        self._foot_positions = tuple(self.data.oMf[f].translation for f in self.foot_frames)
+        # Columns of the joints that move each foot (its Jacobian is zero elsewhere).
+        self._foot_columns = tuple(self._supporting_columns(f) for f in self.foot_frames)
         # N and the drift share one block, [N | drift] (nv, nv + 1), so that outputs can
         # read both with one product.
         self._block = np.zeros((nv, nv + 1))
@@ -90,6 +107,15 @@ class AmberDynamics:
             foot=np.zeros(2),
             block=self._block,
         )
+
+    def _supporting_columns(self, frame: int) -> np.ndarray:
+        """1.0 at the velocity columns of the joints between the world and ``frame``, 0.0
+        elsewhere (nv,)."""
+        columns = np.zeros(self.model.nv)
+        for j in self.model.supports[self.model.frames[frame].parentJoint]:
+            joint = self.model.joints[j]
+            columns[joint.idx_v : joint.idx_v + joint.nv] = 1.0  # the universe has nv 0
+        return columns
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """``D(q)`` (7, 7), symmetric, armature included."""
@@ -116,14 +142,85 @@ class AmberDynamics:
         # Kinematics with the velocity, joint Jacobians, D (upper triangle) and H.
         pin.computeAllTerms(m, d, q, v)
         pin.updateFramePlacement(m, d, fid)
-        J, nv = t.J, m.nv
-        J[:] = pin.getFrameJacobian(m, d, fid, self._frame)[0:3:2]  # rows x, z
         # Classical acceleration of the foot at qdd = 0: Jdot v.
-        t.Jdv[:] = pin.getFrameClassicalAcceleration(m, d, fid, self._frame).linear[0:3:2]
-        t.foot[:] = d.oMf[fid].translation[0:3:2]
-        t.H[:] = d.nle
-        # J qdd + Jdot v = 0 with u = 0 gives the drift; the KKT inverse gives N.
-        t.drift[:] = pin.forwardDynamics(m, d, self._zero, J, t.Jdv, 0.0)
-        t.kkt_inverse[:] = pin.getKKTContactDynamicMatrixInverse(m, d, J)
-        t.N[:] = t.kkt_inverse[:nv, :nv]
+        jdv = pin.getFrameClassicalAcceleration(m, d, fid, self._frame).linear
+        if not _constrained_terms(
+            self._d_transposed, self._nle, self._joint_jacobians, self._foot_columns[stance],
+            self._foot_positions[stance], jdv, t.J, t.Jdv, t.foot, t.H, t.kkt_inverse, t.block,
+        ):  # fmt: skip
+            raise np.linalg.LinAlgError(
+                "AMBER's mass matrix is not positive definite at this state, or its foot "
+                "Jacobian is singular: the state is not finite or not physical."
+            )
         return t
+
+
+@numba.njit(cache=True)
+def _constrained_terms(
+    d_transposed, nle, joint_jacobians, columns, foot_position, jdv, J, Jdv, foot, H, kkt, block
+):  # pragma: no cover - compiled
+    """The :class:`ConstrainedDynamics` arrays in place from Pinocchio's terms; False where
+    ``D`` is not positive definite or ``J D^-1 J'`` is singular (or not finite).
+
+    ``d_transposed`` (nv, nv): ``D'``, read in its lower triangle; ``nle`` (nv,): ``H``;
+    ``joint_jacobians`` (6, nv): the world-frame joint Jacobians (linear rows at the world
+    origin, then angular); ``columns`` (nv,): 1.0 at the foot's supporting joints;
+    ``foot_position`` (3,) [m] and ``jdv`` (3,) [m/s^2]: the foot's position and its
+    classical acceleration at ``qdd = 0``."""
+    n = nle.shape[0]
+    p = foot_position
+    for i in range(n):
+        # the foot's (x, z) velocity column: v_origin + omega x p, on the supporting joints
+        w0, w1, w2 = joint_jacobians[3, i], joint_jacobians[4, i], joint_jacobians[5, i]
+        J[0, i] = columns[i] * (joint_jacobians[0, i] + w1 * p[2] - w2 * p[1])
+        J[1, i] = columns[i] * (joint_jacobians[2, i] + w0 * p[1] - w1 * p[0])
+        H[i] = nle[i]
+    Jdv[0] = jdv[0]
+    Jdv[1] = jdv[2]
+    foot[0] = p[0]
+    foot[1] = p[2]
+    L = np.zeros((n, n))
+    if not cholesky(d_transposed, L):
+        return False
+    # D^-1 by columns, then X = D^-1 J' (n, 2) and the Schur complement S = J X (2, 2)
+    unit = np.zeros(n)
+    d_inverse = np.empty((n, n))
+    for c in range(n):
+        unit[c] = 1.0
+        cholesky_solve(L, unit, d_inverse[:, c])
+        unit[c] = 0.0
+    X = np.zeros((n, 2))
+    for i in range(n):
+        for r in range(2):
+            acc = 0.0
+            for j in range(n):
+                acc += d_inverse[i, j] * J[r, j]
+            X[i, r] = acc
+    s00 = s01 = s11 = 0.0
+    for j in range(n):
+        s00 += J[0, j] * X[j, 0]
+        s01 += J[0, j] * X[j, 1]
+        s11 += J[1, j] * X[j, 1]
+    det = s00 * s11 - s01 * s01
+    if not (abs(det) > 0.0 and np.isfinite(det)):
+        return False
+    i00, i01, i11 = s11 / det, -s01 / det, s00 / det  # S^-1
+    # [[D, J'], [J, 0]]^-1 = [[D^-1 - X S^-1 X', X S^-1], [S^-1 X', -S^-1]]
+    for i in range(n):
+        y0 = X[i, 0] * i00 + X[i, 1] * i01
+        y1 = X[i, 0] * i01 + X[i, 1] * i11
+        for j in range(n):
+            kkt[i, j] = d_inverse[i, j] - (y0 * X[j, 0] + y1 * X[j, 1])
+            block[i, j] = kkt[i, j]
+        kkt[i, n] = kkt[n, i] = y0
+        kkt[i, n + 1] = kkt[n + 1, i] = y1
+    kkt[n, n] = -i00
+    kkt[n, n + 1] = kkt[n + 1, n] = -i01
+    kkt[n + 1, n + 1] = -i11
+    # the drift: [qdd; -lambda] = K^-1 [-H; -Jdot v] at u = 0
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc -= kkt[i, j] * H[j]
+        block[i, n] = acc - kkt[i, n] * Jdv[0] - kkt[i, n + 1] * Jdv[1]
+    return True

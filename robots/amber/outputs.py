@@ -55,6 +55,11 @@ class AmberOutputs:
     Args:
         gait: the HZD gait (``alpha``, ``p_min``, ``p_max``).
         dynamics: the Pinocchio model (shared with whoever else needs it).
+
+    Attributes:
+        rows: ``[y; dy; lf2y; y_d]`` (4, p) of the last :meth:`from_terms`, written in
+            place; ``rows[:2].reshape(-1)`` is ``eta = [y, dy]`` (2p,) without a copy.
+        lglfy: ``L_g L_f y`` (p, p) of the last :meth:`from_terms`, written in place.
     """
 
     def __init__(self, gait: Gait, dynamics: AmberDynamics):
@@ -62,51 +67,69 @@ class AmberOutputs:
         self.dynamics = dynamics
         self.curve = BezierPolynomial(gait.alpha)
         self.dp = gait.p_max - gait.p_min
-        self._inv_dp = 1.0 / self.dp
-        self._p_min = float(gait.p_min)
+        lo, hi = PHASE_RANGE
+        # the phase map's constants as the kernel reads them: p_min, 1 / (p_max - p_min),
+        # and the phase range over which the curves extrapolate
+        self._phase = np.array([float(gait.p_min), 1.0 / self.dp, lo, hi])
         self._idx = (actuated_indices(0), actuated_indices(1))
         # Columns of [N | drift] read per stance: the outputs' joints, then the drift.
         self._cols = tuple(np.r_[idx, 7] for idx in self._idx)
+        p = self.curve.p
+        self.rows = np.zeros((4, p))
+        self.lglfy = np.zeros((p, p))
+        y, dy, lf2y, y_d = self.rows
+        self._state = OutputState(0.0, 0.0, y, dy, lf2y, self.lglfy, y_d)
 
     def evaluate(self, q: np.ndarray, v: np.ndarray, stance: int) -> OutputState:
+        """The outputs at ``(q, v)`` as a new :class:`OutputState` (its own arrays)."""
         t = self.dynamics.compute(q, v, stance)
-        return self.from_terms(q, v, stance, t)
+        s = self.from_terms(q, v, stance, t)
+        return OutputState(
+            s.tau, s.tau_dot, s.y.copy(), s.dy.copy(), s.lf2y.copy(), s.lglfy.copy(),
+            s.y_d.copy(),
+        )  # fmt: skip
 
     def from_terms(self, q, v, stance, t) -> OutputState:
         """Outputs from already computed :class:`ConstrainedDynamics` terms ``t`` (one
-        compiled kernel, :func:`_outputs`)."""
+        compiled kernel, :func:`_outputs`, writing :attr:`rows` and :attr:`lglfy`).
+
+        The returned state is reused (its arrays rewritten) by the next call."""
         if q.shape != (7,) or v.shape != (7,) or stance not in (0, 1):
             raise InvalidConfiguration(
                 f"AMBER outputs need qpos, qvel (7,) and stance 0 or 1; got {q.shape}, "
                 f"{v.shape}, {stance!r}."
             )
-        lo, hi = PHASE_RANGE
-        tau, tau_dot, y, dy, lf2y, lglfy, yd = _outputs(
-            q, v, self._idx[stance], t.J[0], t.foot[0], t.Jdv[0], t.block, self._cols[stance],
-            self._p_min, self._inv_dp, lo, hi, self.curve.coefficients, self.curve.p,
+        state = self._state
+        state.tau, state.tau_dot = _outputs(
+            q, v, self._idx[stance], self._cols[stance], t.J, t.foot, t.Jdv, t.block,
+            self._phase, self.curve.coefficients, self.rows, self.lglfy,
         )  # fmt: skip
-        return OutputState(tau, tau_dot, y, dy, lf2y, lglfy, yd)
+        return state
 
 
 @numba.njit(cache=True)
 def _outputs(
-    q, v, idx, j_foot_x, foot_x, jdv_foot_x, block, cols, p_min, inv_dp, lo, hi, coeffs, p
+    q, v, idx, cols, J, foot, Jdv, block, phase, coeffs, rows, lglfy
 ):  # pragma: no cover - compiled
-    """``(tau, tau_dot, y, dy, lf2y, lglfy, y_d)`` of :class:`OutputState` (new arrays).
+    """``(tau, tau_dot)``; writes ``rows = [y; dy; lf2y; y_d]`` (4, p) and ``lglfy`` (p, p)
+    of :class:`OutputState`.
 
-    ``j_foot_x`` (7,), ``jdv_foot_x``: the stance foot's horizontal Jacobian row and
-    ``Jdot v``; ``block = [N | drift]`` (7, 8) with ``cols`` its columns of the outputs'
-    joints and the drift; ``coeffs`` (3p, M+1): the gait's stacked monomial coefficients
+    ``J`` (2, 7), ``foot`` (2,), ``Jdv`` (2,): the stance foot's ``(x, z)`` Jacobian,
+    position and ``Jdot v``; ``block = [N | drift]`` (7, 8) with ``cols`` its columns of the
+    outputs' joints and the drift; ``phase``: ``(p_min, 1 / (p_max - p_min), lo, hi)``;
+    ``coeffs`` (3p, M+1): the gait's stacked monomial coefficients
     (:class:`~robots.control.bezier.BezierPolynomial`)."""
     n = q.shape[0]
+    p = rows.shape[1]
+    p_min, inv_dp, lo, hi = phase[0], phase[1], phase[2], phase[3]
     j_tau = np.empty(n)  # the phase Jacobian
     for i in range(n):
-        j_tau[i] = ((1.0 if i == QPOS_X else 0.0) - j_foot_x[i]) * inv_dp
-    tau = (q[QPOS_X] - foot_x - p_min) * inv_dp
+        j_tau[i] = ((1.0 if i == QPOS_X else 0.0) - J[0, i]) * inv_dp
+    tau = (q[QPOS_X] - foot[0] - p_min) * inv_dp
     tau_dot = 0.0
     for i in range(n):
         tau_dot += j_tau[i] * v[i]
-    jdv_tau = -jdv_foot_x * inv_dp
+    jdv_tau = -Jdv[0] * inv_dp
     inside = lo <= tau <= hi
     s = min(max(tau, lo), hi)
     stacked = np.zeros(3 * p)  # [y_d, y_d', y_d'']
@@ -120,25 +143,20 @@ def _outputs(
         for k in range(coeffs.shape[1]):
             acc += coeffs[r, k] * powers[k]
         stacked[r] = acc
-    yd = stacked[:p].copy()
-    dyd = stacked[p : 2 * p]
-    ddyd = stacked[2 * p :]
-    y = np.empty(p)
-    dy = np.empty(p)
-    lf2y = np.empty(p)
-    lglfy = np.empty((p, p))
     m = cols.shape[0]
     for i in range(p):
-        y[i] = q[idx[i]] - yd[i]
-        dy[i] = v[idx[i]] - dyd[i] * tau_dot
+        yd, dyd, ddyd = stacked[i], stacked[p + i], stacked[2 * p + i]
+        rows[3, i] = yd
+        rows[0, i] = q[idx[i]] - yd
+        rows[1, i] = v[idx[i]] - dyd * tau_dot
         # [L_g L_f y | J_y a] = J_y [N B | a] with J_y = S - y_d' J_tau
         for c in range(m):
             col = cols[c]
             acc = block[idx[i], col]
             for j in range(n):
-                acc -= dyd[i] * j_tau[j] * block[j, col]
+                acc -= dyd * j_tau[j] * block[j, col]
             if c < p:
                 lglfy[i, c] = acc
             else:
-                lf2y[i] = acc - dyd[i] * jdv_tau - ddyd[i] * (tau_dot * tau_dot)
-    return tau, tau_dot, y, dy, lf2y, lglfy, yd
+                rows[2, i] = acc - dyd * jdv_tau - ddyd * (tau_dot * tau_dot)
+    return tau, tau_dot

@@ -120,7 +120,8 @@ class ClfQpPlus:
 
         Returns:
             The (reused) ``qpsolvers.Problem``; :attr:`V`, :attr:`lfv` and :attr:`lgv` hold
-            ``V``, ``L_f V`` and ``L_g V`` (m,) of this state.
+            ``V``, ``L_f V`` and ``L_g V`` (m,) of this state (:attr:`lgv` rewritten in
+            place).
         """
         p, m = self._p, self._P.shape[0]
         if eta.shape != (2 * p,) or lf2y.shape != (p,) or lglfy.shape != (p, m):
@@ -128,8 +129,8 @@ class ClfQpPlus:
                 f"CLF-QP+ needs eta ({2 * p},), lf2y ({p},), lglfy ({p}, {m}); got "
                 f"{eta.shape}, {lf2y.shape}, {lglfy.shape}."
             )
-        self.V, self.lfv, self.lgv = _build(
-            self._Pe, eta, lf2y, lglfy, self.w_vdot, self._P, self._q
+        self.V, self.lfv = _build(
+            self._Pe, eta, lf2y, lglfy, self.w_vdot, self._P, self._q, self.lgv
         )
         return self._problem
 
@@ -177,9 +178,9 @@ class ClfQpPlus:
 
 
 @numba.njit(cache=True)
-def _build(Pe, eta, lf2y, lglfy, w_vdot, P, q):  # pragma: no cover - compiled
-    """The arithmetic of :meth:`ClfQpPlus.build`: ``P`` (m, m) and ``q`` (m,) in place;
-    returns ``(V, L_f V, L_g V (m,))``.
+def _build(Pe, eta, lf2y, lglfy, w_vdot, P, q, lgv):  # pragma: no cover - compiled
+    """The arithmetic of :meth:`ClfQpPlus.build`: ``P`` (m, m), ``q`` (m,) and ``lgv``
+    (``L_g V``, (m,)) in place; returns ``(V, L_f V)``.
 
     ``q = 2 A'(b + w pe_v)`` with ``A = L_g L_f y``, ``b = L_f^2 y``, ``pe = P_eps eta``
     (``dV/d eta = 2 pe``)."""
@@ -196,7 +197,6 @@ def _build(Pe, eta, lf2y, lglfy, w_vdot, P, q):  # pragma: no cover - compiled
     lfv = 0.0
     for i in range(p):
         lfv += pe[i] * eta[p + i] + pe[p + i] * lf2y[i]
-    lgv = np.zeros(m)
     c = np.empty(p)
     for i in range(p):
         c[i] = pe[p + i] * w_vdot + lf2y[i]
@@ -213,4 +213,4 @@ def _build(Pe, eta, lf2y, lglfy, w_vdot, P, q):  # pragma: no cover - compiled
             for i in range(p):
                 acc += lglfy[i, a] * lglfy[i, b]
             P[a, b] = 2.0 * acc
-    return V, 2.0 * lfv, lgv
+    return V, 2.0 * lfv

@@ -48,6 +48,7 @@ import numpy as np
 import qpsolvers
 
 from gains_core.errors import InvalidConfiguration
+from robots.control.cholesky import cholesky, cholesky_solve
 from robots.control.clf import ResClf
 from robots.control.qp import PiqpDense, QPResult
 
@@ -421,50 +422,14 @@ class CondensedIdClfQp:
 
 
 @numba.njit(cache=True)
-def _cholesky(A, L):  # pragma: no cover - compiled
-    """The lower Cholesky factor of the symmetric ``A`` (k, k) into ``L`` (k, k, zeros
-    above the diagonal); False (``L`` incomplete) where ``A`` is not positive definite."""
-    k = A.shape[0]
-    for j in range(k):
-        d = A[j, j]
-        for r in range(j):
-            d -= L[j, r] * L[j, r]
-        if not d > 0.0:  # also refuses NaN
-            return False
-        L[j, j] = np.sqrt(d)
-        for i in range(j + 1, k):
-            acc = A[i, j]
-            for r in range(j):
-                acc -= L[i, r] * L[j, r]
-            L[i, j] = acc / L[j, j]
-    return True
-
-
-@numba.njit(cache=True)
-def _cholesky_solve(L, b, x):  # pragma: no cover - compiled
-    """``x = (L L')^-1 b`` (k,) by forward then back substitution (``x`` may be a view)."""
-    k = b.shape[0]
-    for i in range(k):  # L y = b
-        acc = b[i]
-        for r in range(i):
-            acc -= L[i, r] * x[r]
-        x[i] = acc / L[i, i]
-    for i in range(k - 1, -1, -1):  # L' x = y
-        acc = x[i]
-        for r in range(i + 1, k):
-            acc -= L[r, i] * x[r]
-        x[i] = acc / L[i, i]
-
-
-@numba.njit(cache=True)
 def _interior_minimizer(P, c, G, G_rhs, lb, ub, d):  # pragma: no cover - compiled
     """``d = -P^-1 c`` (Cholesky of ``P``, (k, k)) into ``d`` (k,); True when ``P`` is
     positive definite and ``d`` is finite with ``G d <= G_rhs`` and ``lb <= d <= ub``."""
     k = c.shape[0]
     L = np.zeros((k, k))
-    if not _cholesky(P, L):
+    if not cholesky(P, L):
         return False
-    _cholesky_solve(L, -c, d)
+    cholesky_solve(L, -c, d)
     for i in range(k):
         if not (lb[i] <= d[i] <= ub[i]):  # also refuses NaN
             return False
@@ -569,13 +534,13 @@ def _build(
     F = np.dot(E.T, E)  # (nc, nc)
     # b in closed form: b = -S [1; a] with S = F_bb^-1 F_b[1a] (Cholesky of F_bb)
     L = np.zeros((nb, nb))
-    ok = _cholesky(F[na + 1 :, na + 1 :], L)
+    ok = cholesky(F[na + 1 :, na + 1 :], L)
     for col in range(na + 1):
         if not ok:
             for i in range(nb):
                 S[i, col] = np.nan
             continue
-        _cholesky_solve(L, F[na + 1 :, col], S[:, col])  # S[:, col] = F_bb^-1 F_b,col
+        cholesky_solve(L, F[na + 1 :, col], S[:, col])  # S[:, col] = F_bb^-1 F_b,col
     # the step from a_ref (the last solution, or the regularization targets)
     if ref_mode == 1:
         for i in range(na):

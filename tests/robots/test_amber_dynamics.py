@@ -165,3 +165,33 @@ def test_casadi_impact_matches_pinocchio(dyn, sym):
     q_new, qd_new = mujoco_to_pinned(qpos, x[:7], stance)  # still labeled by the old stance
     np.testing.assert_allclose(qd_new, qdp[2:], rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(x[7:], F, rtol=1e-9, atol=1e-9)
+
+
+def test_compiled_constrained_terms_equal_pinocchios_contact_dynamics(dyn):
+    """The kernel's Jacobian, KKT inverse and drift are Pinocchio's frame Jacobian and
+    contact dynamics (``forwardDynamics``, ``getKKTContactDynamicMatrixInverse``) up to
+    round-off, for both stance feet."""
+    import pinocchio as pin
+
+    m, d = dyn.model, dyn.data
+    frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    rng = np.random.default_rng(7)
+    for k in range(20):
+        q, v = random_state(rng)
+        stance = k % 2
+        t = dyn.compute(q, v, stance)
+        fid = dyn.foot_frames[stance]
+        J = pin.getFrameJacobian(m, d, fid, frame)[0:3:2]
+        np.testing.assert_allclose(t.J, J, rtol=0, atol=1e-14)
+        qdd = pin.forwardDynamics(m, d, np.zeros(7), J, t.Jdv, 0.0)
+        kkt = pin.getKKTContactDynamicMatrixInverse(m, d, J)
+        scale = np.abs(kkt).max()
+        np.testing.assert_allclose(t.kkt_inverse, kkt, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(t.drift, qdd, rtol=0, atol=1e-12 * np.abs(qdd).max())
+
+
+def test_a_state_that_is_not_finite_is_a_linear_algebra_error(dyn):
+    q, v = random_state(np.random.default_rng(1))
+    q[3] = np.nan
+    with pytest.raises(np.linalg.LinAlgError, match="not finite"):
+        dyn.compute(q, v, 0)

@@ -8,6 +8,7 @@ import copy
 import numpy as np
 import pytest
 
+import robots.amber.dynamics as amber_dynamics
 import robots.amber.hardware as amber_hardware
 import robots.amber.outputs as amber_outputs
 import robots.amber.simulate as amber_simulate_module
@@ -26,6 +27,7 @@ KERNELS = [
     (amber_hardware, "_measure"),
     (amber_hardware, "_actuate"),
     (amber_simulate_module, "_gather_links"),
+    (amber_dynamics, "_constrained_terms"),
     (amber_outputs, "_outputs"),
     (clf_qp, "_build"),
     (cassie_hardware, "_measure"),
