@@ -11,15 +11,16 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from gains_core.errors import InvalidGains
+from gains_core.errors import InvalidConfiguration, InvalidGains
 from robots.amber.coordinates import actuated_indices
-from robots.amber.dynamics import AmberDynamics
+from robots.amber.dynamics import NOT_PHYSICAL, AmberDynamics, _constrained_terms
 from robots.amber.gait import Gait
-from robots.amber.outputs import AmberOutputs, OutputState
+from robots.amber.outputs import AmberOutputs, OutputState, _outputs
 from robots.control.clf import ResClf
-from robots.control.clf_qp import ClfQpPlus
+from robots.control.clf_qp import ClfQpPlus, _build
 from robots.control.qp import DEFAULT_SOLVER
 
 __all__ = ["AmberController", "ControlStep", "q_diagonal"]
@@ -94,19 +95,43 @@ class AmberController:
         # Output order -> MuJoCo actuator order, per stance leg: u_act = u_out[perm].
         self._perm = tuple(np.argsort(actuated_indices(st) - 3) for st in (0, 1))
         self._last = np.zeros(4)  # last torque in output order
-        # eta = [y, dy]: a view of the outputs' first two rows (C-ordered), written by each
-        # tick
-        self._eta = self.outputs.rows[:2].reshape(-1)
+        # per stance, the arguments of _tick_terms after (q, v): the dynamics', the
+        # outputs' and the QP's kernels' arrays, kept for the controller's life
+        self._tick_arguments = tuple(
+            self.dynamics.kernel_arguments[st]
+            + self.outputs.kernel_arguments[st]
+            + self.qp.kernel_arguments
+            for st in (0, 1)
+        )
 
     def reset(self) -> None:
         self._last[:] = 0.0
 
     def step(self, q: np.ndarray, v: np.ndarray, stance: int) -> ControlStep:
-        """One tick: outputs from ``(q, v)`` (measured qpos/qvel, (7,)) and the QP torque."""
+        """One tick: outputs from ``(q, v)`` (measured qpos/qvel, (7,)) and the QP torque.
+
+        Pinocchio's pass, then one compiled call (:func:`_tick_terms`: the constrained
+        dynamics, the outputs and the QP's build, the same kernels as
+        :meth:`AmberDynamics.compute`, :meth:`AmberOutputs.from_terms` and
+        :meth:`ClfQpPlus.build`), then the solver.
+
+        Raises:
+            numpy.linalg.LinAlgError: the dynamics are singular at ``(q, v)``.
+        """
+        if q.shape != (7,) or v.shape != (7,) or stance not in (0, 1):
+            raise InvalidConfiguration(
+                f"AMBER's controller needs qpos, qvel (7,) and stance 0 or 1; got {q.shape}, "
+                f"{v.shape}, {stance!r}."
+            )
         t0 = time.perf_counter()
-        out = self.outputs.from_terms(q, v, stance, self.dynamics.compute(q, v, stance))
+        self.dynamics.kinematics(q, v)
+        ok, tau, tau_dot = _tick_terms(q, v, *self._tick_arguments[stance])
+        if not ok:
+            raise np.linalg.LinAlgError(NOT_PHYSICAL)
+        out = self.outputs.state
+        out.tau, out.tau_dot = tau, tau_dot
         t1 = time.perf_counter()
-        sol = self.qp.solve(self._eta, out.lf2y, out.lglfy, fallback=self._last)
+        sol = self.qp.solve_built(self._last)
         t2 = time.perf_counter()
         self._last[:] = sol.u
         return ControlStep(
@@ -123,3 +148,27 @@ class AmberController:
     def swap_stance(self) -> None:
         """After a strike the legs swap roles: the last torque is relabeled to match."""
         self._last[:] = self._last[::-1]
+
+
+# fmt: off
+@numba.njit(cache=True)
+def _tick_terms(
+    q, v, d_transposed, nle, joint_jacobians, columns, rotation, translation, velocity,
+    acceleration, offset, J, Jdv, foot, H, kkt, block, idx, cols, phase, coeffs, rows, lglfy,
+    Pe, w_vdot, P, c, lgv, values,
+):  # pragma: no cover - compiled
+    # fmt: on
+    """One tick's arithmetic between Pinocchio and the solver: :func:`_constrained_terms`,
+    :func:`_outputs` and :func:`_build` one after another on their arguments (``eta`` is
+    ``[rows[0], rows[1]] = [y, dy]`` and ``rows[2]`` is ``L_f^2 y``); returns
+    ``(ok, tau, tau_dot)``, ``ok`` False where the dynamics are singular (nothing after
+    them written)."""
+    if not _constrained_terms(
+        d_transposed, nle, joint_jacobians, columns, rotation, translation, velocity,
+        acceleration, offset, J, Jdv, foot, H, kkt, block,
+    ):  # fmt: skip
+        return False, 0.0, 0.0
+    tau, tau_dot = _outputs(q, v, J, foot, Jdv, block, idx, cols, phase, coeffs, rows, lglfy)
+    eta = np.concatenate((rows[0], rows[1]))
+    _build(eta, rows[2], lglfy, Pe, w_vdot, P, c, lgv, values)
+    return True, tau, tau_dot

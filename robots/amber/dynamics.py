@@ -91,7 +91,10 @@ class AmberDynamics:
         self._d_transposed = self.data.M.T
         self._nle = self.data.nle
         self._joint_jacobians = self.data.J
-        self._foot_positions = tuple(self.data.oMf[f].translation for f in self.foot_frames)
+        # each foot's parent joint: its placement (rotation (3, 3), translation (3,)), its
+        # spatial velocity and acceleration (6,: linear, angular, in the joint's frame),
+        # and the foot's offset in that frame (3,) (constant)
+        self._foot_joints = tuple(self._joint_views(f) for f in self.foot_frames)
         # Columns of the joints that move each foot (its Jacobian is zero elsewhere).
         self._foot_columns = tuple(self._supporting_columns(f) for f in self.foot_frames)
         # N and the drift share one block, [N | drift] (nv, nv + 1), so that outputs can
@@ -107,6 +110,22 @@ class AmberDynamics:
             foot=np.zeros(2),
             block=self._block,
         )
+        t = self.terms
+        #: per stance foot, the arguments of :func:`_constrained_terms` (views and buffers
+        #: kept for the model's life)
+        self.kernel_arguments = tuple(
+            (self._d_transposed, self._nle, self._joint_jacobians, self._foot_columns[st])
+            + self._foot_joints[st]
+            + (t.J, t.Jdv, t.foot, t.H, t.kkt_inverse, t.block)
+            for st in (0, 1)
+        )
+
+    def _joint_views(self, frame: int) -> tuple[np.ndarray, ...]:
+        """Views of ``frame``'s parent joint's placement, velocity and acceleration in
+        ``data``, and the frame's offset in the joint (a copy)."""
+        d, j = self.data, self.model.frames[frame].parentJoint
+        offset = self.model.frames[frame].placement.translation.copy()
+        return d.oMi[j].rotation, d.oMi[j].translation, d.v[j].vector, d.a[j].vector, offset
 
     def _supporting_columns(self, frame: int) -> np.ndarray:
         """1.0 at the velocity columns of the joints between the world and ``frame``, 0.0
@@ -132,51 +151,82 @@ class AmberDynamics:
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data.oMf[self.foot_frames[leg]].translation[[0, 2]].copy()
 
+    def kinematics(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Pinocchio's pass at ``(q, v)``: ``D`` (upper triangle), ``H``, the joint
+        Jacobians and the joints' placements, velocities and accelerations at ``qdd = 0``
+        in ``data``, which :attr:`kernel_arguments` views."""
+        pin.computeAllTerms(self.model, self.data, q, v)
+
     def compute(self, q: np.ndarray, v: np.ndarray, stance: int) -> ConstrainedDynamics:
         """Evaluate the constrained dynamics at ``(q, v)`` with foot ``stance`` on the ground.
 
         The returned object is reused by the next call.
+
+        Raises:
+            numpy.linalg.LinAlgError: ``D`` not positive definite or ``J D^-1 J'``
+                singular (a state that is not finite or not physical).
         """
-        m, d, t = self.model, self.data, self.terms
-        fid = self.foot_frames[stance]
-        # Kinematics with the velocity, joint Jacobians, D (upper triangle) and H.
-        pin.computeAllTerms(m, d, q, v)
-        pin.updateFramePlacement(m, d, fid)
-        # Classical acceleration of the foot at qdd = 0: Jdot v.
-        jdv = pin.getFrameClassicalAcceleration(m, d, fid, self._frame).linear
-        if not _constrained_terms(
-            self._d_transposed, self._nle, self._joint_jacobians, self._foot_columns[stance],
-            self._foot_positions[stance], jdv, t.J, t.Jdv, t.foot, t.H, t.kkt_inverse, t.block,
-        ):  # fmt: skip
-            raise np.linalg.LinAlgError(
-                "AMBER's mass matrix is not positive definite at this state, or its foot "
-                "Jacobian is singular: the state is not finite or not physical."
-            )
-        return t
+        self.kinematics(q, v)
+        if not _constrained_terms(*self.kernel_arguments[stance]):
+            raise np.linalg.LinAlgError(NOT_PHYSICAL)
+        return self.terms
 
 
+NOT_PHYSICAL = (
+    "AMBER's mass matrix is not positive definite at this state, or its foot Jacobian is "
+    "singular: the state is not finite or not physical."
+)
+
+
+# fmt: off
 @numba.njit(cache=True)
 def _constrained_terms(
-    d_transposed, nle, joint_jacobians, columns, foot_position, jdv, J, Jdv, foot, H, kkt, block
+    d_transposed, nle, joint_jacobians, columns, rotation, translation, velocity,
+    acceleration, offset, J, Jdv, foot, H, kkt, block,
 ):  # pragma: no cover - compiled
+    # fmt: on
     """The :class:`ConstrainedDynamics` arrays in place from Pinocchio's terms; False where
     ``D`` is not positive definite or ``J D^-1 J'`` is singular (or not finite).
 
     ``d_transposed`` (nv, nv): ``D'``, read in its lower triangle; ``nle`` (nv,): ``H``;
     ``joint_jacobians`` (6, nv): the world-frame joint Jacobians (linear rows at the world
     origin, then angular); ``columns`` (nv,): 1.0 at the foot's supporting joints;
-    ``foot_position`` (3,) [m] and ``jdv`` (3,) [m/s^2]: the foot's position and its
-    classical acceleration at ``qdd = 0``."""
+    ``rotation`` (3, 3), ``translation`` (3,) [m]: the placement of the foot's joint;
+    ``velocity``, ``acceleration`` (6,): its spatial velocity and acceleration at
+    ``qdd = 0`` (linear, angular; in its own frame); ``offset`` (3,) [m]: the foot in the
+    joint's frame; the rest: the :class:`ConstrainedDynamics` arrays written."""
     n = nle.shape[0]
-    p = foot_position
+    # the foot's position p = t + R r, and its classical acceleration at qdd = 0,
+    # R (a + alpha x r + w x (v + w x r)), from the joint's motion in its own frame
+    r = offset
+    w = velocity[3:]
+    alpha = acceleration[3:]
+    vr = np.empty(3)
+    vr[0] = velocity[0] + w[1] * r[2] - w[2] * r[1]
+    vr[1] = velocity[1] + w[2] * r[0] - w[0] * r[2]
+    vr[2] = velocity[2] + w[0] * r[1] - w[1] * r[0]
+    ar = np.empty(3)
+    ar[0] = acceleration[0] + alpha[1] * r[2] - alpha[2] * r[1] + w[1] * vr[2] - w[2] * vr[1]
+    ar[1] = acceleration[1] + alpha[2] * r[0] - alpha[0] * r[2] + w[2] * vr[0] - w[0] * vr[2]
+    ar[2] = acceleration[2] + alpha[0] * r[1] - alpha[1] * r[0] + w[0] * vr[1] - w[1] * vr[0]
+    p = np.empty(3)
+    for i in range(3):
+        acc = translation[i]
+        for j in range(3):
+            acc += rotation[i, j] * r[j]
+        p[i] = acc
+    for row in range(2):  # the world x and z rows
+        i = 2 * row
+        acc = 0.0
+        for j in range(3):
+            acc += rotation[i, j] * ar[j]
+        Jdv[row] = acc
     for i in range(n):
         # the foot's (x, z) velocity column: v_origin + omega x p, on the supporting joints
         w0, w1, w2 = joint_jacobians[3, i], joint_jacobians[4, i], joint_jacobians[5, i]
         J[0, i] = columns[i] * (joint_jacobians[0, i] + w1 * p[2] - w2 * p[1])
         J[1, i] = columns[i] * (joint_jacobians[2, i] + w0 * p[1] - w1 * p[0])
         H[i] = nle[i]
-    Jdv[0] = jdv[0]
-    Jdv[1] = jdv[2]
     foot[0] = p[0]
     foot[1] = p[2]
     L = np.zeros((n, n))

@@ -249,6 +249,9 @@ class Sensors:
         rng: generator for sensor noise.
     """
 
+    #: ticks of angle noise drawn in one call
+    NOISE_BLOCK = 256
+
     def __init__(self, hw: HardwareModel, dt: float, rng: np.random.Generator):
         self.hw = hw
         self.dt = dt
@@ -275,8 +278,12 @@ class Sensors:
         if self._alpha is not None:
             self._keep = 1.0 - self._alpha
             self._gain = self._alpha / dt
-        self._noise = np.zeros(7)
         self._noisy = np.array([i for i in range(7) if i not in (QPOS_X, QPOS_Z)])
+        # the angle noise of NOISE_BLOCK ticks at a time, one row a tick: the same numbers
+        # as one draw of the noisy angles a tick (a Generator draws normals one by one in
+        # order), for one NumPy call in NOISE_BLOCK ticks instead of two a tick
+        self._noise_block = np.zeros((self.NOISE_BLOCK, 7))
+        self._noise_row = self.NOISE_BLOCK
         self._q = np.zeros(7)
         self._q_prev = np.zeros(7)
         self._v = np.zeros(7)
@@ -292,14 +299,21 @@ class Sensors:
                 f"Sensors.measure needs qpos and qvel of shape (7,), got {qpos.shape}, "
                 f"{qvel.shape}."
             )
-        hw = self.hw
-        noisy = hw.angle_noise > 0
+        noise = self.hw.angle_noise
+        noisy = noise > 0
+        block = self._noise_block
         if noisy:
-            self._noise[self._noisy] = self.rng.normal(0.0, hw.angle_noise, self._noisy.size)
+            if self._noise_row == len(block):
+                block[:, self._noisy] = self.rng.normal(0.0, noise, (len(block), len(self._noisy)))
+                self._noise_row = 0
+            row = block[self._noise_row]
+            self._noise_row += 1
+        else:
+            row = block[0]
         # Exact velocity, or the filter has settled on the initial motion, until started.
         filtered = self._alpha is not None and self._started
         _measure(
-            qpos, qvel, self._q, self._v, self._q_prev, self._noise, noisy, self._quantized,
+            qpos, qvel, self._q, self._v, self._q_prev, row, noisy, self._quantized,
             self._step, self._inv_step, filtered, self._keep, self._gain,
         )  # fmt: skip
         self._started = True
@@ -350,26 +364,31 @@ class Actuators:
         self.torque_limit = float(torque_limit)
         self._pending = np.zeros((hw.delay_ticks, 4))  # a ring of the commands in flight
         self._slot = 0
+        self._data: mujoco.MjData | None = None
+        self._ctrl = np.zeros(4)
+        # _actuate's arguments after the ctrl (the model's frictionloss a view of it)
+        self._constants = (
+            self.torque_limit, hw.friction_load_fraction, hw.joint_friction,
+            model.dof_frictionloss, self._motors,
+        )  # fmt: skip
 
     def apply(self, data: mujoco.MjData, u: np.ndarray) -> np.ndarray:
         """Send the command ``u`` (4,) [N m]; set and return the torque applied now (4,)."""
         u = np.asarray(u, dtype=float)
         if u.shape != (4,):
             raise InvalidConfiguration(f"Actuators.apply needs u of shape (4,), got {u.shape}.")
-        hw = self.hw
-        _actuate(
-            u, self._pending, self._slot, self.torque_limit, data.ctrl,
-            hw.friction_load_fraction, hw.joint_friction, self.model.dof_frictionloss,
-            self._motors,
-        )  # fmt: skip
+        if data is not self._data:  # (each attribute access of MjData makes a new view)
+            self._data, self._ctrl = data, data.ctrl
+        ctrl = self._ctrl
+        _actuate(u, self._pending, self._slot, ctrl, *self._constants)
         if len(self._pending):
             self._slot = (self._slot + 1) % len(self._pending)
-        return data.ctrl
+        return ctrl
 
 
 @numba.njit(cache=True)
 def _actuate(
-    u, pending, slot, limit, ctrl, load_fraction, friction, frictionloss, motors
+    u, pending, slot, ctrl, limit, load_fraction, friction, frictionloss, motors
 ):  # pragma: no cover - compiled
     """The arithmetic of :meth:`Actuators.apply`: the command of ``len(pending)`` ticks
     ago (``pending[slot]``, replaced by ``u``) saturated into ``ctrl``; with a load

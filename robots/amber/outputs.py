@@ -58,7 +58,7 @@ class AmberOutputs:
 
     Attributes:
         rows: ``[y; dy; lf2y; y_d]`` (4, p) of the last :meth:`from_terms`, written in
-            place; ``rows[:2].reshape(-1)`` is ``eta = [y, dy]`` (2p,) without a copy.
+            place.
         lglfy: ``L_g L_f y`` (p, p) of the last :meth:`from_terms`, written in place.
     """
 
@@ -78,7 +78,20 @@ class AmberOutputs:
         self.rows = np.zeros((4, p))
         self.lglfy = np.zeros((p, p))
         y, dy, lf2y, y_d = self.rows
-        self._state = OutputState(0.0, 0.0, y, dy, lf2y, self.lglfy, y_d)
+        #: the state of the last :meth:`from_terms` (its arrays are :attr:`rows`, :attr:`lglfy`)
+        self.state = OutputState(0.0, 0.0, y, dy, lf2y, self.lglfy, y_d)
+        #: per stance, the arguments of :func:`_outputs` after the dynamics terms
+        self.kernel_arguments = tuple(
+            (
+                self._idx[st],
+                self._cols[st],
+                self._phase,
+                self.curve.coefficients,
+                self.rows,
+                self.lglfy,
+            )  # fmt: skip
+            for st in (0, 1)
+        )
 
     def evaluate(self, q: np.ndarray, v: np.ndarray, stance: int) -> OutputState:
         """The outputs at ``(q, v)`` as a new :class:`OutputState` (its own arrays)."""
@@ -99,17 +112,16 @@ class AmberOutputs:
                 f"AMBER outputs need qpos, qvel (7,) and stance 0 or 1; got {q.shape}, "
                 f"{v.shape}, {stance!r}."
             )
-        state = self._state
+        state = self.state
         state.tau, state.tau_dot = _outputs(
-            q, v, self._idx[stance], self._cols[stance], t.J, t.foot, t.Jdv, t.block,
-            self._phase, self.curve.coefficients, self.rows, self.lglfy,
-        )  # fmt: skip
+            q, v, t.J, t.foot, t.Jdv, t.block, *self.kernel_arguments[stance]
+        )
         return state
 
 
 @numba.njit(cache=True)
 def _outputs(
-    q, v, idx, cols, J, foot, Jdv, block, phase, coeffs, rows, lglfy
+    q, v, J, foot, Jdv, block, idx, cols, phase, coeffs, rows, lglfy
 ):  # pragma: no cover - compiled
     """``(tau, tau_dot)``; writes ``rows = [y; dy; lf2y; y_d]`` (4, p) and ``lglfy`` (p, p)
     of :class:`OutputState`.

@@ -352,6 +352,7 @@ class _WalkEvents:
         self.fell = False
         self.reason = ""
         self._jacp = np.zeros((3, m.nv))
+        self._site_xz = plant.d.site_xpos[:, ::2]  # (nsite, 2) a view of MuJoCo's array
 
     def after_step(self, k: int, stance: int, tau: float, v_before: np.ndarray) -> bool:
         """Read tick ``k``'s step (``tau``: the phase it acted at, ``v_before`` ``(7,)``: the
@@ -362,7 +363,7 @@ class _WalkEvents:
         swing_contact, touched = self.contacts.read(d, stance)
         if touched:
             self.fell, self.reason = True, f"{touched} touched the floor"
-        self.stance_foot[k] = d.site_xpos[self.site_ids[stance], ::2]
+        self.stance_foot[k] = self._site_xz[self.site_ids[stance]]
         if qpos[QPOS_Z] < config.fall_height + self.highest and (
             qpos[QPOS_Z] - config.arena.ground_height(qpos[QPOS_X]) < config.fall_height
         ):

@@ -102,9 +102,21 @@ class ClfQpPlus:
         self._dense = PiqpDense() if solver == PiqpDense.name else None
         self._Pe = clf.P_eps
         self._p = clf.n_outputs
-        self.V = 0.0
-        self.lfv = 0.0
         self.lgv = np.zeros(m)
+        self._values = np.zeros(2)  # V, L_f V of the last build
+        #: the arguments of :func:`_build` after ``(eta, lf2y, lglfy)``, for a caller that
+        #: builds the QP inside its own compiled kernel and then calls :meth:`solve_built`
+        self.kernel_arguments = (self._Pe, self.w_vdot, self._P, self._q, self.lgv, self._values)
+
+    @property
+    def V(self) -> float:
+        """The CLF's value at the last build's ``eta``."""
+        return float(self._values[0])
+
+    @property
+    def lfv(self) -> float:
+        """``L_f V`` at the last build's state."""
+        return float(self._values[1])
 
     @property
     def n_inputs(self) -> int:
@@ -129,9 +141,7 @@ class ClfQpPlus:
                 f"CLF-QP+ needs eta ({2 * p},), lf2y ({p},), lglfy ({p}, {m}); got "
                 f"{eta.shape}, {lf2y.shape}, {lglfy.shape}."
             )
-        self.V, self.lfv = _build(
-            self._Pe, eta, lf2y, lglfy, self.w_vdot, self._P, self._q, self.lgv
-        )
+        _build(eta, lf2y, lglfy, *self.kernel_arguments)
         return self._problem
 
     def _interior(self, t0: float) -> QPResult | None:
@@ -154,33 +164,42 @@ class ClfQpPlus:
         """Build and solve; a failed solve returns ``fallback`` clipped to the bounds
         (zeros when ``fallback`` is None) with ``found=False``."""
         t0 = time.perf_counter()
-        problem = self.build(eta, lf2y, lglfy)
+        self.build(eta, lf2y, lglfy)
+        return self.solve_built(fallback, time.perf_counter() - t0)
+
+    def solve_built(
+        self, fallback: np.ndarray | None = None, build_time: float = 0.0
+    ) -> ClfQpSolution:
+        """Solve the QP of the last build (:meth:`build`, or a caller's compiled call of
+        :func:`_build` on :attr:`kernel_arguments`), as :meth:`solve` does; ``build_time``
+        [s] is reported with it."""
         t1 = time.perf_counter()
         res: QPResult | None = self._interior(t1) if self.interior_shortcut else None
         if res is None:
             if self._dense is not None:
                 res = self._dense.solve(self._P, self._q, lb=self.u_min, ub=self.u_max)
             else:
-                res = solve(problem, self.solver)
+                res = solve(self._problem, self.solver)
         if res.found:
             u = res.x  # within the bounds up to the solver's tolerance
         else:
             base = np.zeros(self.n_inputs) if fallback is None else fallback
             u = np.clip(base, self.u_min, self.u_max)
+        values = self._values
         return ClfQpSolution(
             u=u,
             found=res.found,
-            V=self.V,
-            Vdot=self.lfv + float(self.lgv.dot(u)),
+            V=values.item(0),
+            Vdot=values.item(1) + float(self.lgv.dot(u)),
             solve_time=res.solve_time,
-            build_time=t1 - t0,
+            build_time=build_time,
         )
 
 
 @numba.njit(cache=True)
-def _build(Pe, eta, lf2y, lglfy, w_vdot, P, q, lgv):  # pragma: no cover - compiled
-    """The arithmetic of :meth:`ClfQpPlus.build`: ``P`` (m, m), ``q`` (m,) and ``lgv``
-    (``L_g V``, (m,)) in place; returns ``(V, L_f V)``.
+def _build(eta, lf2y, lglfy, Pe, w_vdot, P, q, lgv, values):  # pragma: no cover - compiled
+    """The arithmetic of :meth:`ClfQpPlus.build`, in place: ``P`` (m, m), ``q`` (m,),
+    ``lgv`` (``L_g V``, (m,)) and ``values = (V, L_f V)``.
 
     ``q = 2 A'(b + w pe_v)`` with ``A = L_g L_f y``, ``b = L_f^2 y``, ``pe = P_eps eta``
     (``dV/d eta = 2 pe``)."""
@@ -213,4 +232,5 @@ def _build(Pe, eta, lf2y, lglfy, w_vdot, P, q, lgv):  # pragma: no cover - compi
             for i in range(p):
                 acc += lglfy[i, a] * lglfy[i, b]
             P[a, b] = 2.0 * acc
-    return V, 2.0 * lfv
+    values[0] = V
+    values[1] = 2.0 * lfv

@@ -12,7 +12,7 @@ import pytest
 from benchmarks import tick_calls
 
 ONE_PER_TICK = {
-    "amber": ["robots.control.clf_qp._build", "robots.amber.outputs._outputs", "mujoco.mj_step"],
+    "amber": ["robots.amber.controller._tick_terms", "pin.computeAllTerms", "mujoco.mj_step"],
     "cassie": [
         "robots.cassie.simulate._sense",
         "robots.control.id_clf_qp._build",

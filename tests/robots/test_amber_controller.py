@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from gains_core.errors import InvalidGains
+from gains_core.errors import InvalidConfiguration, InvalidGains
 from robots.amber.controller import AmberController
 from robots.amber.dynamics import AmberDynamics
 from robots.amber.gait import load_gait
@@ -74,3 +74,32 @@ def test_controller_validates_gains_and_maps_torques_to_actuators():
     assert step.V < 1e-6
     # Near the orbit the torque is close to the gait's feed-forward torque.
     np.testing.assert_allclose(step.u[[1, 0, 2, 3]], gait.samples["u"][0], atol=1.0)
+
+
+@pytest.mark.parametrize("stance", [0, 1])
+def test_the_compiled_tick_equals_dynamics_outputs_and_qp_called_apart(stance):
+    """AmberController.step's one compiled call gives what AmberOutputs.evaluate and
+    ClfQpPlus.solve give when called one after the other (the same kernels)."""
+    gait = load_gait()
+    gains = np.array([750.0, 100.0, 300.0, 100.0, 0.125, 2.0])
+    ctrl = AmberController(gait, gains)
+    apart = AmberController(gait, gains)
+    rng = np.random.default_rng(stance)
+    for index in (3, 15, 28):
+        q, v = gait.initial_state(stance=stance, index=index)
+        v = v + rng.normal(scale=0.2, size=7)
+        step = ctrl.step(q, v, stance)
+        out = apart.outputs.evaluate(q, v, stance)
+        sol = apart.qp.solve(np.r_[out.y, out.dy], out.lf2y, out.lglfy)
+        np.testing.assert_array_equal(step.outputs.y, out.y)
+        np.testing.assert_array_equal(step.outputs.lglfy, out.lglfy)
+        assert (step.outputs.tau, step.V, step.Vdot) == (out.tau, sol.V, sol.Vdot)
+        np.testing.assert_array_equal(step.u, sol.u.take(ctrl._perm[stance]))
+
+
+def test_the_tick_refuses_a_state_of_the_wrong_shape_or_stance():
+    ctrl = AmberController(load_gait(), np.array([750.0, 100.0, 300.0, 100.0, 0.125, 2.0]))
+    with pytest.raises(InvalidConfiguration, match=r"\(7,\)"):
+        ctrl.step(np.zeros(6), np.zeros(7), 0)
+    with pytest.raises(InvalidConfiguration, match="stance"):
+        ctrl.step(np.zeros(7), np.zeros(7), 2)

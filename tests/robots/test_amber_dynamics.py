@@ -168,9 +168,10 @@ def test_casadi_impact_matches_pinocchio(dyn, sym):
 
 
 def test_compiled_constrained_terms_equal_pinocchios_contact_dynamics(dyn):
-    """The kernel's Jacobian, KKT inverse and drift are Pinocchio's frame Jacobian and
-    contact dynamics (``forwardDynamics``, ``getKKTContactDynamicMatrixInverse``) up to
-    round-off, for both stance feet."""
+    """The kernel's foot position, Jacobian, ``Jdot v``, KKT inverse and drift are
+    Pinocchio's frame placement, Jacobian, classical acceleration and contact dynamics
+    (``forwardDynamics``, ``getKKTContactDynamicMatrixInverse``) up to round-off, for both
+    stance feet."""
     import pinocchio as pin
 
     m, d = dyn.model, dyn.data
@@ -183,6 +184,10 @@ def test_compiled_constrained_terms_equal_pinocchios_contact_dynamics(dyn):
         fid = dyn.foot_frames[stance]
         J = pin.getFrameJacobian(m, d, fid, frame)[0:3:2]
         np.testing.assert_allclose(t.J, J, rtol=0, atol=1e-14)
+        placement = pin.updateFramePlacement(m, d, fid)
+        np.testing.assert_allclose(t.foot, placement.translation[0:3:2], rtol=0, atol=1e-15)
+        jdv = pin.getFrameClassicalAcceleration(m, d, fid, frame).linear[0:3:2]
+        np.testing.assert_allclose(t.Jdv, jdv, rtol=0, atol=1e-13 * max(1.0, abs(jdv).max()))
         qdd = pin.forwardDynamics(m, d, np.zeros(7), J, t.Jdv, 0.0)
         kkt = pin.getKKTContactDynamicMatrixInverse(m, d, J)
         scale = np.abs(kkt).max()

@@ -8,6 +8,7 @@ import copy
 import numpy as np
 import pytest
 
+import robots.amber.controller as amber_controller
 import robots.amber.dynamics as amber_dynamics
 import robots.amber.hardware as amber_hardware
 import robots.amber.outputs as amber_outputs
@@ -28,6 +29,7 @@ KERNELS = [
     (amber_hardware, "_actuate"),
     (amber_simulate_module, "_gather_links"),
     (amber_dynamics, "_constrained_terms"),
+    (amber_controller, "_tick_terms"),
     (amber_outputs, "_outputs"),
     (clf_qp, "_build"),
     (cassie_hardware, "_measure"),
@@ -108,6 +110,15 @@ def test_compiled_kernels_compute_what_their_python_source_does(twinned):
         est.update(gyro[k], accel[k], q[k, 7:], v[k, 6:], 0)
     est.predict(gyro[4], accel[4], q[4, 7:], v[4, 6:], 0)
     est.predict(gyro[5], accel[5], q[5, 7:], v[5, 6:], 0, np.zeros((2, 6)))
+    # AMBER's kernels that its tick calls inside _tick_terms, on their own
+    from robots.amber.controller import AmberController
+    from robots.amber.gait import load_gait
+
+    gait = load_gait()
+    ctrl = AmberController(gait, np.array([750.0, 100.0, 300.0, 100.0, 0.125, 2.0]))
+    q, v = gait.initial_state(stance=1, index=5)
+    out = ctrl.outputs.evaluate(q, v, 1)
+    ctrl.qp.solve(np.r_[out.y, out.dy], out.lf2y, out.lglfy)
     assert not mismatches, sorted(set(mismatches))
     for module, name in KERNELS:
         assert calls.get(f"{module.__name__}.{name}", 0) > 0, name
