@@ -15,9 +15,12 @@ one core:
 * ``bare_solve_us``: the median of the bare solver call (PIQP's ``setup`` + ``solve`` on
   a kept solver, the data prepared beforehand) on the QPs that the episode's ticks built
   (recorded by :func:`robots.control.qp.recording` in a second, identical run);
-* ``tick_us``: the median of the full tick as the episode ran it (AMBER: sensing and
-  hardware model, dynamics, outputs, QP build and solve, simulation, contacts, the
-  per-tick record; Cassie: from reading the state to the end of ``mj_step``);
+* ``tick_us``: the median of the full tick as the episode ran it, from reading the state
+  to the end of ``mj_step`` on both robots: sensing and hardware model (and Cassie's
+  estimator), dynamics, outputs, QP build and solve, pushes, actuators, simulation. Until
+  2026-12-25 AMBER's tick also counted the episode's per-tick record and its strike and
+  fall checks, which Cassie's never did; AMBER's ``parts`` give that bookkeeping
+  (``bookkeeping_outside_tick_us``) and ``ratio_with_bookkeeping`` the ratio with it;
 * ``ratio = tick / (bare step + bare solve)`` and ``real_time_factor`` (simulated time /
   wall time of the episode); ``wall_per_tick_us`` is that wall time per tick (the tick
   and the episode's bookkeeping around it).
@@ -180,7 +183,8 @@ def _tick_times(tr):
     ex = tr.extra
     if "tick_time" in ex:  # Cassie: reading the state to the end of mj_step
         return ex["tick_time"]
-    return ex["qp_time"] + ex["dynamics_time"] + ex["simulation_time"]  # AMBER
+    # AMBER: the same span (simulation_time: sensing, pushes, actuators, the plant's step)
+    return ex["qp_time"] + ex["dynamics_time"] + ex["simulation_time"]
 
 
 def amber(duration: float, repeat: int, pairs: int = 9) -> dict:
@@ -214,8 +218,11 @@ def amber(duration: float, repeat: int, pairs: int = 9) -> dict:
             "clf_and_qp_build_us": _us(ex["qp_time"] - ex["solve_time"]),
             "solver_call_in_tick_us": _us(ex["solve_time"]),
             "mj_step_us": step,
-            "sensing_contacts_record_us": _us(ex["simulation_time"]) - step,
+            "sensing_actuation_pushes_us": _us(ex["simulation_time"]) - step,
+            "bookkeeping_outside_tick_us": _us(ex["bookkeeping_time"]),
         }
+        with_bookkeeping = _us(_tick_times(tr) + ex["bookkeeping_time"])
+        out["ratio_with_bookkeeping"] = with_bookkeeping / (step + out["bare_solve_us"])
         out["ticks"], out["qp_failures"] = len(tr.t), int(np.sum(~tr.qp_ok))
         out["solver_calls"] = len(qps)
         return out

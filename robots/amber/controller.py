@@ -150,25 +150,39 @@ class AmberController:
         self._last[:] = self._last[::-1]
 
 
-# fmt: off
 @numba.njit(cache=True)
 def _tick_terms(
-    q, v, d_transposed, nle, joint_jacobians, columns, rotation, translation, velocity,
-    acceleration, offset, J, Jdv, foot, H, kkt, block, idx, cols, phase, coeffs, rows, lglfy,
-    Pe, w_vdot, P, c, lgv, values,
+    q,
+    v,
+    d_transposed,
+    nle,
+    joint_jacobians,
+    rotation,
+    translation,
+    velocity,
+    acceleration,
+    constants,
+    terms,
+    columns,
+    phase,
+    coeffs,
+    outputs,
+    Pe,
+    w_vdot,
+    qp,
 ):  # pragma: no cover - compiled
-    # fmt: on
-    """One tick's arithmetic between Pinocchio and the solver: :func:`_constrained_terms`,
-    :func:`_outputs` and :func:`_build` one after another on their arguments (``eta`` is
-    ``[rows[0], rows[1]] = [y, dy]`` and ``rows[2]`` is ``L_f^2 y``); returns
-    ``(ok, tau, tau_dot)``, ``ok`` False where the dynamics are singular (nothing after
-    them written)."""
+    """One tick's arithmetic between Pinocchio and the solver: :func:`_constrained_terms`
+    (into ``terms``), :func:`_outputs` (into ``outputs``) and :func:`_build` (into ``qp``)
+    one after another on their arguments; returns ``(ok, tau, tau_dot)``, ``ok`` False
+    where the dynamics are singular (nothing after them written)."""
     if not _constrained_terms(
-        d_transposed, nle, joint_jacobians, columns, rotation, translation, velocity,
-        acceleration, offset, J, Jdv, foot, H, kkt, block,
+        d_transposed, nle, joint_jacobians, rotation, translation, velocity, acceleration,
+        constants, terms,
     ):  # fmt: skip
         return False, 0.0, 0.0
-    tau, tau_dot = _outputs(q, v, J, foot, Jdv, block, idx, cols, phase, coeffs, rows, lglfy)
-    eta = np.concatenate((rows[0], rows[1]))
-    _build(eta, rows[2], lglfy, Pe, w_vdot, P, c, lgv, values)
+    tau, tau_dot = _outputs(q, v, terms, columns, phase, coeffs, outputs)
+    p = columns.shape[0] - 1
+    # eta = [y, dy], L_f^2 y and L_g L_f y: the outputs' rows 0, 1 and 2, then their matrix
+    _build(outputs[: 2 * p], outputs[2 * p : 3 * p], outputs[4 * p :].reshape((p, p)), Pe,
+           w_vdot, qp)  # fmt: skip
     return True, tau, tau_dot

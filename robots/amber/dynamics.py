@@ -45,7 +45,8 @@ class ConstrainedDynamics:
         stance foot (2,). kkt_inverse: ``[[D, J'], [J, 0]]^-1`` (9, 9). N: constrained
         inverse inertia (7, 7). drift: ``qdd`` at ``u = 0`` (7,). foot: stance foot
         position ``(x, z)`` [m] (2,). block: ``[N | drift]`` (7, 8); ``N`` and ``drift``
-        are views into it.
+        are views into it. buffer: the one array all of them view (:func:`terms_views`),
+        which the compiled kernels take as one argument.
     """
 
     H: np.ndarray
@@ -56,6 +57,7 @@ class ConstrainedDynamics:
     drift: np.ndarray
     foot: np.ndarray
     block: np.ndarray
+    buffer: np.ndarray
 
     def qdd(self, tau: np.ndarray) -> np.ndarray:
         """Constrained acceleration for generalized joint forces ``tau`` (7,)."""
@@ -95,28 +97,24 @@ class AmberDynamics:
         # spatial velocity and acceleration (6,: linear, angular, in the joint's frame),
         # and the foot's offset in that frame (3,) (constant)
         self._foot_joints = tuple(self._joint_views(f) for f in self.foot_frames)
-        # Columns of the joints that move each foot (its Jacobian is zero elsewhere).
-        self._foot_columns = tuple(self._supporting_columns(f) for f in self.foot_frames)
-        # N and the drift share one block, [N | drift] (nv, nv + 1), so that outputs can
-        # read both with one product.
-        self._block = np.zeros((nv, nv + 1))
-        self.terms = ConstrainedDynamics(
-            H=np.zeros(nv),
-            J=np.zeros((2, nv)),
-            Jdv=np.zeros(2),
-            kkt_inverse=np.zeros((nv + 2, nv + 2)),
-            N=self._block[:, :nv],
-            drift=self._block[:, nv],
-            foot=np.zeros(2),
-            block=self._block,
+        # per foot: the columns of the joints that move it (1.0; its Jacobian is zero
+        # elsewhere), then its offset in its joint's frame (3,)
+        self._foot_constants = tuple(
+            np.concatenate([self._supporting_columns(f), j[4]])
+            for f, j in zip(self.foot_frames, self._foot_joints, strict=True)
         )
-        t = self.terms
+        self._terms_buffer = np.zeros(terms_size(nv))
+        H, J, Jdv, foot, kkt, block = terms_views(self._terms_buffer, nv)
+        self.terms = ConstrainedDynamics(
+            H=H, J=J, Jdv=Jdv, kkt_inverse=kkt, N=block[:, :nv], drift=block[:, nv],
+            foot=foot, block=block, buffer=self._terms_buffer,
+        )  # fmt: skip
         #: per stance foot, the arguments of :func:`_constrained_terms` (views and buffers
         #: kept for the model's life)
         self.kernel_arguments = tuple(
-            (self._d_transposed, self._nle, self._joint_jacobians, self._foot_columns[st])
-            + self._foot_joints[st]
-            + (t.J, t.Jdv, t.foot, t.H, t.kkt_inverse, t.block)
+            (self._d_transposed, self._nle, self._joint_jacobians)
+            + self._foot_joints[st][:4]
+            + (self._foot_constants[st], self._terms_buffer)
             for st in (0, 1)
         )
 
@@ -172,33 +170,63 @@ class AmberDynamics:
         return self.terms
 
 
+def terms_size(n: int) -> int:
+    """Length of the buffer of :func:`terms_views` for ``n`` velocities."""
+    return n + 2 * n + 2 + 2 + (n + 2) ** 2 + n * (n + 1)
+
+
+@numba.njit(cache=True)
+def terms_views(terms, n):  # pragma: no cover - compiled (and called as Python)
+    """``(H (n,), J (2, n), Jdot v (2,), foot (2,), KKT inverse (n + 2, n + 2), [N | drift]
+    (n, n + 1))`` as views of the buffer ``terms`` (:func:`terms_size`)."""
+    a = n + 2 * n
+    b = a + 4
+    c = b + (n + 2) ** 2
+    return (
+        terms[:n],
+        terms[n:a].reshape((2, n)),
+        terms[a : a + 2],
+        terms[a + 2 : b],
+        terms[b:c].reshape((n + 2, n + 2)),
+        terms[c : c + n * (n + 1)].reshape((n, n + 1)),
+    )
+
+
 NOT_PHYSICAL = (
     "AMBER's mass matrix is not positive definite at this state, or its foot Jacobian is "
     "singular: the state is not finite or not physical."
 )
 
 
-# fmt: off
 @numba.njit(cache=True)
 def _constrained_terms(
-    d_transposed, nle, joint_jacobians, columns, rotation, translation, velocity,
-    acceleration, offset, J, Jdv, foot, H, kkt, block,
+    d_transposed,
+    nle,
+    joint_jacobians,
+    rotation,
+    translation,
+    velocity,
+    acceleration,
+    constants,
+    terms,
 ):  # pragma: no cover - compiled
-    # fmt: on
-    """The :class:`ConstrainedDynamics` arrays in place from Pinocchio's terms; False where
-    ``D`` is not positive definite or ``J D^-1 J'`` is singular (or not finite).
+    """The :class:`ConstrainedDynamics` arrays in place (the buffer ``terms``,
+    :func:`terms_views`) from Pinocchio's terms; False where ``D`` is not positive
+    definite or ``J D^-1 J'`` is singular (or not finite).
 
     ``d_transposed`` (nv, nv): ``D'``, read in its lower triangle; ``nle`` (nv,): ``H``;
     ``joint_jacobians`` (6, nv): the world-frame joint Jacobians (linear rows at the world
-    origin, then angular); ``columns`` (nv,): 1.0 at the foot's supporting joints;
-    ``rotation`` (3, 3), ``translation`` (3,) [m]: the placement of the foot's joint;
-    ``velocity``, ``acceleration`` (6,): its spatial velocity and acceleration at
-    ``qdd = 0`` (linear, angular; in its own frame); ``offset`` (3,) [m]: the foot in the
-    joint's frame; the rest: the :class:`ConstrainedDynamics` arrays written."""
+    origin, then angular); ``rotation`` (3, 3), ``translation`` (3,) [m]: the placement
+    of the foot's joint; ``velocity``, ``acceleration`` (6,): its spatial velocity and
+    acceleration at ``qdd = 0`` (linear, angular; in its own frame); ``constants``
+    (nv + 3,): 1.0 at the foot's supporting joints' columns, then the foot's offset in
+    its joint's frame [m]."""
     n = nle.shape[0]
+    H, J, Jdv, foot, kkt, block = terms_views(terms, n)
+    columns = constants[:n]
     # the foot's position p = t + R r, and its classical acceleration at qdd = 0,
     # R (a + alpha x r + w x (v + w x r)), from the joint's motion in its own frame
-    r = offset
+    r = constants[n:]
     w = velocity[3:]
     alpha = acceleration[3:]
     vr = np.empty(3)

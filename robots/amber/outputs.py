@@ -21,7 +21,7 @@ import numpy as np
 
 from gains_core.errors import InvalidConfiguration
 from robots.amber.coordinates import actuated_indices
-from robots.amber.dynamics import AmberDynamics
+from robots.amber.dynamics import AmberDynamics, terms_views
 from robots.amber.gait import PHASE_RANGE, Gait
 from robots.amber.model import QPOS_X
 from robots.control.bezier import BezierPolynomial
@@ -71,26 +71,19 @@ class AmberOutputs:
         # the phase map's constants as the kernel reads them: p_min, 1 / (p_max - p_min),
         # and the phase range over which the curves extrapolate
         self._phase = np.array([float(gait.p_min), 1.0 / self.dp, lo, hi])
-        self._idx = (actuated_indices(0), actuated_indices(1))
-        # Columns of [N | drift] read per stance: the outputs' joints, then the drift.
-        self._cols = tuple(np.r_[idx, 7] for idx in self._idx)
+        # per stance, the outputs' joints, then the drift's column of [N | drift] (7): the
+        # columns of [N | drift] the outputs read
+        self._columns = tuple(np.r_[actuated_indices(st), 7] for st in (0, 1))
         p = self.curve.p
-        self.rows = np.zeros((4, p))
-        self.lglfy = np.zeros((p, p))
+        self._buffer = np.zeros(4 * p + p * p)
+        self.rows = self._buffer[: 4 * p].reshape(4, p)
+        self.lglfy = self._buffer[4 * p :].reshape(p, p)
         y, dy, lf2y, y_d = self.rows
         #: the state of the last :meth:`from_terms` (its arrays are :attr:`rows`, :attr:`lglfy`)
         self.state = OutputState(0.0, 0.0, y, dy, lf2y, self.lglfy, y_d)
         #: per stance, the arguments of :func:`_outputs` after the dynamics terms
         self.kernel_arguments = tuple(
-            (
-                self._idx[st],
-                self._cols[st],
-                self._phase,
-                self.curve.coefficients,
-                self.rows,
-                self.lglfy,
-            )  # fmt: skip
-            for st in (0, 1)
+            (self._columns[st], self._phase, self.curve.coefficients, self._buffer) for st in (0, 1)
         )
 
     def evaluate(self, q: np.ndarray, v: np.ndarray, stance: int) -> OutputState:
@@ -113,26 +106,28 @@ class AmberOutputs:
                 f"{v.shape}, {stance!r}."
             )
         state = self.state
-        state.tau, state.tau_dot = _outputs(
-            q, v, t.J, t.foot, t.Jdv, t.block, *self.kernel_arguments[stance]
-        )
+        state.tau, state.tau_dot = _outputs(q, v, t.buffer, *self.kernel_arguments[stance])
         return state
 
 
 @numba.njit(cache=True)
-def _outputs(
-    q, v, J, foot, Jdv, block, idx, cols, phase, coeffs, rows, lglfy
-):  # pragma: no cover - compiled
-    """``(tau, tau_dot)``; writes ``rows = [y; dy; lf2y; y_d]`` (4, p) and ``lglfy`` (p, p)
-    of :class:`OutputState`.
+def _outputs(q, v, terms, columns, phase, coeffs, out):  # pragma: no cover - compiled
+    """``(tau, tau_dot)``; writes ``out = [rows (4, p) = [y; dy; lf2y; y_d], lglfy (p, p)]``
+    (flat) of :class:`OutputState`.
 
-    ``J`` (2, 7), ``foot`` (2,), ``Jdv`` (2,): the stance foot's ``(x, z)`` Jacobian,
-    position and ``Jdot v``; ``block = [N | drift]`` (7, 8) with ``cols`` its columns of the
-    outputs' joints and the drift; ``phase``: ``(p_min, 1 / (p_max - p_min), lo, hi)``;
-    ``coeffs`` (3p, M+1): the gait's stacked monomial coefficients
+    ``terms``: the buffer of the stance-constrained dynamics
+    (:func:`robots.amber.dynamics.terms_views`: the stance foot's ``(x, z)`` Jacobian,
+    position and ``Jdot v``, ``[N | drift]``); ``columns`` (p + 1,): the outputs' joints,
+    then the drift's column of ``[N | drift]``; ``phase``: ``(p_min, 1 / (p_max - p_min),
+    lo, hi)``; ``coeffs`` (3p, M+1): the gait's stacked monomial coefficients
     (:class:`~robots.control.bezier.BezierPolynomial`)."""
     n = q.shape[0]
-    p = rows.shape[1]
+    p = columns.shape[0] - 1
+    _, J, Jdv, foot, _, block = terms_views(terms, n)
+    rows = out[: 4 * p].reshape((4, p))
+    lglfy = out[4 * p :].reshape((p, p))
+    idx = columns[:p]
+    cols = columns
     p_min, inv_dp, lo, hi = phase[0], phase[1], phase[2], phase[3]
     j_tau = np.empty(n)  # the phase Jacobian
     for i in range(n):

@@ -168,8 +168,10 @@ class _Recorder:
         self.u = np.zeros((n_ticks, 4))
         self.y = np.zeros((n_ticks, 4))
         self.dy = np.zeros((n_ticks, 4))
-        # t, V, Vdot, tau, qp / dynamics time, the qp time's solver call, simulation time
-        self.scalars = np.zeros((n_ticks, 8))
+        # t, V, Vdot, tau, qp / dynamics time, the qp time's solver call, then the time of
+        # sensing, actuation and the plant's step, and of the episode's bookkeeping (this
+        # record, the strike and fall checks)
+        self.scalars = np.zeros((n_ticks, 9))
         self.qp_ok = np.zeros(n_ticks, dtype=bool)
         self.stance = np.zeros(n_ticks, dtype=np.int64)
         self.n = 0
@@ -226,6 +228,7 @@ class _Recorder:
                 "dynamics_time": self.scalars[sl, 5].copy(),
                 "solve_time": self.scalars[sl, 6].copy(),
                 "simulation_time": self.scalars[sl, 7].copy(),
+                "bookkeeping_time": self.scalars[sl, 8].copy(),
                 **extra,
             },
             **flags,
@@ -445,18 +448,22 @@ def simulate(
             break
         t_dyn += step.dynamics_time
         t_qp += step.qp_time
+        tb = time.perf_counter()
+        rec.tick(k, d.time, qpos, qvel, step, stance)  # the state this tick acted on
         ts = time.perf_counter()
-        rec.tick(k, d.time, qpos, qvel, step, stance)
         if push is not None:
             push(d, d.time)
         rec.u[k] = actuators.apply(d, step.u)
         plant.step()
+        te = time.perf_counter()
         rec.n = k + 1
         if events.after_step(k, stance, step.outputs.tau, rec.v[k]):
             stance = 1 - stance
             ctrl.swap_stance()
-        t_tick = t_sense + time.perf_counter() - ts
-        rec.scalars[k, 7] = t_tick
+        t_tick = t_sense + te - ts  # sensing, actuation and the plant's step
+        row = rec.scalars[k]
+        row[7] = t_tick
+        row[8] = ts - tb + time.perf_counter() - te  # the record and the walk's events
         t_sim += t_tick
         if events.fell:
             break

@@ -96,17 +96,20 @@ class ClfQpPlus:
         self.solver = solver
         self.interior_shortcut = bool(interior_shortcut)
         m = u_min.size
-        self._P = np.zeros((m, m))
-        self._q = np.zeros(m)
+        # P (m, m), q (m,), L_g V (m,), then (V, L_f V) of the last build: views of one
+        # buffer, which the compiled build takes as one argument
+        self._buffer = np.zeros(m * m + 2 * m + 2)
+        self._P = self._buffer[: m * m].reshape(m, m)
+        self._q = self._buffer[m * m : m * m + m]
         self._problem = qpsolvers.Problem(self._P, self._q, lb=self.u_min, ub=self.u_max)
         self._dense = PiqpDense() if solver == PiqpDense.name else None
         self._Pe = clf.P_eps
         self._p = clf.n_outputs
-        self.lgv = np.zeros(m)
-        self._values = np.zeros(2)  # V, L_f V of the last build
+        self.lgv = self._buffer[m * m + m : m * m + 2 * m]
+        self._values = self._buffer[m * m + 2 * m :]  # V, L_f V of the last build
         #: the arguments of :func:`_build` after ``(eta, lf2y, lglfy)``, for a caller that
         #: builds the QP inside its own compiled kernel and then calls :meth:`solve_built`
-        self.kernel_arguments = (self._Pe, self.w_vdot, self._P, self._q, self.lgv, self._values)
+        self.kernel_arguments = (self._Pe, self.w_vdot, self._buffer)
 
     @property
     def V(self) -> float:
@@ -197,13 +200,17 @@ class ClfQpPlus:
 
 
 @numba.njit(cache=True)
-def _build(eta, lf2y, lglfy, Pe, w_vdot, P, q, lgv, values):  # pragma: no cover - compiled
-    """The arithmetic of :meth:`ClfQpPlus.build`, in place: ``P`` (m, m), ``q`` (m,),
-    ``lgv`` (``L_g V``, (m,)) and ``values = (V, L_f V)``.
+def _build(eta, lf2y, lglfy, Pe, w_vdot, out):  # pragma: no cover - compiled
+    """The arithmetic of :meth:`ClfQpPlus.build`, in place: ``out = [P (m, m), q (m,),
+    L_g V (m,), V, L_f V]`` (flat).
 
     ``q = 2 A'(b + w pe_v)`` with ``A = L_g L_f y``, ``b = L_f^2 y``, ``pe = P_eps eta``
     (``dV/d eta = 2 pe``)."""
     p, m = lglfy.shape
+    P = out[: m * m].reshape((m, m))
+    q = out[m * m : m * m + m]
+    lgv = out[m * m + m : m * m + 2 * m]
+    values = out[m * m + 2 * m :]
     pe = np.empty(2 * p)
     for i in range(2 * p):
         acc = 0.0
