@@ -307,9 +307,11 @@ class CassieController:
                 J[N_LAMBDA + 1, self.spring_v[other][1]] = 1.0
             self._J_h.append(J)
             self._Jdv_h.append(np.zeros(self.n_lambda))
-        self._S5 = np.zeros((5, 6))  # [I 0; 0 lat'; 0 e_z']: (force, m_lat, m_z) of a wrench
-        self._S5[:3, :3] = np.eye(3)
-        self._S5[4, 5] = 1.0
+        # the stance sole's LOCAL_WORLD_ALIGNED Jacobian (6, nv) and placement (4, 4) of the
+        # last pass (written by _sole_terms), and the views it reads
+        self._sole_jacobian = np.zeros((6, nv))
+        self._sole_placement = np.eye(4)
+        self._views_of: pin.Data | None = None
         self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         # torque bounds with the passive stance toe, per stance
         self._toe = (4, 9)
@@ -511,21 +513,45 @@ class CassieController:
         p = N_OUTPUTS
         return Y[:p], Y[p : 2 * p], Y[2 * p :]
 
+    def _sole_views(self) -> tuple[tuple[np.ndarray, ...], ...]:
+        """Per leg, the arguments of :func:`_sole_terms` that view ``dyn.data`` (its joint
+        Jacobians; the sole's joint's placement, velocity and acceleration), then the
+        sole's constants; rebuilt when ``dyn.data`` is a new object."""
+        d = self.dyn.data
+        if self._views_of is not d:
+            m = self.dyn.model
+            views = []
+            for leg in C.LEGS:
+                frame = m.frames[self.sole_frame[leg]]
+                j = frame.parentJoint
+                columns = np.zeros(m.nv)
+                for k in m.supports[j]:
+                    columns[m.joints[k].idx_v : m.joints[k].idx_v + m.joints[k].nv] = 1.0
+                constants = np.concatenate(
+                    [columns, frame.placement.translation, frame.placement.rotation.ravel()]
+                )
+                views.append(
+                    (
+                        d.J,
+                        d.oMi[j].rotation,
+                        d.oMi[j].translation,
+                        d.v[j].vector,
+                        d.a[j].vector,
+                        constants,
+                    )  # fmt: skip
+                )
+            self._views, self._views_of = tuple(views), d
+        return self._views
+
     def _holonomic_terms(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``J_h`` (9, 22) and ``Jdot_h v`` (9,) from the kinematics at ``(q, v)`` already
-        in ``data`` (buffers of the stance, overwritten by the next call)."""
-        m, d = self.dyn.model, self.dyn.data
-        fid = self.sole_frame[C.LEGS[self.stance]]
-        oMf = pin.updateFramePlacement(m, d, fid)
-        J6 = pin.getFrameJacobian(m, d, fid, self._lwa)
-        acc = pin.getFrameClassicalAcceleration(m, d, fid, self._lwa)
-        H = oMf.homogeneous
-        self._stance_sole = (self.stance, J6, H, v)
-        S5 = self._S5
-        S5[3, 3:] = H[:3, 1]  # the sole's lateral axis
-        J, Jdv = self._J_h[self.stance], self._Jdv_h[self.stance]
-        np.dot(S5, J6, out=J[:5])
-        np.dot(S5, acc.vector, out=Jdv[:5])
+        in ``data`` (buffers of the stance, overwritten by the next call): the stance sole's
+        rows from one compiled call (:func:`_sole_terms`) on views of Pinocchio's arrays."""
+        st = self.stance
+        J, Jdv = self._J_h[st], self._Jdv_h[st]
+        J6, H = self._sole_jacobian, self._sole_placement
+        _sole_terms(*self._sole_views()[st], J6, H, J, Jdv)
+        self._stance_sole = (st, J6, H, v)
         return J, Jdv
 
     def holonomic(self, q: np.ndarray, v: np.ndarray):
@@ -803,3 +829,77 @@ def _desired_outputs(
             Y[r] = 0.0
         Y[p + 3] = rate
     return Y, off_x, off_y
+
+
+@numba.njit(cache=True)
+def _sole_terms(
+    joint_jacobians, rotation, translation, velocity, acceleration, constants, J6, H, J, Jdv
+):  # pragma: no cover - compiled
+    """The stance sole's rows of the holonomic constraints, in place: its
+    LOCAL_WORLD_ALIGNED Jacobian ``J6`` (6, nv) and placement ``H`` (4, 4, homogeneous),
+    then ``J[:5] = S5 J6`` and ``Jdv[:5] = S5 a`` with ``a`` its classical acceleration at
+    ``qdd = 0`` (linear, angular) and ``S5 = [I 0; 0 lat'; 0 e_z']`` (the force, and the
+    moments about the sole's lateral axis and the vertical).
+
+    ``joint_jacobians`` (6, nv): the world-frame joint Jacobians (linear rows at the world
+    origin); ``rotation`` (3, 3), ``translation`` (3,): the placement of the sole's joint;
+    ``velocity``, ``acceleration`` (6,): its spatial velocity and acceleration at
+    ``qdd = 0`` (linear, angular, in its own frame); ``constants``: 1.0 at the joint's
+    supporting columns (nv,), the sole's offset (3,) and rotation (9, row-major) in the
+    joint's frame."""
+    n = joint_jacobians.shape[1]
+    columns = constants[:n]
+    r = constants[n : n + 3]
+    Rf = constants[n + 3 : n + 12].reshape((3, 3))
+    w = velocity[3:]
+    alpha = acceleration[3:]
+    # the sole's point motion in the joint's frame: v + w x r, a + alpha x r + w x (v + w x r)
+    vr = np.empty(3)
+    vr[0] = velocity[0] + w[1] * r[2] - w[2] * r[1]
+    vr[1] = velocity[1] + w[2] * r[0] - w[0] * r[2]
+    vr[2] = velocity[2] + w[0] * r[1] - w[1] * r[0]
+    ar = np.empty(3)
+    ar[0] = acceleration[0] + alpha[1] * r[2] - alpha[2] * r[1] + w[1] * vr[2] - w[2] * vr[1]
+    ar[1] = acceleration[1] + alpha[2] * r[0] - alpha[0] * r[2] + w[2] * vr[0] - w[0] * vr[2]
+    ar[2] = acceleration[2] + alpha[0] * r[1] - alpha[1] * r[0] + w[0] * vr[1] - w[1] * vr[0]
+    p = np.empty(3)
+    a = np.empty(6)  # the classical acceleration in the world's axes
+    for i in range(3):
+        acc_p = translation[i]
+        acc_l = 0.0
+        acc_w = 0.0
+        for j in range(3):
+            acc_p += rotation[i, j] * r[j]
+            acc_l += rotation[i, j] * ar[j]
+            acc_w += rotation[i, j] * alpha[j]
+            acc_r = 0.0
+            for k in range(3):
+                acc_r += rotation[i, k] * Rf[k, j]
+            H[i, j] = acc_r
+        p[i] = acc_p
+        H[i, 3] = acc_p
+        a[i] = acc_l
+        a[3 + i] = acc_w
+    for j in range(3):
+        H[3, j] = 0.0
+    H[3, 3] = 1.0
+    lat0, lat1, lat2 = H[0, 1], H[1, 1], H[2, 1]  # the sole's lateral axis
+    for i in range(n):
+        c = columns[i]
+        wx, wy, wz = joint_jacobians[3, i], joint_jacobians[4, i], joint_jacobians[5, i]
+        J6[0, i] = c * (joint_jacobians[0, i] + wy * p[2] - wz * p[1])
+        J6[1, i] = c * (joint_jacobians[1, i] + wz * p[0] - wx * p[2])
+        J6[2, i] = c * (joint_jacobians[2, i] + wx * p[1] - wy * p[0])
+        J6[3, i] = c * wx
+        J6[4, i] = c * wy
+        J6[5, i] = c * wz
+        J[0, i] = J6[0, i]
+        J[1, i] = J6[1, i]
+        J[2, i] = J6[2, i]
+        J[3, i] = lat0 * J6[3, i] + lat1 * J6[4, i] + lat2 * J6[5, i]
+        J[4, i] = J6[5, i]
+    Jdv[0] = a[0]
+    Jdv[1] = a[1]
+    Jdv[2] = a[2]
+    Jdv[3] = lat0 * a[3] + lat1 * a[4] + lat2 * a[5]
+    Jdv[4] = a[5]

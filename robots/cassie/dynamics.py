@@ -163,13 +163,25 @@ class CassieDynamics:
         after ``pin.updateFramePlacement``). Both arrays are reused by the next call.
         """
         m, d = self.model, self.data
+        if q.shape != (m.nq,) or v.shape != (m.nv,):  # the kernel does not check bounds
+            raise InvalidConfiguration(
+                f"Cassie's dynamics need q ({m.nq},) and v ({m.nv},), got {q.shape}, {v.shape}."
+            )
         Minv = pin.computeMinverse(m, d, q)  # symmetric, both triangles
         h = self._h
-        np.multiply(self.damping, v, out=h)
-        h += pin.nonLinearEffects(m, d, q, v)
-        h[6:] += self.stiffness[6:] * q[7:]
+        _bias(pin.nonLinearEffects(m, d, q, v), self.damping, self.stiffness, q, v, h)
         pin.forwardKinematics(m, d, q, v, self._zero)
         pin.computeJointJacobians(m, d)
         return Minv, h
 
     from_mujoco = staticmethod(mujoco_to_pinocchio)
+
+
+@numba.njit(cache=True)
+def _bias(nle, damping, stiffness, q, v, h):  # pragma: no cover - compiled
+    """``h = nle + b v + k q_joints`` (nv,) in place: the rigid bias forces and the passive
+    springs' and dampers' (``-passive``), the joints' ``q[7:]`` after the free flyer."""
+    for i in range(h.shape[0]):
+        h[i] = nle[i] + damping[i] * v[i]
+    for i in range(6, h.shape[0]):
+        h[i] += stiffness[i] * q[i + 1]

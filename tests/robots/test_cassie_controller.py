@@ -242,3 +242,32 @@ def test_a_late_strike_keeps_the_swing_leg_reaching_with_consistent_rates(setup,
     others = np.r_[0:3, 4:9]
     assert np.allclose(ya[others], y1[others], atol=1e-12)
     assert np.all(yda[others] == 0.0) and np.all(ydda == 0.0)
+
+
+@pytest.mark.parametrize("stance", [0, 1])
+def test_the_compiled_sole_rows_equal_pinocchios_frame_terms(setup, stance):
+    """_sole_terms (views of Pinocchio's joint terms) gives the sole's Jacobian, placement
+    and classical acceleration that Pinocchio's frame functions give, up to round-off."""
+    import pinocchio as pin
+
+    ctrl, q, v, _ = setup
+    rng = np.random.default_rng(stance)
+    vr = v + rng.normal(scale=0.5, size=v.shape)
+    ctrl.stance = stance
+    J, Jdv = ctrl.holonomic(q, vr)
+    m, d = ctrl.dyn.model, ctrl.dyn.data
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    fid = ctrl.sole_frame[C.LEGS[stance]]
+    H = pin.updateFramePlacement(m, d, fid).homogeneous
+    J6 = pin.getFrameJacobian(m, d, fid, lwa)
+    acc = pin.getFrameClassicalAcceleration(m, d, fid, lwa).vector
+    J6_kernel, H_kernel = ctrl.stance_sole
+    np.testing.assert_allclose(H_kernel, H, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(J6_kernel, J6, rtol=0, atol=1e-13)
+    S5 = np.zeros((5, 6))
+    S5[:3, :3] = np.eye(3)
+    S5[3, 3:] = H[:3, 1]
+    S5[4, 5] = 1.0
+    np.testing.assert_allclose(J[:5], S5 @ J6, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(Jdv[:5], S5 @ acc, rtol=0, atol=1e-12 * max(1, abs(acc).max()))
+    ctrl.stance = 0
