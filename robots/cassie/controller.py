@@ -330,6 +330,12 @@ class CassieController:
         self._lam_ref = np.zeros(self.n_lambda)
         self._zero_qdd = np.zeros(nv)
         self._gait_cache: tuple | None = None
+        cfg = self.cfg
+        # the foot placement's gains and clamps as _desired_outputs reads them
+        self._placement_gains = np.array(
+            [cfg.kp_x, cfg.kd_x, cfg.ki_x, cfg.kp_y, cfg.kd_y, cfg.ki_y, *cfg.max_step_offset,
+             cfg.swing_extension], dtype=float,
+        )  # fmt: skip
         self._corr_curve = None
         if self.cfg.qp_interior_shortcut and self.cfg.solver != PiqpDense.name:
             raise InvalidConfiguration(
@@ -480,25 +486,22 @@ class CassieController:
         gait's node series at ``tau``, or None to interpolate them in the
         same compiled call."""
         _, curve, table, steps = self._gait_tables()
-        cfg = self.cfg
-        sb = cfg.correction_phase
+        sb = self.cfg.correction_phase
         active = corrected and self.correction is not None and tau < sb
         merged = active and tau <= 1.0
-        vc = self.command  # (2,), set per tick by the caller
-        mx, my = cfg.max_step_offset
         if nodes is None:
             nodes = np.empty(table.shape[1])
             interpolate = True
         else:
             interpolate = False
-        Y, off_x, off_y = _desired_outputs(
+        offset = np.empty(2)
+        Y = _desired_outputs(
             (self._corr_curve if merged else curve).coefficients, tau, self.gait.step_time,
             1.0 if self.stance == 0 else -1.0, v_head[0], v_head[1], table, steps, nodes,
-            interpolate, vc[0], vc[1], self.v_prev_step[0], self.v_prev_step[1],
-            self.integral[0], self.integral[1], cfg.kp_x, cfg.kd_x, cfg.ki_x, cfg.kp_y,
-            cfg.kd_y, cfg.ki_y, mx, my, self.turn, cfg.swing_extension, N_OUTPUTS,
+            interpolate, self.command, self.v_prev_step, self.integral, self.turn,
+            self._placement_gains, offset,
         )  # fmt: skip
-        self.offset = np.array([off_x, off_y])
+        self.offset = offset
         if active and not merged:  # a correction longer than the step, past tau = 1
             Y += self._correction_polynomial().dot((tau / sb) ** np.arange(4.0))
         return Y, nodes
@@ -759,44 +762,30 @@ def _interpolate_nodes_into(nodes, steps, tau, out):  # pragma: no cover - compi
         out[j] = nodes[i, j] + (s - i) * steps[i, j]
 
 
+# fmt: off
 @numba.njit(cache=True)
 def _desired_outputs(
-    coeffs,
-    tau,
-    T,
-    sign,
-    vhx,
-    vhy,
-    table,
-    steps,
-    nodes,
-    interpolate,
-    vcx,
-    vcy,
-    vpx,
-    vpy,
-    vix,
-    viy,
-    kp_x,
-    kd_x,
-    ki_x,
-    kp_y,
-    kd_y,
-    ki_y,
-    mx,
-    my,
-    turn,
-    swing_extension,
-    p,
+    coeffs, tau, T, sign, vhx, vhy, table, steps, nodes, interpolate, command, v_prev,
+    integral, turn, gains, offset,
 ):  # pragma: no cover - compiled
-    """``([y_d, ydot_d, yddot_d] (3p,), offset x, offset y)`` of
-    :meth:`CassieController._desired`: the gait's polynomial ``coeffs`` (3p, M+1) at the
-    clamped phase, the Raibert-style foot placement offsets (sagittal from the previous
-    step's velocity error, its integral and the heading-frame velocity now; lateral
-    mirrored by the stance ``sign``) blended in over the step with the heading correction
-    ``turn``, and a late strike's reach for the ground. ``nodes`` (k,): the gait's node
-    series at ``tau`` (its pelvis velocity first), interpolated into it from ``table``
-    (N + 1, k) and ``steps`` when ``interpolate``."""
+    # fmt: on
+    """``[y_d, ydot_d, yddot_d]`` (3p,) of :meth:`CassieController._desired`, and the
+    foot placement offsets ``(x, y)`` into ``offset`` (2,): the gait's polynomial
+    ``coeffs`` (3p, M+1) at the clamped phase, the Raibert-style foot placement offsets
+    (sagittal from the previous step's velocity error, its integral and the heading-frame
+    velocity now; lateral mirrored by the stance ``sign``) blended in over the step with
+    the heading correction ``turn``, and a late strike's reach for the ground. ``nodes``
+    (k,): the gait's node series at ``tau`` (its pelvis velocity first), interpolated
+    into it from ``table`` (N + 1, k) and ``steps`` when ``interpolate``. ``command``,
+    ``v_prev``, ``integral`` (2,) each: the commanded velocity, the last step's velocity
+    and the integral of the error [m/s]; ``gains``: ``(kp_x, kd_x, ki_x, kp_y, kd_y,
+    ki_y, max x, max y, swing extension)``."""
+    p = coeffs.shape[0] // 3
+    kp_x, kd_x, ki_x, kp_y, kd_y, ki_y = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
+    mx, my, swing_extension = gains[6], gains[7], gains[8]
+    vcx, vcy = command[0], command[1]
+    vpx, vpy = v_prev[0], v_prev[1]
+    vix, viy = integral[0], integral[1]
     if interpolate:
         _interpolate_nodes_into(table, steps, tau, nodes)
     node_vx, node_vy = nodes[0], nodes[1]
@@ -828,7 +817,9 @@ def _desired_outputs(
         for r in range(p, 3 * p):  # the other outputs hold their touchdown values
             Y[r] = 0.0
         Y[p + 3] = rate
-    return Y, off_x, off_y
+    offset[0] = off_x
+    offset[1] = off_y
+    return Y
 
 
 @numba.njit(cache=True)

@@ -307,6 +307,11 @@ class CondensedIdClfQp:
         self._x = np.zeros(n + m + h)  # last full solution [qdd, u, lambda]
         self._last: _Layout | None = None  # the layout of the last solution (None: none)
         self._vdot_row = np.zeros(n)
+        # the input shapes build takes, in _check's order
+        self._shapes = (
+            (n, n), (n,), (h, n), (h,), (p, n), (p,), (p,), (2 * p,), (m,), (m,), (n,), (m,),
+            (h,),
+        )  # fmt: skip
 
     def reset(self) -> None:
         """Forget the last solution (the next tick steps from the regularization targets)."""
@@ -320,8 +325,16 @@ class CondensedIdClfQp:
         return lay
 
     def _check(self, inp: IdClfQpInput, M_inv: np.ndarray) -> None:
-        """Refuse inputs whose shapes the compiled build would read past."""
+        """Refuse inputs whose shapes the compiled build would read past (one comparison
+        of all the shapes at once; the loop below names the first wrong one)."""
         n, m, h, p = self.n, self.m, self.h, self.p
+        given = (
+            M_inv.shape, inp.H.shape, inp.J_h.shape, inp.Jdot_h_v.shape, inp.J_y.shape,
+            inp.Jdot_y_v.shape, inp.ydd_d.shape, inp.eta.shape, inp.u_min.shape,
+            inp.u_max.shape, inp.qdd_ref.shape, inp.u_ref.shape, inp.lam_ref.shape,
+        )  # fmt: skip
+        if given == self._shapes:
+            return
         shapes = (
             (M_inv, (n, n)), (inp.H, (n,)), (inp.J_h, (h, n)), (inp.Jdot_h_v, (h,)),
             (inp.J_y, (p, n)), (inp.Jdot_y_v, (p,)), (inp.ydd_d, (p,)), (inp.eta, (2 * p,)),
