@@ -329,6 +329,27 @@ class CassieController:
         self._u_ff_nodes = (np.arange(2, 12), np.r_[7:12, 2:7])
         self._lam_ref = np.zeros(self.n_lambda)
         self._zero_qdd = np.zeros(nv)
+        # per stance, the QP's input: its buffers, and the arrays qp_input sets per tick
+        self._inputs = tuple(
+            IdClfQpInput(
+                M=None,  # type: ignore[arg-type]
+                H=np.zeros(nv),
+                B=self.dyn.B,
+                J_h=self._J_h[st],
+                Jdot_h_v=self._Jdv_h[st],
+                J_y=self._out[st][4],
+                Jdot_y_v=self._out[st][3][2 + 2 * p : 2 + 3 * p],
+                ydd_d=np.zeros(p),
+                eta=np.zeros(2 * p),
+                u_min=self._bounds[st][0],
+                u_max=self._bounds[st][1],
+                G_lam=self.G_lam,
+                qdd_ref=self._zero_qdd,
+                u_ref=np.zeros(self.dyn.B.shape[1]),
+                lam_ref=self._lam_ref,
+            )
+            for st in (0, 1)
+        )
         self._gait_cache: tuple | None = None
         cfg = self.cfg
         # the foot placement's gains and clamps as _desired_outputs reads them
@@ -544,7 +565,16 @@ class CassieController:
                     )  # fmt: skip
                 )
             self._views, self._views_of = tuple(views), d
+            self._leg_ends_views = tuple(
+                (d.oMi[hp].translation, d.oMi[ft].translation) for hp, ft in self._leg_ends
+            )
         return self._views
+
+    def _leg_end_views(self) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+        """Per leg, views of the hip-pitch and foot joints' world positions in ``dyn.data``
+        (rebuilt with :meth:`_sole_views`)."""
+        self._sole_views()
+        return self._leg_ends_views
 
     def _holonomic_terms(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``J_h`` (9, 22) and ``Jdot_h v`` (9,) from the kinematics at ``(q, v)`` already
@@ -604,10 +634,10 @@ class CassieController:
         ``spring_compensation_time``: the rigid leg length of the outputs (springs at rest)
         minus the hip-pitch-to-foot distance of the last Pinocchio pass (springs as the
         encoders read them). The filter restarts at each stance switch."""
-        hp, ft = self._leg_ends[self.stance]
-        oMi = self.dyn.data.oMi
-        # (math.dist on lists: 1.4 us against numpy's norm of the difference, 2.5 us)
-        now = rigid_length - math.dist(oMi[ft].translation.tolist(), oMi[hp].translation.tolist())
+        hip, foot = self._leg_end_views()[self.stance]
+        # (math.dist on lists of views kept from the start: fetching a joint's placement
+        # from pinocchio.Data costs about 1 us)
+        now = rigid_length - math.dist(foot.tolist(), hip.tolist())
         prev, t_prev, stance = self._shortening
         T = self.cfg.spring_compensation_time
         if prev is not None and stance == self.stance and T > 0.0:
@@ -659,24 +689,12 @@ class CassieController:
         u_ff = nodes.take(self._u_ff_nodes[st])
         lam_ref = self._lam_ref
         lam_ref[2] = nodes.item(14) + nodes.item(16)
-        u_min, u_max = self._bounds[st]
-        inp = IdClfQpInput(
-            M=None,  # type: ignore[arg-type]
-            H=H,
-            B=self.dyn.B,
-            J_h=J_h,
-            Jdot_h_v=Jdv_h,
-            J_y=self._out[st][4],
-            Jdot_y_v=out[2 + 2 * p : 2 + 3 * p],
-            ydd_d=Y[2 * p :],
-            eta=ydy - Y[: 2 * p],
-            u_min=u_min,
-            u_max=u_max,
-            G_lam=self.G_lam,
-            qdd_ref=self._zero_qdd,
-            u_ref=u_ff,
-            lam_ref=lam_ref,
-        )
+        inp = self._inputs[st]  # the stance's buffers; what changes per tick set here
+        inp.M = None  # type: ignore[assignment]
+        inp.H = H
+        inp.ydd_d = Y[2 * p :]
+        inp.eta = ydy - Y[: 2 * p]
+        inp.u_ref = u_ff
         return inp, M_inv
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, v_world_xy: np.ndarray):
