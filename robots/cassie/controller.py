@@ -539,8 +539,8 @@ class CassieController:
 
     def _sole_views(self) -> tuple[tuple[np.ndarray, ...], ...]:
         """Per leg, the arguments of :func:`_sole_terms` that view ``dyn.data`` (its joint
-        Jacobians; the sole's joint's placement, velocity and acceleration), then the
-        sole's constants; rebuilt when ``dyn.data`` is a new object."""
+        Jacobians; the sole's joint's placement, velocity and gravity-free acceleration),
+        then the sole's constants; rebuilt when ``dyn.data`` is a new object."""
         d = self.dyn.data
         if self._views_of is not d:
             m = self.dyn.model
@@ -551,8 +551,9 @@ class CassieController:
                 columns = np.zeros(m.nv)
                 for k in m.supports[j]:
                     columns[m.joints[k].idx_v : m.joints[k].idx_v + m.joints[k].nv] = 1.0
+                placement = frame.placement
                 constants = np.concatenate(
-                    [columns, frame.placement.translation, frame.placement.rotation.ravel()]
+                    [columns, placement.translation, placement.rotation.ravel(), m.gravity.linear]
                 )
                 views.append(
                     (
@@ -560,7 +561,7 @@ class CassieController:
                         d.oMi[j].rotation,
                         d.oMi[j].translation,
                         d.v[j].vector,
-                        d.a[j].vector,
+                        d.a_gf[j].vector,
                         constants,
                     )  # fmt: skip
                 )
@@ -595,7 +596,8 @@ class CassieController:
         and heel springs held (2 more, ``(11, 22)``).
         """
         m, d = self.dyn.model, self.dyn.data
-        pin.forwardKinematics(m, d, q, v, np.zeros(m.nv))
+        pin.forwardKinematics(m, d, q, v, np.zeros(m.nv))  # placements, velocities
+        pin.nonLinearEffects(m, d, q, v)  # the gravity-free accelerations, as dyn.compute
         pin.computeJointJacobians(m, d)
         J, Jdv = self._holonomic_terms(v)
         return J.copy(), Jdv.copy()
@@ -842,7 +844,7 @@ def _desired_outputs(
 
 @numba.njit(cache=True)
 def _sole_terms(
-    joint_jacobians, rotation, translation, velocity, acceleration, constants, J6, H, J, Jdv
+    joint_jacobians, rotation, translation, velocity, acceleration_gf, constants, J6, H, J, Jdv
 ):  # pragma: no cover - compiled
     """The stance sole's rows of the holonomic constraints, in place: its
     LOCAL_WORLD_ALIGNED Jacobian ``J6`` (6, nv) and placement ``H`` (4, 4, homogeneous),
@@ -852,14 +854,23 @@ def _sole_terms(
 
     ``joint_jacobians`` (6, nv): the world-frame joint Jacobians (linear rows at the world
     origin); ``rotation`` (3, 3), ``translation`` (3,): the placement of the sole's joint;
-    ``velocity``, ``acceleration`` (6,): its spatial velocity and acceleration at
-    ``qdd = 0`` (linear, angular, in its own frame); ``constants``: 1.0 at the joint's
-    supporting columns (nv,), the sole's offset (3,) and rotation (9, row-major) in the
-    joint's frame."""
+    ``velocity``, ``acceleration_gf`` (6,): its spatial velocity and gravity-free
+    acceleration at ``qdd = 0`` (linear, angular, in its own frame: Pinocchio's ``v`` and
+    ``a_gf`` after ``nonLinearEffects``); ``constants``: 1.0 at the joint's supporting
+    columns (nv,), the sole's offset (3,) and rotation (9, row-major) in the joint's
+    frame, the gravity (3,) [m/s^2]."""
     n = joint_jacobians.shape[1]
     columns = constants[:n]
     r = constants[n : n + 3]
     Rf = constants[n + 3 : n + 12].reshape((3, 3))
+    g = constants[n + 12 : n + 15]
+    acceleration = np.empty(6)  # a = a_gf + R' g (linear part), the classical one
+    for i in range(3):
+        acc = acceleration_gf[i]
+        for k in range(3):
+            acc += rotation[k, i] * g[k]
+        acceleration[i] = acc
+        acceleration[3 + i] = acceleration_gf[3 + i]
     w = velocity[3:]
     alpha = acceleration[3:]
     # the sole's point motion in the joint's frame: v + w x r, a + alpha x r + w x (v + w x r)

@@ -158,9 +158,14 @@ class CassieDynamics:
     def compute(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``M^-1`` (22, 22) and ``h`` (22,) at ``(q, v)``, and the kinematics in ``data``.
 
-        After the call ``data`` holds the placements, joint Jacobians and the accelerations
-        at ``a = 0`` (for ``pin.getFrameJacobian`` and ``pin.getFrameClassicalAcceleration``
-        after ``pin.updateFramePlacement``). Both arrays are reused by the next call.
+        After the call ``data`` holds the joints' placements, velocities and Jacobians
+        (for ``pin.getFrameJacobian``, ``pin.getFrameVelocity`` after
+        ``pin.updateFramePlacement``) and their gravity-free accelerations at ``a = 0``,
+        ``data.a_gf`` (the classical ones add the gravity: ``a = a_gf + R' g`` on the
+        linear part): ``computeMinverse``'s pass leaves the placements,
+        ``nonLinearEffects``' the velocities and accelerations, so a separate
+        ``forwardKinematics`` would compute the same numbers again (tested). Both arrays
+        are reused by the next call.
         """
         m, d = self.model, self.data
         if q.shape != (m.nq,) or v.shape != (m.nv,):  # the kernel does not check bounds
@@ -170,8 +175,7 @@ class CassieDynamics:
         Minv = pin.computeMinverse(m, d, q)  # symmetric, both triangles
         h = self._h
         _bias(pin.nonLinearEffects(m, d, q, v), self.damping, self.stiffness, q, v, h)
-        pin.forwardKinematics(m, d, q, v, self._zero)
-        pin.computeJointJacobians(m, d)
+        pin.computeJointJacobians(m, d)  # on computeMinverse's placements
         return Minv, h
 
     from_mujoco = staticmethod(mujoco_to_pinocchio)

@@ -258,6 +258,7 @@ def test_the_compiled_sole_rows_equal_pinocchios_frame_terms(setup, stance):
     m, d = ctrl.dyn.model, ctrl.dyn.data
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     fid = ctrl.sole_frame[C.LEGS[stance]]
+    pin.forwardKinematics(m, d, q, vr, np.zeros(m.nv))  # Pinocchio's frame functions read a
     H = pin.updateFramePlacement(m, d, fid).homogeneous
     J6 = pin.getFrameJacobian(m, d, fid, lwa)
     acc = pin.getFrameClassicalAcceleration(m, d, fid, lwa).vector

@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 
 from robots.cassie import constants as C
+from robots.cassie.dynamics import CassieDynamics
 from robots.cassie.outputs import leg_vector, output_functions
 from robots.cassie.rigid_model import RigidCassie
 
@@ -97,3 +98,32 @@ def test_mujoco_state_to_pinocchio():
         np.testing.assert_array_equal(q[[0, 1, 2, *range(7, 23)]], qpos[[0, 1, 2, *range(7, 23)]])
         np.testing.assert_allclose(v[:3], quaternion_matrix(*quat).T @ qvel[:3], atol=1e-14)
         np.testing.assert_array_equal(v[3:], qvel[3:])
+
+
+def test_compute_leaves_the_placements_velocities_and_jacobians_of_a_kinematics_pass():
+    """CassieDynamics.compute skips forwardKinematics: computeMinverse's and
+    nonLinearEffects' passes leave the same joint placements and velocities in data, and
+    the gravity-free accelerations are the classical ones less the gravity (the
+    controller's sole rows read them)."""
+    import pinocchio as pin
+
+    dyn = CassieDynamics()
+    m = dyn.model
+    rng = np.random.default_rng(4)
+    q = pin.neutral(m)
+    q[:3] = (0.1, -0.2, 0.9)
+    quat = rng.normal(size=4)
+    q[3:7] = quat / np.linalg.norm(quat)
+    q[7:] = rng.normal(scale=0.3, size=m.nq - 7)
+    v = rng.normal(size=m.nv)
+    dyn.compute(q, v)
+    ref = m.createData()
+    pin.forwardKinematics(m, ref, q, v, np.zeros(m.nv))
+    pin.computeJointJacobians(m, ref)
+    np.testing.assert_array_equal(dyn.data.J, ref.J)
+    for j in range(1, m.njoints):
+        np.testing.assert_array_equal(dyn.data.oMi[j].homogeneous, ref.oMi[j].homogeneous)
+        np.testing.assert_array_equal(dyn.data.v[j].vector, ref.v[j].vector)
+        a = dyn.data.a_gf[j].vector.copy()
+        a[:3] += dyn.data.oMi[j].rotation.T @ m.gravity.linear
+        np.testing.assert_allclose(a, ref.a[j].vector, rtol=0, atol=1e-12)
