@@ -81,7 +81,7 @@ class AmberDynamics:
 
     def __init__(self, mjcf_path: str | Path = MJCF_PATH):
         self.model = pin.buildModelFromMJCF(str(mjcf_path))
-        self.data = self.model.createData()
+        self._data = self.model.createData()
         self.foot_frames = tuple(self.model.getFrameId(name) for name in FOOT_SITES)
         nv = self.model.nv
         self._zero = np.zeros(nv)
@@ -117,6 +117,11 @@ class AmberDynamics:
             + (self._foot_constants[st], self._terms_buffer)
             for st in (0, 1)
         )
+
+    @property
+    def data(self) -> pin.Data:
+        """Pinocchio's workspace (not replaceable: :attr:`kernel_arguments` views it)."""
+        return self._data
 
     def _joint_views(self, frame: int) -> tuple[np.ndarray, ...]:
         """Views of ``frame``'s parent joint's placement, velocity and acceleration in
