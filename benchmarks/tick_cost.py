@@ -212,6 +212,8 @@ def amber(duration: float, repeat: int, pairs: int = 9) -> dict:
 
         tr, out = _paired(lambda: simulate(PAPER_GAINS, config, gait=gait), bare, repeat)
         ex, step = tr.extra, out["bare_step_us"]
+        with_bookkeeping = _us(_tick_times(tr) + ex["bookkeeping_time"])
+        out["ratio_with_bookkeeping"] = with_bookkeeping / (step + out["bare_solve_us"])
         # the timed run's own ticks: the solver call is part of each tick's QP time
         out["parts"] = {
             "dynamics_and_outputs_us": _us(ex["dynamics_time"]),
@@ -221,8 +223,6 @@ def amber(duration: float, repeat: int, pairs: int = 9) -> dict:
             "sensing_actuation_pushes_us": _us(ex["simulation_time"]) - step,
             "bookkeeping_outside_tick_us": _us(ex["bookkeeping_time"]),
         }
-        with_bookkeeping = _us(_tick_times(tr) + ex["bookkeeping_time"])
-        out["ratio_with_bookkeeping"] = with_bookkeeping / (step + out["bare_solve_us"])
         out["ticks"], out["qp_failures"] = len(tr.t), int(np.sum(~tr.qp_ok))
         out["solver_calls"] = len(qps)
         return out
