@@ -1,8 +1,9 @@
 """Compiled (numba) Cholesky factor and solve for the controllers' small dense systems.
 
 A control tick factors matrices of a few dozen rows at most (AMBER's mass matrix (7, 7),
-the condensed ID-CLF-QP+'s multiplier block); called from other compiled kernels, these
-loops cost less than LAPACK's calls through numba (which copy and check their arguments).
+the condensed ID-CLF-QP+'s multiplier block), inside other compiled kernels: plain loops
+on the caller's arrays, with no copy, allocation or check of their arguments (numba's
+``np.linalg`` makes all three per call).
 """
 
 from __future__ import annotations
