@@ -32,6 +32,7 @@ import pinocchio as pin
 
 from robots.amber.model import FOOT_SITES, MJCF_PATH
 from robots.control.cholesky import cholesky, cholesky_solve
+from robots.control.point_motion import point_motion
 
 __all__ = ["AmberDynamics", "ConstrainedDynamics"]
 
@@ -229,31 +230,12 @@ def _constrained_terms(
     n = nle.shape[0]
     H, J, Jdv, foot, kkt, block = terms_views(terms, n)
     columns = constants[:n]
-    # the foot's position p = t + R r, and its classical acceleration at qdd = 0,
-    # R (a + alpha x r + w x (v + w x r)), from the joint's motion in its own frame
-    r = constants[n:]
-    w = velocity[3:]
-    alpha = acceleration[3:]
-    vr = np.empty(3)
-    vr[0] = velocity[0] + w[1] * r[2] - w[2] * r[1]
-    vr[1] = velocity[1] + w[2] * r[0] - w[0] * r[2]
-    vr[2] = velocity[2] + w[0] * r[1] - w[1] * r[0]
-    ar = np.empty(3)
-    ar[0] = acceleration[0] + alpha[1] * r[2] - alpha[2] * r[1] + w[1] * vr[2] - w[2] * vr[1]
-    ar[1] = acceleration[1] + alpha[2] * r[0] - alpha[0] * r[2] + w[2] * vr[0] - w[0] * vr[2]
-    ar[2] = acceleration[2] + alpha[0] * r[1] - alpha[1] * r[0] + w[0] * vr[1] - w[1] * vr[0]
+    # the foot's position and classical acceleration at qdd = 0 (world axes)
     p = np.empty(3)
-    for i in range(3):
-        acc = translation[i]
-        for j in range(3):
-            acc += rotation[i, j] * r[j]
-        p[i] = acc
-    for row in range(2):  # the world x and z rows
-        i = 2 * row
-        acc = 0.0
-        for j in range(3):
-            acc += rotation[i, j] * ar[j]
-        Jdv[row] = acc
+    a = np.empty(3)
+    point_motion(rotation, translation, velocity, acceleration, constants[n:], p, a)
+    Jdv[0] = a[0]
+    Jdv[1] = a[2]
     for i in range(n):
         # the foot's (x, z) velocity column: v_origin + omega x p, on the supporting joints
         w0, w1, w2 = joint_jacobians[3, i], joint_jacobians[4, i], joint_jacobians[5, i]

@@ -54,6 +54,7 @@ from robots.control.id_clf_qp import (
     IdClfQpWeights,
     build_id_clf_qp,
 )
+from robots.control.point_motion import point_motion
 from robots.control.qp import DEFAULT_SOLVER, PiqpDense, solve
 
 __all__ = ["ControllerConfig", "CassieController", "PAPER_GAINS", "FIXED_Q", "q_diagonal"]
@@ -871,34 +872,19 @@ def _sole_terms(
             acc += rotation[k, i] * g[k]
         acceleration[i] = acc
         acceleration[3 + i] = acceleration_gf[3 + i]
-    w = velocity[3:]
     alpha = acceleration[3:]
-    # the sole's point motion in the joint's frame: v + w x r, a + alpha x r + w x (v + w x r)
-    vr = np.empty(3)
-    vr[0] = velocity[0] + w[1] * r[2] - w[2] * r[1]
-    vr[1] = velocity[1] + w[2] * r[0] - w[0] * r[2]
-    vr[2] = velocity[2] + w[0] * r[1] - w[1] * r[0]
-    ar = np.empty(3)
-    ar[0] = acceleration[0] + alpha[1] * r[2] - alpha[2] * r[1] + w[1] * vr[2] - w[2] * vr[1]
-    ar[1] = acceleration[1] + alpha[2] * r[0] - alpha[0] * r[2] + w[2] * vr[0] - w[0] * vr[2]
-    ar[2] = acceleration[2] + alpha[0] * r[1] - alpha[1] * r[0] + w[0] * vr[1] - w[1] * vr[0]
     p = np.empty(3)
-    a = np.empty(6)  # the classical acceleration in the world's axes
+    a = np.empty(6)  # the classical acceleration in the world's axes (linear, angular)
+    point_motion(rotation, translation, velocity, acceleration, r, p, a[:3])
     for i in range(3):
-        acc_p = translation[i]
-        acc_l = 0.0
         acc_w = 0.0
         for j in range(3):
-            acc_p += rotation[i, j] * r[j]
-            acc_l += rotation[i, j] * ar[j]
             acc_w += rotation[i, j] * alpha[j]
             acc_r = 0.0
             for k in range(3):
                 acc_r += rotation[i, k] * Rf[k, j]
             H[i, j] = acc_r
-        p[i] = acc_p
-        H[i, 3] = acc_p
-        a[i] = acc_l
+        H[i, 3] = p[i]
         a[3 + i] = acc_w
     for j in range(3):
         H[3, j] = 0.0
