@@ -215,40 +215,101 @@ class CondensedQp:
         return float(self.vdot_row.dot(x[: self.n]) + self.vdot_const)
 
 
+#: The float arrays of a :class:`_Layout`, in its buffer's order (:func:`_layout_views`).
+_FLOAT_PIECES = (
+    "R", "B_fixed", "W", "E", "reg_neg", "ref1", "lb", "ub", "G_neg", "P", "c", "G_rhs", "S",
+)  # fmt: skip
+#: Its integer arrays, in its integer buffer's order after the header.
+_INT_PIECES = ("lam_cols", "fixed", "z_idx", "u_free")
+
+
 class _Layout:
     """Columns of one set of fixed inputs: ``[1 | a | b]``, the constant, then
     ``a = [u_free, lambda_bounded]`` (what PIQP solves for) and ``b = lambda_free`` (closed
-    form)."""
+    form).
+
+    Its arrays are views of two buffers, ``floats`` and ``ints`` (the sizes and every
+    array's offset in its header), which the compiled build takes whole
+    (:func:`_layout_views`): ``P``, ``c``, ``G_rhs`` and ``S`` are the build's outputs,
+    overwritten by the next build of this layout."""
 
     def __init__(self, qp: CondensedIdClfQp, fixed: tuple[int, ...]):
         n, m, h, p, w = qp.n, qp.m, qp.h, qp.p, qp.w
-        self.fixed = np.array(fixed, dtype=int)
-        self.u_free = np.array([i for i in range(m) if i not in fixed], dtype=int)
-        mf = self.u_free.size
+        fixed_idx = np.array(fixed, dtype=np.int64)
+        u_free = np.array([i for i in range(m) if i not in fixed], dtype=np.int64)
+        mf = u_free.size
         self.mf, self.na, self.nc = mf, mf + qp.bounded_lam.size, mf + h + 1
         na, nc = self.na, self.nc
-        # the multipliers in the columns' order (a's, then b's)
-        self.lam_cols = np.r_[qp.bounded_lam, qp.free_lam].astype(np.int64)
-        # [u, lambda] index of each column of z = [a, b] (the constant left out)
-        self.z_idx = np.r_[self.u_free, m + qp.bounded_lam, m + qp.free_lam]
-        # R = [-H + B_fixed u_fixed | B_free | J_h' (a's, then b's)] (n, nc); W = M^-1 R
-        self.R = np.zeros((n, nc))
-        self.R[:, 1 : 1 + mf] = qp.B[:, self.u_free]
-        self.B_fixed = qp.B[:, self.fixed]
-        self.W = np.zeros((n + 1, nc))  # [e_1'; W]: qdd = W[1:] [1; a; b]
-        self.W[0, 0] = 1.0
-        # E: rows sqrt(2 w) x [holonomic (h), outputs (p), qdd (n), regularization (nc - 1)]
-        self.E = np.zeros((h + p + n + nc - 1, nc))
-        self.reg = np.sqrt(2.0 * np.r_[np.full(mf, w.u), np.full(h, w.lam)])
+        nb, k, nf = nc - na - 1, qp.G_lam.shape[0], fixed_idx.size
         self.reg_start = h + p + n
+        shapes = {
+            "R": (n, nc), "B_fixed": (n, nf), "W": (n + 1, nc), "E": (h + p + n + nc - 1, nc),
+            "reg_neg": (nc - 1,), "ref1": (na + 1,), "lb": (na,), "ub": (na,),
+            "G_neg": (k, na), "P": (na, na), "c": (na,), "G_rhs": (k,), "S": (nb, na + 1),
+        }  # fmt: skip
+        ints = {
+            # the multipliers in the columns' order (a's, then b's)
+            "lam_cols": np.r_[qp.bounded_lam, qp.free_lam],
+            "fixed": fixed_idx,
+            # [u, lambda] index of each column of z = [a, b] (the constant left out)
+            "z_idx": np.r_[u_free, m + qp.bounded_lam, m + qp.free_lam],
+            "u_free": u_free,
+        }
+        f_off = np.cumsum([0] + [int(np.prod(shapes[k_])) for k_ in _FLOAT_PIECES])
+        i_off = np.cumsum([0] + [ints[k_].size for k_ in _INT_PIECES])
+        header = [n, m, h, p, mf, na, nc, nb, k, self.reg_start, nf, *f_off, *i_off]
+        assert len(header) == 30  # as _layout_views reads it
+        self.floats = np.zeros(f_off[-1])
+        self.ints = np.concatenate([np.array(header), *(ints[k_] for k_ in _INT_PIECES)])
+        self.ints = self.ints.astype(np.int64)
+        views = _layout_views(self.floats, self.ints)
+        for name, view in zip(_FLOAT_PIECES + _INT_PIECES, views, strict=True):
+            setattr(self, name, view)
+        # R = [-H + B_fixed u_fixed | B_free | J_h' (a's, then b's)] (n, nc); W = M^-1 R
+        self.R[:, 1 : 1 + mf] = qp.B[:, u_free]
+        self.B_fixed[:] = qp.B[:, fixed_idx]
+        self.W[0, 0] = 1.0  # [e_1'; W]: qdd = W[1:] [1; a; b]
+        # E: rows sqrt(2 w) x [holonomic (h), outputs (p), qdd (n), regularization (nc - 1)]
+        self.reg = np.sqrt(2.0 * np.r_[np.full(mf, w.u), np.full(h, w.lam)])
         self.E[self.reg_start :, 1:] = np.diag(self.reg)
-        self.reg_neg = -self.reg
-        # inequalities on a; bounds on a (the multipliers' are infinite)
-        self.G = np.asfortranarray(np.hstack([np.zeros((qp.G_lam.shape[0], mf)), qp.G_bounded]))
-        self.G_neg = -self.G
-        self.lb = np.full(na, -np.inf)
-        self.ub = np.full(na, np.inf)
-        self.ref1 = np.ones(na + 1)  # [1, a_ref]
+        self.reg_neg[:] = -self.reg
+        # inequalities on a (Fortran-ordered for PIQP); bounds on a (the multipliers'
+        # are infinite)
+        self.G = np.asfortranarray(np.hstack([np.zeros((k, mf)), qp.G_bounded]))
+        self.G_neg[:] = -self.G
+        self.lb[:] = -np.inf
+        self.ub[:] = np.inf
+        self.ref1[:] = 1.0  # [1, a_ref]
+
+
+@numba.njit(cache=True)
+def _layout_views(floats, ints):  # pragma: no cover - compiled (and called as Python)
+    """The arrays of a :class:`_Layout` as views of its buffers: ``_FLOAT_PIECES`` of
+    ``floats``, then ``_INT_PIECES`` of ``ints`` (whose header holds the sizes ``n, m, h,
+    p, mf, na, nc, nb, k, reg_start, nf`` and both lists of offsets)."""
+    n, h, p, na, nc = ints[0], ints[2], ints[3], ints[5], ints[6]
+    nb, k, nf = ints[7], ints[8], ints[10]
+    f = ints[11:25]
+    i = ints[25:30] + 30
+    return (
+        floats[f[0] : f[1]].reshape((n, nc)),  # R
+        floats[f[1] : f[2]].reshape((n, nf)),  # B_fixed
+        floats[f[2] : f[3]].reshape((n + 1, nc)),  # W
+        floats[f[3] : f[4]].reshape((h + p + n + nc - 1, nc)),  # E
+        floats[f[4] : f[5]],  # reg_neg
+        floats[f[5] : f[6]],  # ref1
+        floats[f[6] : f[7]],  # lb
+        floats[f[7] : f[8]],  # ub
+        floats[f[8] : f[9]].reshape((k, na)),  # G_neg
+        floats[f[9] : f[10]].reshape((na, na)),  # P
+        floats[f[10] : f[11]],  # c
+        floats[f[11] : f[12]],  # G_rhs
+        floats[f[12] : f[13]].reshape((nb, na + 1)),  # S
+        ints[i[0] : i[1]],  # lam_cols
+        ints[i[1] : i[2]],  # fixed
+        ints[i[2] : i[3]],  # z_idx
+        ints[i[3] : i[4]],  # u_free
+    )
 
 
 class CondensedIdClfQp:
@@ -299,10 +360,10 @@ class CondensedIdClfQp:
         self._layouts: dict[tuple[int, ...], _Layout] = {}
         w = weights
         # row weights sqrt(2 w): E'E is then the QP's P (cost 1/2 x'Px + q'x)
-        self._s_hol, self._s_out, self._s_qdd = np.sqrt(
-            2.0 * np.array([w.holonomic, w.output, w.qdd])
-        )
-        self._ratio = w.vdot / w.output
+        # [s_hol, s_out, s_qdd, w_vdot / w_out] as the compiled build reads them
+        self._scales = np.r_[
+            np.sqrt(2.0 * np.array([w.holonomic, w.output, w.qdd])), w.vdot / w.output
+        ]
         # sqrt(2 w) [Jdot_h v, J_h; c + ratio P_eps eta, J_y] (h + p, 1 + n)
         self._x = np.zeros(n + m + h)  # last full solution [qdd, u, lambda]
         self._last: _Layout | None = None  # the layout of the last solution (None: none)
@@ -363,28 +424,20 @@ class CondensedIdClfQp:
         if fixed is None:
             fixed = tuple(int(i) for i in np.flatnonzero(inp.u_min == inp.u_max))
         lay = self.layout(fixed)
-        na = lay.na
         # the step's reference: kept (the same layout as the last solution), the last
         # solution's, or the regularization targets
         ref_mode = 0 if self._last is lay else (1 if self._last is not None else 2)
-        P = np.empty((na, na))
-        c = np.empty(na)
-        G_rhs = np.empty(lay.G.shape[0])
-        S = np.empty((lay.nc - na - 1, na + 1))
         V, vdot_const = _build(
             inp.H, inp.J_h, inp.Jdot_h_v, inp.J_y, inp.Jdot_y_v, inp.ydd_d, inp.eta,
             inp.u_min, inp.u_max, inp.qdd_ref, inp.u_ref, inp.lam_ref, M_inv, self.Pe,
-            self._s_hol, self._s_out, self._s_qdd, self._ratio, lay.R, lay.lam_cols,
-            lay.B_fixed, lay.fixed, lay.W, lay.E, lay.reg_start, lay.reg_neg, lay.z_idx,
-            lay.ref1, lay.lb, lay.ub, lay.u_free, lay.G_neg, self._x, ref_mode,
-            self._vdot_row, P, c, G_rhs, S,
+            self._scales, lay.floats, lay.ints, self._x, ref_mode, self._vdot_row,
         )  # fmt: skip
-        self._pending = (lay, S, inp.u_min.take(lay.fixed))
+        self._pending = (lay, inp.u_min.take(lay.fixed))
         return CondensedQp(
-            P=P,
-            c=c,
+            P=lay.P,
+            c=lay.c,
             G=lay.G,
-            G_rhs=G_rhs,
+            G_rhs=lay.G_rhs,
             lb=lay.lb,
             ub=lay.ub,
             n=self.n,
@@ -404,11 +457,11 @@ class CondensedIdClfQp:
         res = self._interior(qp) if self.interior_shortcut else None
         if res is None:
             res = self.solver.solve(qp.P, qp.c, G=qp.G, h=qp.G_rhs, lb=qp.lb, ub=qp.ub)
-        lay, S, u_fixed = self._pending
+        lay, u_fixed = self._pending
         if not res.found:
             self._last = None
             return res, None
-        _recover(res.x, lay.ref1, S, lay.W, self._x, lay.z_idx, lay.fixed, u_fixed, self.n)
+        _recover(res.x, lay.ref1, lay.S, lay.W, self._x, lay.z_idx, lay.fixed, u_fixed, self.n)
         self._last = lay
         return res, self._x.copy()
 
@@ -455,53 +508,24 @@ def _interior_minimizer(P, c, G, G_rhs, lb, ub, d):  # pragma: no cover - compil
     return True
 
 
+# fmt: off
 @numba.njit(cache=True)
 def _build(
-    H,
-    J_h,
-    Jdot_h_v,
-    J_y,
-    Jdot_y_v,
-    ydd_d,
-    eta,
-    u_min,
-    u_max,
-    qdd_ref,
-    u_ref,
-    lam_ref,
-    M_inv,
-    Pe,
-    s_hol,
-    s_out,
-    s_qdd,
-    ratio,
-    R,
-    lam_cols,
-    B_fixed,
-    fixed,
-    W,
-    E,
-    reg_start,
-    reg_neg,
-    z_idx,
-    ref1,
-    lb,
-    ub,
-    u_free,
-    G_neg,
-    x_last,
-    ref_mode,
-    vdot_row,
-    P,
-    c,
-    G_rhs,
-    S,
+    H, J_h, Jdot_h_v, J_y, Jdot_y_v, ydd_d, eta, u_min, u_max, qdd_ref, u_ref, lam_ref,
+    M_inv, Pe, scales, floats, ints, x_last, ref_mode, vdot_row,
 ):  # pragma: no cover - compiled
+    # fmt: on
     """The arithmetic of :meth:`CondensedIdClfQp.build` (see the module docstring).
 
-    Fills the layout's buffers (``R``, ``W``, ``E``, ``ref1``, ``lb``, ``ub``), ``vdot_row``
-    and the outputs ``P``, ``c``, ``G_rhs`` and ``S`` (``b = -S [1; a]``, NaN when the
-    closed-form block is not positive definite); returns ``(V, vdot_const)``."""
+    ``scales``: ``(s_hol, s_out, s_qdd, w_vdot / w_out)``, ``s = sqrt(2 w)``; ``floats``,
+    ``ints``: a :class:`_Layout`'s buffers. Fills the layout's ``R``, ``W``, ``E``,
+    ``ref1``, ``lb``, ``ub``, its outputs ``P``, ``c``, ``G_rhs`` and ``S`` (``b = -S [1;
+    a]``, NaN when the closed-form block is not positive definite) and ``vdot_row``;
+    returns ``(V, vdot_const)``."""
+    (R, B_fixed, W, E, reg_neg, ref1, lb, ub, G_neg, P, c, G_rhs, S, lam_cols, fixed,
+     z_idx, u_free) = _layout_views(floats, ints)  # fmt: skip
+    s_hol, s_out, s_qdd, ratio = scales[0], scales[1], scales[2], scales[3]
+    reg_start = ints[9]
     n, m = R.shape[0], u_min.shape[0]
     h, p2 = J_h.shape[0], eta.shape[0]
     p = p2 // 2

@@ -46,6 +46,7 @@ KERNELS = [
     (cassie_output_kernels, "state_outputs_0"),
     (cassie_output_kernels, "state_outputs_1"),
     (id_clf_qp, "_build"),
+    (id_clf_qp, "_layout_views"),
     (id_clf_qp, "_recover"),
     (id_clf_qp, "_interior_minimizer"),
 ]
