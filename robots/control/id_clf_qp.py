@@ -191,8 +191,9 @@ class CondensedQp:
     ``min 1/2 d'Pd + c'd`` s.t. ``G d <= G_rhs``, ``lb <= d <= ub`` over ``d = a - a_ref``.
 
     Attributes:
-        P (na, na), c (na,), G (k, na), G_rhs (k,), lb, ub (na,): the QP (bounds and ``G``
-            are reused per tick).
+        P (na, na), c (na,), G (k, na), G_rhs (k,), lb, ub (na,): the QP, as views of the
+            layout's buffers (overwritten by the next build with the same fixed inputs:
+            copy them to keep them).
         n, m, h: sizes of ``qdd``, ``u``, ``lambda`` of the full QP (``x`` below).
         V: CLF value. vdot_const, vdot_row: ``Vdot = vdot_row @ qdd + vdot_const``.
     """
