@@ -258,10 +258,14 @@ def _cassie_ideal_kwargs():
 
 def _cassie_parts(lib, tr, model, act, gear) -> dict:
     """Medians of the tick's parts: the episode's ticks replayed (state conversion, the
-    controller with its parts timed, ``mj_step`` from the recorded state)."""
+    controller with its parts timed, ``mj_step`` from the recorded state). The
+    controller's parts: Pinocchio's passes, the compiled call from them to the built QP
+    (``tick_qp``: the bias, the sole's rows, the outputs, the desired outputs, the QP
+    build), the solver call, the solution's recovery, and the Python around them."""
     import mujoco
     import numpy as np
 
+    import robots.cassie.controller as controller_module
     from robots.cassie.controller import PAPER_GAINS, CassieController
     from robots.cassie.dynamics import mujoco_to_pinocchio
 
@@ -277,47 +281,56 @@ def _cassie_parts(lib, tr, model, act, gear) -> dict:
             t.setdefault(key, []).append(time.perf_counter() - t0)
             return out
 
-        setattr(obj, name, call)  # on the instance only (a wrapper of ~0.2 us)
+        setattr(obj, name, call)  # (a wrapper of ~0.2 us)
 
-    timed(ctrl.dyn, "compute", "dynamics")
-    timed(ctrl.qp, "build", "build")
+    kernel = controller_module.tick_qp
+    timed(ctrl.dyn, "run_passes", "pinocchio")  # on the instances only
     timed(ctrl.qp, "solve", "solve")
     timed(ctrl.qp.solver, "solve", "solver")
+    timed(controller_module, "tick_qp", "compiled")  # the module's name: restored below
     d = mujoco.MjData(model)
-    for k in range(1, len(tr.t)):
-        if int(tr.stance[k]) != ctrl.stance:
-            ctrl.switch_stance(tr.t[k], tr.q[k - 1, :2], 0.0)
-        d.qpos[:] = tr.q[k - 1]
-        d.qvel[:] = tr.v[k - 1]
-        t0 = time.perf_counter()
-        q, v = mujoco_to_pinocchio(d.qpos, d.qvel)
-        t1 = time.perf_counter()
-        u, _ = ctrl.compute(tr.t[k], q, v, d.qvel[:2])
-        t2 = time.perf_counter()
-        d.ctrl[act] = u / gear
-        mujoco.mj_step(model, d)
-        t3 = time.perf_counter()
-        for key, dt in (("convert", t1 - t0), ("compute", t2 - t1), ("step", t3 - t2)):
-            t.setdefault(key, []).append(dt)
+    compiled: list[bool] = []  # per tick: whether it took the compiled path
+    try:
+        for k in range(1, len(tr.t)):
+            if int(tr.stance[k]) != ctrl.stance:
+                ctrl.switch_stance(tr.t[k], tr.q[k - 1, :2], 0.0)
+            d.qpos[:] = tr.q[k - 1]
+            d.qvel[:] = tr.v[k - 1]
+            t0 = time.perf_counter()
+            q, v = mujoco_to_pinocchio(d.qpos, d.qvel)
+            t1 = time.perf_counter()
+            n_compiled = len(t.get("compiled", ()))
+            u, _ = ctrl.compute(tr.t[k], q, v, d.qvel[:2])
+            t2 = time.perf_counter()
+            compiled.append(len(t.get("compiled", ())) > n_compiled)
+            d.ctrl[act] = u / gear
+            mujoco.mj_step(model, d)
+            t3 = time.perf_counter()
+            for key, dt in (("convert", t1 - t0), ("compute", t2 - t1), ("step", t3 - t2)):
+                t.setdefault(key, []).append(dt)
+    finally:
+        controller_module.tick_qp = kernel
+    # the first tick of each step takes the Python path (the post-impact correction is
+    # latched there): the parts are medians over the compiled ticks, the glue per tick
+    # (a median of differences stays positive under load, a difference of medians need
+    # not)
+    on = np.asarray(compiled)
+    part = {k: np.asarray(t[k])[on] for k in ("compute", "pinocchio", "solve", "solver")}
+    part["compiled"] = np.asarray(t["compiled"])
     med = {k: _us(x) for k, x in t.items()}
-
-    def rest_us(whole: str, *inner: str) -> float:
-        # per call when each tick made one call of each (a median of differences stays
-        # positive under load, a difference of medians need not), else of the medians
-        if all(len(t[k]) == len(t[whole]) for k in inner):
-            return _us(np.asarray(t[whole]) - np.sum([t[k] for k in inner], axis=0))
-        return med[whole] - sum(med[k] for k in inner)
-
     return {
         "state_conversion_us": med["convert"],
-        "dynamics_us": med["dynamics"],
-        "contacts_outputs_desired_us": rest_us("compute", "dynamics", "build", "solve"),
-        "qp_build_us": med["build"],
-        "solver_call_us": med["solver"],
-        "solution_recovery_us": rest_us("solve", "solver"),
+        "pinocchio_passes_us": _us(part["pinocchio"]),
+        "compiled_tick_us": _us(part["compiled"]),
+        "python_glue_us": _us(
+            part["compute"] - part["pinocchio"] - part["compiled"] - part["solve"]
+        ),
+        "solver_call_us": _us(part["solver"]),
+        "solution_recovery_us": _us(part["solve"] - part["solver"]),
         "controller_compute_us": med["compute"],
         "mj_step_in_tick_us": med["step"],
         "replayed_tick_us": _us(np.add(t["convert"], t["compute"]) + np.asarray(t["step"])),
+        "python_path_ticks": int(np.sum(~on)),
     }
 
 

@@ -36,13 +36,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 import pinocchio as pin
 
 from gains_core.errors import InvalidConfiguration, InvalidGains
 from robots.cassie import constants as C
-from robots.cassie.dynamics import CassieDynamics
+from robots.cassie.controller_kernels import (
+    TickBuffers,
+    _desired_outputs,
+    _sole_terms,
+    filtered_shortening,
+    tick_qp,
+)
+from robots.cassie.dynamics import CassieDynamics, _bias
 from robots.cassie.gait_library import Gait, GaitLibrary, clamp
 from robots.cassie.model import sole_geometry
 from robots.cassie.outputs import N_OUTPUTS, state_output_function, state_output_kernels
@@ -54,7 +60,6 @@ from robots.control.id_clf_qp import (
     IdClfQpWeights,
     build_id_clf_qp,
 )
-from robots.control.point_motion import point_motion
 from robots.control.qp import DEFAULT_SOLVER, PiqpDense, solve
 
 __all__ = ["ControllerConfig", "CassieController", "PAPER_GAINS", "FIXED_Q", "q_diagonal"]
@@ -275,30 +280,52 @@ class CassieController:
         """Buffers and per-stance constants of the tick."""
         self._stance_sole = None  # the last pass's stance, its sole's Jacobian, placement; v
         p = N_OUTPUTS
+        nv, n_motors = self.dyn.model.nv, self.dyn.B.shape[1]
         legs_q = tuple(self.leg_q[leg] for leg in C.LEGS)
         legs_v = tuple(self.leg_v[leg] for leg in C.LEGS)
         # The outputs of a Pinocchio state, one CasADi function per stance, evaluated
         # through its buffer interface into [yaw, 0, y, ydot, Jdot_y v, vec(J_y)].
         # The compiled form of the same functions (robots/cassie/output_kernels.py, the
         # same floating-point operations) when it was generated for this model's joints.
-        self._q_in, self._v_in = np.zeros(self.dyn.model.nq), np.zeros(self.dyn.model.nv)
+        self._q_in, self._v_in = np.zeros(self.dyn.model.nq), np.zeros(nv)
         self._state_shapes = (self._q_in.shape, self._v_in.shape)
         kernels = state_output_kernels(legs_q, legs_v)
+        functions = [state_output_function(st, legs_q, legs_v) for st in (0, 1)]
+        # the node series' nominal torques (stance leg first) in the motors' order, per stance
+        self._u_ff_nodes = (np.arange(2, 12), np.r_[7:12, 2:7])
+        # the tick's arrays, views of one buffer (robots/cassie/controller_kernels.py)
+        self._buffers = buf = TickBuffers(
+            nv, self.n_lambda, p, n_motors, 17, functions[0].size1_out(0), self._u_ff_nodes
+        )
+        shared = buf.shared
+        shared["damping"][:] = self.dyn.damping
+        shared["stiffness"][:] = self.dyn.stiffness
+        cfg = self.cfg
+        # the foot placement's gains and clamps as _desired_outputs reads them
+        shared["placement_gains"][:] = (
+            cfg.kp_x, cfg.kd_x, cfg.ki_x, cfg.kp_y, cfg.kd_y, cfg.ki_y, *cfg.max_step_offset,
+            cfg.swing_extension,
+        )  # fmt: skip
+        self._placement_gains = shared["placement_gains"]
+        shared["compensation"][:] = (
+            cfg.spring_compensation,
+            cfg.swing_compensation,
+            cfg.spring_compensation_time,
+        )
         self._out = []
         for st in (0, 1):
-            fn = state_output_function(st, legs_q, legs_v)
-            buf, run = fn.buffer()
-            res = np.zeros(fn.size1_out(0))
-            buf.set_arg(0, memoryview(self._q_in))
-            buf.set_arg(1, memoryview(self._v_in))
-            buf.set_res(0, memoryview(res))
-            J = res[2 + 3 * p :].reshape(self.dyn.model.nv, p).T  # (9, 22) view
-            self._out.append((fn, buf, run, res, J, None if kernels is None else kernels[st]))
+            fn = functions[st]
+            bufs, run = fn.buffer()
+            res = buf.stance[st]["outputs"]
+            bufs.set_arg(0, memoryview(self._q_in))
+            bufs.set_arg(1, memoryview(self._v_in))
+            bufs.set_res(0, memoryview(res))
+            J = res[2 + 3 * p :].reshape(nv, p).T  # (9, 22) view
+            self._out.append((fn, bufs, run, res, J, None if kernels is None else kernels[st]))
         # holonomic rows: stance foot (5, from the sole frame), springs (2), closures (2)
-        nv = self.dyn.model.nv
         self._J_h, self._Jdv_h = [], []
-        for leg in C.LEGS:
-            J = np.zeros((self.n_lambda, nv))
+        for st, leg in enumerate(C.LEGS):
+            J = buf.stance[st]["J_h"]
             J[5, self.spring_v[leg][0]] = 1.0
             J[6, self.spring_v[leg][1]] = 1.0
             J[7:N_LAMBDA] = self.dyn.closure
@@ -307,18 +334,20 @@ class CassieController:
                 J[N_LAMBDA, self.spring_v[other][0]] = 1.0
                 J[N_LAMBDA + 1, self.spring_v[other][1]] = 1.0
             self._J_h.append(J)
-            self._Jdv_h.append(np.zeros(self.n_lambda))
+            self._Jdv_h.append(buf.stance[st]["Jdot_h_v"])
         # the stance sole's LOCAL_WORLD_ALIGNED Jacobian (6, nv) and placement (4, 4) of the
         # last pass (written by _sole_terms), and the views it reads
-        self._sole_jacobian = np.zeros((6, nv))
-        self._sole_placement = np.eye(4)
+        self._sole_jacobian = shared["sole_jacobian"]
+        self._sole_placement = shared["sole_placement"]
+        self._sole_placement[:] = np.eye(4)
         self._views_of: pin.Data | None = None
         self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         # torque bounds with the passive stance toe, per stance
         self._toe = (4, 9)
         self._bounds = []
-        for toe in self._toe:
-            lo, hi = -self.u_max.copy(), self.u_max.copy()
+        for st, toe in enumerate(self._toe):
+            lo, hi = buf.stance[st]["u_min"], buf.stance[st]["u_max"]
+            lo[:], hi[:] = -self.u_max, self.u_max
             lo[toe] = hi[toe] = 0.0
             self._bounds.append((lo, hi))
         self._ydy = slice(2, 2 + 2 * p)
@@ -326,38 +355,30 @@ class CassieController:
         self._leg_ends = tuple(
             (m.getJointId(f"{leg}_hip_pitch"), m.getJointId(f"{leg}_foot")) for leg in C.LEGS
         )
-        # the node series' nominal torques (stance leg first) in the motors' order, per stance
-        self._u_ff_nodes = (np.arange(2, 12), np.r_[7:12, 2:7])
-        self._lam_ref = np.zeros(self.n_lambda)
-        self._zero_qdd = np.zeros(nv)
-        # per stance, the QP's input: its buffers, and the arrays qp_input sets per tick
+        self._lam_ref = shared["lam_ref"]
+        self._zero_qdd = shared["qdd_ref"]
+        # per stance, the QP's input: views of the tick's buffers
         self._inputs = tuple(
             IdClfQpInput(
                 M=None,  # type: ignore[arg-type]
-                H=np.zeros(nv),
+                H=shared["h"],
                 B=self.dyn.B,
                 J_h=self._J_h[st],
                 Jdot_h_v=self._Jdv_h[st],
                 J_y=self._out[st][4],
                 Jdot_y_v=self._out[st][3][2 + 2 * p : 2 + 3 * p],
-                ydd_d=np.zeros(p),
-                eta=np.zeros(2 * p),
+                ydd_d=buf.stance[st]["ydd_d"],
+                eta=buf.stance[st]["eta"],
                 u_min=self._bounds[st][0],
                 u_max=self._bounds[st][1],
                 G_lam=self.G_lam,
                 qdd_ref=self._zero_qdd,
-                u_ref=np.zeros(self.dyn.B.shape[1]),
+                u_ref=buf.stance[st]["u_ref"],
                 lam_ref=self._lam_ref,
             )
             for st in (0, 1)
         )
         self._gait_cache: tuple | None = None
-        cfg = self.cfg
-        # the foot placement's gains and clamps as _desired_outputs reads them
-        self._placement_gains = np.array(
-            [cfg.kp_x, cfg.kd_x, cfg.ki_x, cfg.kp_y, cfg.kd_y, cfg.ki_y, *cfg.max_step_offset,
-             cfg.swing_extension], dtype=float,
-        )  # fmt: skip
         self._corr_curve = None
         if self.cfg.qp_interior_shortcut and self.cfg.solver != PiqpDense.name:
             raise InvalidConfiguration(
@@ -378,6 +399,9 @@ class CassieController:
             if self.cfg.solver == PiqpDense.name
             else None
         )
+        # one compiled call from Pinocchio's passes to the condensed QP (compute), where
+        # the outputs are compiled and PIQP solves the condensed QP
+        self._fused = self.qp is not None and kernels is not None
 
     # ------------------------------------------------------------------ episode state
     def reset(self, stance: int = 0, t: float = 0.0, velocity=(0.0, 0.0)) -> None:
@@ -390,12 +414,14 @@ class CassieController:
         self.u_last = np.zeros(10)
         self.qp_failures = 0
         self.step_start_xy = None
-        self.offset = np.zeros(2)
+        self.offset = self._buffers.shared["offset"]  # overwritten by each tick
+        self.offset[:] = 0.0
         self.turn = 0.0
         self.heading = 0.0
         self.integral = np.zeros(2)
         self.correction = None  # (dy, dydot) at the start of the step
-        self._shortening = (None, t, stance)  # filtered stance-spring shortening, time, stance
+        # the filtered stance-spring shortening (NaN: none yet), its time, its stance
+        self._buffers.shared["shortening"][:] = (np.nan, t, stance)
         if self.qp is not None:
             self.qp.reset()
 
@@ -512,11 +538,11 @@ class CassieController:
         active = corrected and self.correction is not None and tau < sb
         merged = active and tau <= 1.0
         if nodes is None:
-            nodes = np.empty(table.shape[1])
+            nodes = self._buffers.shared["nodes"]
             interpolate = True
         else:
             interpolate = False
-        offset = np.empty(2)
+        offset = self._buffers.shared["offset"]
         Y = _desired_outputs(
             (self._corr_curve if merged else curve).coefficients, tau, self.gait.step_time,
             1.0 if self.stance == 0 else -1.0, v_head[0], v_head[1], table, steps, nodes,
@@ -567,6 +593,7 @@ class CassieController:
                     )  # fmt: skip
                 )
             self._views, self._views_of = tuple(views), d
+            self._pinocchio_views = (d.nle, d.Minv)  # kept by computeMinverse symmetric
             self._leg_ends_views = tuple(
                 (d.oMi[hp].translation, d.oMi[ft].translation) for hp, ft in self._leg_ends
             )
@@ -638,15 +665,10 @@ class CassieController:
         minus the hip-pitch-to-foot distance of the last Pinocchio pass (springs as the
         encoders read them). The filter restarts at each stance switch."""
         hip, foot = self._leg_end_views()[self.stance]
-        # (math.dist on lists of views kept from the start: fetching a joint's placement
-        # from pinocchio.Data costs about 1 us)
-        now = rigid_length - math.dist(foot.tolist(), hip.tolist())
-        prev, t_prev, stance = self._shortening
-        T = self.cfg.spring_compensation_time
-        if prev is not None and stance == self.stance and T > 0.0:
-            now = prev + min(1.0, (t - t_prev) / T) * (now - prev)
-        self._shortening = (now, t, self.stance)
-        return now
+        return filtered_shortening(
+            rigid_length, hip, foot, t, self.stance, self.cfg.spring_compensation_time,
+            self._buffers.shared["shortening"],
+        )  # fmt: skip
 
     def qp_input(
         self,
@@ -665,8 +687,11 @@ class CassieController:
         if tau is None:
             tau = self.phase(t)
         st = self.stance
-        M_inv, H = self.dyn.compute(q, v)
-        J_h, Jdv_h = self._holonomic_terms(v)
+        self.dyn.run_passes(q, v)
+        nle, M_inv = self._sole_views_and_pinocchio()
+        H = self._buffers.shared["h"]
+        _bias(nle, self._buffers.shared["damping"], self._buffers.shared["stiffness"], q, v, H)
+        self._holonomic_terms(v)
         out = self._evaluate_outputs(q, v)
         p = N_OUTPUTS
         yaw = out.item(0)
@@ -689,16 +714,51 @@ class CassieController:
                 Y[2] += k * shortening
                 Y[3] -= ks * shortening
         # nominal torques of the gait, stance leg first -> actual legs; nominal foot force
-        u_ff = nodes.take(self._u_ff_nodes[st])
-        lam_ref = self._lam_ref
-        lam_ref[2] = nodes.item(14) + nodes.item(16)
-        inp = self._inputs[st]  # the stance's buffers; what changes per tick set here
+        inp = self._inputs[st]  # the stance's buffers, written here
+        np.take(nodes, self._u_ff_nodes[st], out=inp.u_ref)
+        self._lam_ref[2] = nodes.item(14) + nodes.item(16)
         inp.M = None  # type: ignore[assignment]
         inp.H = H
-        inp.ydd_d = Y[2 * p :]
-        inp.eta = ydy - Y[: 2 * p]
-        inp.u_ref = u_ff
+        inp.ydd_d[:] = Y[2 * p :]
+        np.subtract(ydy, Y[: 2 * p], out=inp.eta)
         return inp, M_inv
+
+    def _sole_views_and_pinocchio(self) -> tuple[np.ndarray, np.ndarray]:
+        """Views of Pinocchio's ``nle`` (nv,) and ``M^-1`` (nv, nv) in ``dyn.data``
+        (rebuilt with :meth:`_sole_views`)."""
+        self._sole_views()
+        return self._pinocchio_views
+
+    def _fused_qp(self, t: float, q: np.ndarray, v: np.ndarray, v_world_xy, tau: float):
+        """:meth:`qp_input` and the condensed QP's build in one compiled call
+        (:func:`robots.cassie.controller_kernels.tick_qp`); None (nothing computed) where
+        it does not apply: a step's first tick (the post-impact correction is latched in
+        Python), a correction longer than the step past phase 1, or a state of the wrong
+        shape (the slow path raises)."""
+        sb = self.cfg.correction_phase
+        if self.correction is None or (1.0 < tau < sb):
+            return None
+        if (q.shape, v.shape) != self._state_shapes:
+            return None
+        _, curve, table, steps = self._gait_tables()
+        st = self.stance
+        self.dyn.run_passes(q, v)
+        views = self._sole_views()[st]
+        nle, M_inv = self._pinocchio_views
+        hip, foot = self._leg_ends_views[st]
+        fixed = (self._toe[st],)
+        lay, qp_args = self.qp.kernel_arguments(fixed)  # type: ignore[union-attr]
+        coeffs = (self._corr_curve if tau < sb else curve).coefficients
+        V, vdot_const = tick_qp(
+            st, q, v, nle, M_inv, *views, hip, foot, coeffs, table, steps, tau,
+            self.gait.step_time, t, float(v_world_xy[0]), float(v_world_xy[1]), self.turn,
+            self.command, self.v_prev_step, self.integral, self._buffers.floats,
+            self._buffers.ints, *qp_args,
+        )  # fmt: skip
+        self._stance_sole = (st, self._sole_jacobian, self._sole_placement, v)
+        inp = self._inputs[st]
+        inp.H = self._buffers.shared["h"]
+        return inp, self.qp.built(lay, inp.u_min, V, vdot_const)  # type: ignore[union-attr]
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, v_world_xy: np.ndarray):
         """One control tick in Pinocchio coordinates; returns torques and diagnostics.
@@ -709,14 +769,21 @@ class CassieController:
             ``lam``, ``qp`` (the QP solved: a :class:`robots.control.id_clf_qp.CondensedQp`,
             or an ``IdClfQp`` for a solver other than PIQP) and ``x`` (the solution
             ``[qdd, u, lambda]`` (43,; 41 without the swing springs held), None when the
-            QP failed).
+            QP failed). The arrays of ``info`` but ``x`` are buffers, overwritten by the
+            next tick.
         """
         tau = self.phase(t)
-        inp, M_inv = self.qp_input(t, q, v, v_world_xy, tau)
-        if self.qp is not None:
+        qp_fused = self._fused and self.qp is not None
+        fused = self._fused_qp(t, q, v, v_world_xy, tau) if qp_fused else None
+        if fused is not None:
+            inp, qp = fused
+            res, x = self.qp.solve(qp)  # type: ignore[union-attr]
+        elif self.qp is not None:
+            inp, M_inv = self.qp_input(t, q, v, v_world_xy, tau)
             qp = self.qp.build(inp, M_inv, fixed=(self._toe[self.stance],))
             res, x = self.qp.solve(qp)
         else:  # another solver: the full QP through qpsolvers
+            inp, _ = self.qp_input(t, q, v, v_world_xy, tau)
             inp.M, inp.H = self.dyn.mass_and_bias(q, v)
             qp = build_id_clf_qp(inp, self.clf, self.cfg.weights, P_eps=self._P_eps)
             res = solve(qp.problem, self.cfg.solver)
@@ -770,142 +837,3 @@ def euler_rates(pitch: float, roll: float, w: np.ndarray):
     )
     dE_dr = np.array([[0.0, cr / cp, -sr / cp], [0.0, -sr, -cr], [0.0, cr * tp, -sr * tp]])
     return rates, (dE_dp * pd + dE_dr * rd) @ w, Einv
-
-
-@numba.njit(cache=True)
-def _interpolate_nodes_into(nodes, steps, tau, out):  # pragma: no cover - compiled
-    """``nodes (N + 1, k)`` linearly interpolated at the phase ``tau`` (clamped to
-    [0, 1]) into ``out`` (k,), with ``steps = diff(nodes)``."""
-    n = nodes.shape[0] - 1
-    s = min(max(tau, 0.0), 1.0) * n
-    i = min(int(s), n - 1)
-    for j in range(nodes.shape[1]):
-        out[j] = nodes[i, j] + (s - i) * steps[i, j]
-
-
-# fmt: off
-@numba.njit(cache=True)
-def _desired_outputs(
-    coeffs, tau, T, sign, vhx, vhy, table, steps, nodes, interpolate, command, v_prev,
-    integral, turn, gains, offset,
-):  # pragma: no cover - compiled
-    # fmt: on
-    """``[y_d, ydot_d, yddot_d]`` (3p,) of :meth:`CassieController._desired`, and the
-    foot placement offsets ``(x, y)`` into ``offset`` (2,): the gait's polynomial
-    ``coeffs`` (3p, M+1) at the clamped phase, the Raibert-style foot placement offsets
-    (sagittal from the previous step's velocity error, its integral and the heading-frame
-    velocity now; lateral mirrored by the stance ``sign``) blended in over the step with
-    the heading correction ``turn``, and a late strike's reach for the ground. ``nodes``
-    (k,): the gait's node series at ``tau`` (its pelvis velocity first), interpolated
-    into it from ``table`` (N + 1, k) and ``steps`` when ``interpolate``. ``command``,
-    ``v_prev``, ``integral`` (2,) each: the commanded velocity, the last step's velocity
-    and the integral of the error [m/s]; ``gains``: ``(kp_x, kd_x, ki_x, kp_y, kd_y,
-    ki_y, max x, max y, swing extension)``."""
-    p = coeffs.shape[0] // 3
-    kp_x, kd_x, ki_x, kp_y, kd_y, ki_y = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
-    mx, my, swing_extension = gains[6], gains[7], gains[8]
-    vcx, vcy = command[0], command[1]
-    vpx, vpy = v_prev[0], v_prev[1]
-    vix, viy = integral[0], integral[1]
-    if interpolate:
-        _interpolate_nodes_into(table, steps, tau, nodes)
-    node_vx, node_vy = nodes[0], nodes[1]
-    ts = min(max(tau, 0.0), 1.0)
-    Y = np.empty(coeffs.shape[0])
-    for r in range(coeffs.shape[0]):
-        acc = 0.0
-        x = 1.0
-        for k in range(coeffs.shape[1]):
-            acc += coeffs[r, k] * x
-            x *= ts
-        Y[r] = acc
-    ex_now = vhx - node_vx
-    ey_now = sign * vhy - node_vy
-    dx = kp_x * (vpx - vcx) + kd_x * ex_now + ki_x * vix
-    dyl = sign * (kp_y * (vpy - vcy) + ki_y * viy) + kd_y * ey_now
-    off_x = min(max(-dx, -mx), mx)
-    off_y = min(max(-dyl, -my), my)
-    # blend the offsets in over the step (smoothstep), derivatives from the blend only
-    blend = (3 * ts**2 - 2 * ts**3, (6 * ts - 6 * ts**2) / T, (6 - 12 * ts) / T**2)
-    for k in range(3):
-        b = blend[k]
-        Y[k * p + 4] += b * off_x
-        Y[k * p + 5] += b * off_y
-        Y[k * p + 6] += b * turn
-    if tau > 1.0:  # late strike: the swing leg keeps reaching for the ground
-        rate = Y[p + 3] + swing_extension / T  # the gait's touchdown rate, plus the option
-        Y[3] += rate * T * (tau - 1.0)
-        for r in range(p, 3 * p):  # the other outputs hold their touchdown values
-            Y[r] = 0.0
-        Y[p + 3] = rate
-    offset[0] = off_x
-    offset[1] = off_y
-    return Y
-
-
-@numba.njit(cache=True)
-def _sole_terms(
-    joint_jacobians, rotation, translation, velocity, acceleration_gf, constants, J6, H, J, Jdv
-):  # pragma: no cover - compiled
-    """The stance sole's rows of the holonomic constraints, in place: its
-    LOCAL_WORLD_ALIGNED Jacobian ``J6`` (6, nv) and placement ``H`` (4, 4, homogeneous),
-    then ``J[:5] = S5 J6`` and ``Jdv[:5] = S5 a`` with ``a`` its classical acceleration at
-    ``qdd = 0`` (linear, angular) and ``S5 = [I 0; 0 lat'; 0 e_z']`` (the force, and the
-    moments about the sole's lateral axis and the vertical).
-
-    ``joint_jacobians`` (6, nv): the world-frame joint Jacobians (linear rows at the world
-    origin); ``rotation`` (3, 3), ``translation`` (3,): the placement of the sole's joint;
-    ``velocity``, ``acceleration_gf`` (6,): its spatial velocity and gravity-free
-    acceleration at ``qdd = 0`` (linear, angular, in its own frame: Pinocchio's ``v`` and
-    ``a_gf`` after ``nonLinearEffects``); ``constants``: 1.0 at the joint's supporting
-    columns (nv,), the sole's offset (3,) and rotation (9, row-major) in the joint's
-    frame, the gravity (3,) [m/s^2]."""
-    n = joint_jacobians.shape[1]
-    columns = constants[:n]
-    r = constants[n : n + 3]
-    Rf = constants[n + 3 : n + 12].reshape((3, 3))
-    g = constants[n + 12 : n + 15]
-    acceleration = np.empty(6)  # a = a_gf + R' g (linear part), the classical one
-    for i in range(3):
-        acc = acceleration_gf[i]
-        for k in range(3):
-            acc += rotation[k, i] * g[k]
-        acceleration[i] = acc
-        acceleration[3 + i] = acceleration_gf[3 + i]
-    alpha = acceleration[3:]
-    p = np.empty(3)
-    a = np.empty(6)  # the classical acceleration in the world's axes (linear, angular)
-    point_motion(rotation, translation, velocity, acceleration, r, p, a[:3])
-    for i in range(3):
-        acc_w = 0.0
-        for j in range(3):
-            acc_w += rotation[i, j] * alpha[j]
-            acc_r = 0.0
-            for k in range(3):
-                acc_r += rotation[i, k] * Rf[k, j]
-            H[i, j] = acc_r
-        H[i, 3] = p[i]
-        a[3 + i] = acc_w
-    for j in range(3):
-        H[3, j] = 0.0
-    H[3, 3] = 1.0
-    lat0, lat1, lat2 = H[0, 1], H[1, 1], H[2, 1]  # the sole's lateral axis
-    for i in range(n):
-        c = columns[i]
-        wx, wy, wz = joint_jacobians[3, i], joint_jacobians[4, i], joint_jacobians[5, i]
-        J6[0, i] = c * (joint_jacobians[0, i] + wy * p[2] - wz * p[1])
-        J6[1, i] = c * (joint_jacobians[1, i] + wz * p[0] - wx * p[2])
-        J6[2, i] = c * (joint_jacobians[2, i] + wx * p[1] - wy * p[0])
-        J6[3, i] = c * wx
-        J6[4, i] = c * wy
-        J6[5, i] = c * wz
-        J[0, i] = J6[0, i]
-        J[1, i] = J6[1, i]
-        J[2, i] = J6[2, i]
-        J[3, i] = lat0 * J6[3, i] + lat1 * J6[4, i] + lat2 * J6[5, i]
-        J[4, i] = J6[5, i]
-    Jdv[0] = a[0]
-    Jdv[1] = a[1]
-    Jdv[2] = a[2]
-    Jdv[3] = lat0 * a[3] + lat1 * a[4] + lat2 * a[5]
-    Jdv[4] = a[5]

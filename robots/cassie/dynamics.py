@@ -167,16 +167,24 @@ class CassieDynamics:
         ``forwardKinematics`` would compute the same numbers again (tested). Both arrays
         are reused by the next call.
         """
+        d = self.data
+        self.run_passes(q, v)
+        _bias(d.nle, self.damping, self.stiffness, q, v, self._h)
+        return d.Minv.copy(), self._h
+
+    def run_passes(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Pinocchio's passes of :meth:`compute` at ``(q, v)``, results left in ``data``:
+        ``data.Minv`` (with armature, both triangles: the binding symmetrizes it),
+        ``data.nle`` (the rigid bias, without the springs and dampers), the joints'
+        placements, velocities, gravity-free accelerations and Jacobians."""
         m, d = self.model, self.data
-        if q.shape != (m.nq,) or v.shape != (m.nv,):  # the kernel does not check bounds
+        if q.shape != (m.nq,) or v.shape != (m.nv,):  # the kernels do not check bounds
             raise InvalidConfiguration(
                 f"Cassie's dynamics need q ({m.nq},) and v ({m.nv},), got {q.shape}, {v.shape}."
             )
-        Minv = pin.computeMinverse(m, d, q)  # symmetric, both triangles
-        h = self._h
-        _bias(pin.nonLinearEffects(m, d, q, v), self.damping, self.stiffness, q, v, h)
+        pin.computeMinverse(m, d, q)
+        pin.nonLinearEffects(m, d, q, v)
         pin.computeJointJacobians(m, d)  # on computeMinverse's placements
-        return Minv, h
 
     from_mujoco = staticmethod(mujoco_to_pinocchio)
 

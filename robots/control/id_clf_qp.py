@@ -424,16 +424,29 @@ class CondensedIdClfQp:
         self._check(inp, M_inv)
         if fixed is None:
             fixed = tuple(int(i) for i in np.flatnonzero(inp.u_min == inp.u_max))
+        lay, args = self.kernel_arguments(fixed)
+        V, vdot_const = _build(
+            inp.H, inp.J_h, inp.Jdot_h_v, inp.J_y, inp.Jdot_y_v, inp.ydd_d, inp.eta,
+            inp.u_min, inp.u_max, inp.qdd_ref, inp.u_ref, inp.lam_ref, M_inv, *args,
+        )  # fmt: skip
+        return self.built(lay, inp.u_min, V, vdot_const)
+
+    def kernel_arguments(self, fixed: tuple[int, ...]) -> tuple[_Layout, tuple]:
+        """The layout of ``fixed`` and the arguments of the compiled build after ``M_inv``
+        (``P_eps``, the row scales, the layout's buffers, the last solution, the step's
+        reference mode, the ``Vdot`` row), for :meth:`build` and for a caller's compiled
+        code that builds the QP itself (then :meth:`built`)."""
         lay = self.layout(fixed)
         # the step's reference: kept (the same layout as the last solution), the last
         # solution's, or the regularization targets
         ref_mode = 0 if self._last is lay else (1 if self._last is not None else 2)
-        V, vdot_const = _build(
-            inp.H, inp.J_h, inp.Jdot_h_v, inp.J_y, inp.Jdot_y_v, inp.ydd_d, inp.eta,
-            inp.u_min, inp.u_max, inp.qdd_ref, inp.u_ref, inp.lam_ref, M_inv, self.Pe,
-            self._scales, lay.floats, lay.ints, self._x, ref_mode, self._vdot_row,
-        )  # fmt: skip
-        self._pending = (lay, inp.u_min.take(lay.fixed))
+        return lay, (self.Pe, self._scales, lay.floats, lay.ints, self._x, ref_mode, self._vdot_row)
+
+    def built(self, lay: _Layout, u_min: np.ndarray, V: float, vdot_const: float) -> CondensedQp:
+        """The QP that the compiled build made in ``lay``'s buffers (from the arguments of
+        :meth:`kernel_arguments`; ``u_min`` the torque bounds it read, ``V`` and
+        ``vdot_const`` what it returned), ready for :meth:`solve`."""
+        self._pending = (lay, u_min.take(lay.fixed))
         return CondensedQp(
             P=lay.P,
             c=lay.c,

@@ -23,8 +23,8 @@ def point_motion(
 
     ``rotation`` (3, 3), ``translation`` (3,): the joint's placement; ``velocity``,
     ``acceleration`` (6,): its spatial velocity and spatial acceleration (Pinocchio's
-    ``data.v`` and ``data.a``: linear, angular, in its own frame). ``p = t + R r`` and ``a = R (a_lin + alpha x r
-    + w x (v_lin + w x r))``."""
+    ``data.v`` and ``data.a``: linear, angular, in its own frame). ``p = t + R r`` and
+    ``a = R (a_lin + alpha x r + w x (v_lin + w x r))``."""
     r = offset
     w = velocity[3:]
     alpha = acceleration[3:]

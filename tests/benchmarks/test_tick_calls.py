@@ -15,7 +15,7 @@ ONE_PER_TICK = {
     "amber": ["robots.amber.controller._tick_terms", "pin.computeAllTerms", "mujoco.mj_step"],
     "cassie": [
         "robots.cassie.simulate._sense",
-        "robots.control.id_clf_qp._build",
+        "robots.cassie.controller_kernels.tick_qp",
         "pin.computeMinverse",
         "mujoco.mj_step",
     ],

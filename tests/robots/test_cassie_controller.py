@@ -213,7 +213,7 @@ def test_spring_compensation_moves_the_leg_lengths_by_the_springs_shortening(set
             inp, _ = c.qp_input(t_late, qs, v, qvel[:2])
             desired.append(c.outputs(qs, v)[0][2:4] - inp.eta[2:4])  # y_d = y - eta
         stance_rise, swing_rise = desired[1] - desired[0]
-        assert stance_rise == pytest.approx(ctrl._shortening[0], rel=1e-9, abs=1e-12)
+        assert stance_rise == pytest.approx(ctrl._buffers.shared["shortening"][0], rel=1e-9, abs=1e-12)
         assert swing_rise == pytest.approx(-0.5 * stance_rise, rel=1e-9, abs=1e-12)
         if deflection:
             assert 0.001 < stance_rise < 0.05  # the bent knee spring shortens the leg
@@ -272,3 +272,42 @@ def test_the_compiled_sole_rows_equal_pinocchios_frame_terms(setup, stance):
     np.testing.assert_allclose(J[:5], S5 @ J6, rtol=0, atol=1e-13)
     np.testing.assert_allclose(Jdv[:5], S5 @ acc, rtol=0, atol=1e-12 * max(1, abs(acc).max()))
     ctrl.stance = 0
+
+
+def test_the_compiled_tick_is_the_python_tick_bit_for_bit(setup, monkeypatch):
+    """compute's one compiled call (``tick_qp``: from Pinocchio's passes to the built
+    condensed QP) gives exactly what the Python path (the same kernels one after another)
+    gives: torques, solution, QP, outputs, foot placement and the filter's state, over a
+    walk's ticks that cross stance switches and the post-impact correction's end."""
+    import robots.cassie.controller as controller_module
+    from robots.cassie.simulate import simulate
+
+    lib = setup[0].lib
+    tr = simulate(PAPER_GAINS, duration=0.9, command=(0.3, 0.0))
+    q, v = tr.extra["controller_q"], tr.extra["controller_v"]
+    assert len(set(tr.stance.tolist())) == 2
+    fused, python = (CassieController(PAPER_GAINS, lib, dynamics=CassieDynamics()) for _ in "ab")
+    python._fused = False
+    calls = []
+    kernel = controller_module.tick_qp
+    monkeypatch.setattr(controller_module, "tick_qp", lambda *a: calls.append(1) or kernel(*a))
+    for c in (fused, python):
+        c.reset(0, 0.0, (0.0, 0.0))
+    for k in range(0, len(tr.t), 3):
+        for c in (fused, python):
+            if int(tr.stance[k]) != c.stance:
+                c.switch_stance(tr.t[k], q[k, :2], 0.0)
+        n, latched = len(calls), fused.correction is not None  # (latched in Python)
+        (u_a, a), (u_b, b) = (c.compute(tr.t[k], q[k], v[k], tr.v[k, :2]) for c in (fused, python))
+        assert len(calls) == n + latched
+        for key in ("y", "dy", "u_ff", "lam", "x"):
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+        np.testing.assert_array_equal(u_a, u_b)
+        assert (a["V"], a["Vdot"]) == (b["V"], b["Vdot"])
+        for name in ("P", "c", "G_rhs"):
+            np.testing.assert_array_equal(getattr(a["qp"], name), getattr(b["qp"], name))
+        np.testing.assert_array_equal(fused.offset, python.offset)
+        np.testing.assert_array_equal(fused.stance_sole[0], python.stance_sole[0])
+    assert len(calls) > 0.9 * len(range(0, len(tr.t), 3))  # most ticks took the compiled call
+    shared = (fused._buffers.shared, python._buffers.shared)
+    np.testing.assert_array_equal(shared[0]["shortening"], shared[1]["shortening"])

@@ -14,6 +14,7 @@ import robots.amber.hardware as amber_hardware
 import robots.amber.outputs as amber_outputs
 import robots.amber.simulate as amber_simulate_module
 import robots.cassie.controller as cassie_controller
+import robots.cassie.controller_kernels as cassie_controller_kernels
 import robots.cassie.dynamics as cassie_dynamics
 import robots.cassie.estimator as cassie_estimator
 import robots.cassie.hardware as cassie_hardware
@@ -42,6 +43,10 @@ KERNELS = [
     (cassie_dynamics, "_bias"),
     (cassie_controller, "_desired_outputs"),
     (cassie_controller, "_sole_terms"),
+    (cassie_controller, "_bias"),
+    (cassie_controller, "filtered_shortening"),
+    (cassie_controller, "tick_qp"),
+    (cassie_controller_kernels, "_tick_views"),
     (cassie_simulate, "_sense"),
     (cassie_output_kernels, "state_outputs_0"),
     (cassie_output_kernels, "state_outputs_1"),
@@ -113,6 +118,7 @@ def test_compiled_kernels_compute_what_their_python_source_does(twinned):
         est.update(gyro[k], accel[k], q[k, 7:], v[k, 6:], 0)
     est.predict(gyro[4], accel[4], q[4, 7:], v[4, 6:], 0)
     est.predict(gyro[5], accel[5], q[5, 7:], v[5, 6:], 0, np.zeros((2, 6)))
+    cassie_dynamics.CassieDynamics().compute(q[5], v[5])  # the tick's bias is in tick_qp
     # AMBER's kernels that its tick calls inside _tick_terms, on their own
     from robots.amber.controller import AmberController
     from robots.amber.gait import load_gait
