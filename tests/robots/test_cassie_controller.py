@@ -213,7 +213,8 @@ def test_spring_compensation_moves_the_leg_lengths_by_the_springs_shortening(set
             inp, _ = c.qp_input(t_late, qs, v, qvel[:2])
             desired.append(c.outputs(qs, v)[0][2:4] - inp.eta[2:4])  # y_d = y - eta
         stance_rise, swing_rise = desired[1] - desired[0]
-        assert stance_rise == pytest.approx(ctrl._buffers.shared["shortening"][0], rel=1e-9, abs=1e-12)
+        shortening = ctrl._buffers.shared["shortening"][0]
+        assert stance_rise == pytest.approx(shortening, rel=1e-9, abs=1e-12)
         assert swing_rise == pytest.approx(-0.5 * stance_rise, rel=1e-9, abs=1e-12)
         if deflection:
             assert 0.001 < stance_rise < 0.05  # the bent knee spring shortens the leg
