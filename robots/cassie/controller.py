@@ -733,16 +733,13 @@ class CassieController:
         """:meth:`qp_input` and the condensed QP's build in one compiled call
         (:func:`robots.cassie.controller_kernels.tick_qp`); None (nothing computed) where
         it does not apply: a step's first tick (the post-impact correction is latched in
-        Python), a correction longer than the step past phase 1, or a state of the wrong
-        shape (the slow path raises)."""
+        Python), a correction longer than the step past phase 1."""
         sb = self.cfg.correction_phase
         if self.correction is None or (1.0 < tau < sb):
             return None
-        if (q.shape, v.shape) != self._state_shapes:
-            return None
         _, curve, table, steps = self._gait_tables()
         st = self.stance
-        self.dyn.run_passes(q, v)
+        self.dyn.run_passes(q, v)  # (refuses a state of the wrong shape)
         views = self._sole_views()[st]
         nle, M_inv = self._pinocchio_views
         hip, foot = self._leg_ends_views[st]
@@ -789,7 +786,7 @@ class CassieController:
             res = solve(qp.problem, self.cfg.solver)
             x = res.x
         if res.found:
-            _, u, lam = _split(x)
+            u, lam = x[22:32], x[32:]  # (x = [qdd, u, lambda])
             self.u_last = u
             vdot = qp.vdot(x)
         else:
@@ -811,11 +808,6 @@ class CassieController:
             "x": x,
         }
         return u, info
-
-
-def _split(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``[qdd (22), u (10), lambda (9 or 11)]`` -> the three parts (views)."""
-    return x[:22], x[22:32], x[32:]
 
 
 def euler_rates(pitch: float, roll: float, w: np.ndarray):

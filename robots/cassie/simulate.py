@@ -535,26 +535,29 @@ def simulate(
     for k in range(n):
         t = k * dt
         ctrl.command = command(t)
-        t0 = time.perf_counter()
-        q, v, v_xy = sensing.read(qpos, qvel, sensordata, ctrl)
-        rec.imu[k] = sensordata[:6]  # the exact IMU of the previous step
-        u, info = ctrl.compute(t, q, v, v_xy)
-        t1 = time.perf_counter()
-        timing["qp"] += info["qp_time"]
-        timing["dynamics"] += (t1 - t0) - info["qp_time"]
-        if push is not None:
-            push(d, t)
-        u_applied = actuators.apply(d, u)
+        # bookkeeping before the tick (nothing in it changes the state it reads): the
+        # exact IMU of the previous step; whether a strike can end this tick, and then
+        # the swing toe's velocity before it
+        rec.imu[k] = sensordata[:6]
         sw = 1 - ctrl.stance
         t_next = t + dt
         tau = (t_next - ctrl.t_step) / ctrl.gait.step_time
-        striking = tau > ctrl.cfg.min_swing_phase  # a strike can end this tick
+        striking = tau > ctrl.cfg.min_swing_phase
         if striking:
             events.before_step(sw)
+        t0 = time.perf_counter()
+        q, v, v_xy = sensing.read(qpos, qvel, sensordata, ctrl)
+        u, info = ctrl.compute(t, q, v, v_xy)
+        t1 = time.perf_counter()
+        if push is not None:
+            push(d, t)
+        u_applied = actuators.apply(d, u)
         record_step(m, d)  # for bare-step timings; nothing unless recording
         t2 = time.perf_counter()
         mujoco.mj_step(m, d)
         t3 = time.perf_counter()
+        timing["qp"] += info["qp_time"]
+        timing["dynamics"] += (t1 - t0) - info["qp_time"]
         timing["simulation"] += t3 - t2
         rec.tick(
             k, t, qpos, qvel, u_applied, info, ctrl.stance, ctrl.command, ctrl.offset, q, v,

@@ -221,7 +221,7 @@ _FLOAT_PIECES = (
     "R", "B_fixed", "W", "E", "reg_neg", "ref1", "lb", "ub", "G_neg", "P", "c", "G_rhs", "S",
 )  # fmt: skip
 #: Its integer arrays, in its integer buffer's order after the header.
-_INT_PIECES = ("lam_cols", "fixed", "z_idx", "u_free")
+_INT_PIECES = ("lam_cols", "fixed", "z_idx", "u_free", "free_dof")
 
 
 class _Layout:
@@ -255,11 +255,14 @@ class _Layout:
             # [u, lambda] index of each column of z = [a, b] (the constant left out)
             "z_idx": np.r_[u_free, m + qp.bounded_lam, m + qp.free_lam],
             "u_free": u_free,
+            # where each free input's column of B is a unit vector, its row (then M^-1 B
+            # is a copy of M^-1's columns); -1 where B is not such a selection
+            "free_dof": _selected_rows(qp.B[:, u_free]),
         }
         f_off = np.cumsum([0] + [int(np.prod(shapes[k_])) for k_ in _FLOAT_PIECES])
         i_off = np.cumsum([0] + [ints[k_].size for k_ in _INT_PIECES])
         header = [n, m, h, p, mf, na, nc, nb, k, self.reg_start, nf, *f_off, *i_off]
-        assert len(header) == 30  # as _layout_views reads it
+        assert len(header) == 31  # as _layout_views reads it
         self.floats = np.zeros(f_off[-1])
         self.ints = np.concatenate([np.array(header), *(ints[k_] for k_ in _INT_PIECES)])
         self.ints = self.ints.astype(np.int64)
@@ -281,6 +284,19 @@ class _Layout:
         self.lb[:] = -np.inf
         self.ub[:] = np.inf
         self.ref1[:] = 1.0  # [1, a_ref]
+        # the QP of the last build in these buffers (V and vdot_const set by each build)
+        self.qp = CondensedQp(
+            P=self.P, c=self.c, G=self.G, G_rhs=self.G_rhs, lb=self.lb, ub=self.ub, n=n, m=m,
+            h=h, V=0.0, vdot_row=qp._vdot_row, vdot_const=0.0,
+        )  # fmt: skip
+
+
+def _selected_rows(B: np.ndarray) -> np.ndarray:
+    """The row of the single 1 of each column of ``B`` (k,), or ``-1`` everywhere when
+    some column is not a unit vector."""
+    rows = np.argmax(B, axis=0)
+    unit = np.array_equal(B, np.eye(B.shape[0])[:, rows]) if B.size else False
+    return rows.astype(np.int64) if unit else np.full(B.shape[1], -1, dtype=np.int64)
 
 
 @numba.njit(cache=True)
@@ -291,7 +307,7 @@ def _layout_views(floats, ints):  # pragma: no cover - compiled (and called as P
     n, h, p, na, nc = ints[0], ints[2], ints[3], ints[5], ints[6]
     nb, k, nf = ints[7], ints[8], ints[10]
     f = ints[11:25]
-    i = ints[25:30] + 30
+    i = ints[25:31] + 31
     return (
         floats[f[0] : f[1]].reshape((n, nc)),  # R
         floats[f[1] : f[2]].reshape((n, nf)),  # B_fixed
@@ -310,6 +326,7 @@ def _layout_views(floats, ints):  # pragma: no cover - compiled (and called as P
         ints[i[1] : i[2]],  # fixed
         ints[i[2] : i[3]],  # z_idx
         ints[i[3] : i[4]],  # u_free
+        ints[i[4] : i[5]],  # free_dof
     )
 
 
@@ -444,23 +461,15 @@ class CondensedIdClfQp:
 
     def built(self, lay: _Layout, u_min: np.ndarray, V: float, vdot_const: float) -> CondensedQp:
         """The QP that the compiled build made in ``lay``'s buffers (from the arguments of
-        :meth:`kernel_arguments`; ``u_min`` the torque bounds it read, ``V`` and
-        ``vdot_const`` what it returned), ready for :meth:`solve`."""
-        self._pending = (lay, u_min.take(lay.fixed))
-        return CondensedQp(
-            P=lay.P,
-            c=lay.c,
-            G=lay.G,
-            G_rhs=lay.G_rhs,
-            lb=lay.lb,
-            ub=lay.ub,
-            n=self.n,
-            m=self.m,
-            h=self.h,
-            V=V,
-            vdot_row=self._vdot_row,
-            vdot_const=vdot_const,
-        )
+        :meth:`kernel_arguments`; ``u_min`` the torque bounds it read, whose fixed inputs
+        :meth:`solve` reads, ``V`` and ``vdot_const`` what it returned), ready for
+        :meth:`solve`: the layout's one :class:`CondensedQp`, overwritten by its next
+        build."""
+        self._pending = (lay, u_min)
+        qp = lay.qp
+        qp.V = V
+        qp.vdot_const = vdot_const
+        return qp
 
     def solve(self, qp: CondensedQp) -> tuple[QPResult, np.ndarray | None]:
         """Solve the QP of the last :meth:`build`; returns the solver's result and the full
@@ -471,11 +480,11 @@ class CondensedIdClfQp:
         res = self._interior(qp) if self.interior_shortcut else None
         if res is None:
             res = self.solver.solve(qp.P, qp.c, G=qp.G, h=qp.G_rhs, lb=qp.lb, ub=qp.ub)
-        lay, u_fixed = self._pending
+        lay, u_min = self._pending
         if not res.found:
             self._last = None
             return res, None
-        _recover(res.x, lay.ref1, lay.S, lay.W, self._x, lay.z_idx, lay.fixed, u_fixed, self.n)
+        _recover(res.x, lay.floats, lay.ints, self._x, u_min)
         self._last = lay
         return res, self._x.copy()
 
@@ -537,7 +546,7 @@ def _build(
     a]``, NaN when the closed-form block is not positive definite) and ``vdot_row``;
     returns ``(V, vdot_const)``."""
     (R, B_fixed, W, E, reg_neg, ref1, lb, ub, G_neg, P, c, G_rhs, S, lam_cols, fixed,
-     z_idx, u_free) = _layout_views(floats, ints)  # fmt: skip
+     z_idx, u_free, free_dof) = _layout_views(floats, ints)  # fmt: skip
     s_hol, s_out, s_qdd, ratio = scales[0], scales[1], scales[2], scales[3]
     reg_start = ints[9]
     n, m = R.shape[0], u_min.shape[0]
@@ -555,7 +564,21 @@ def _build(
         R[i, 0] = acc
         for j in range(h):
             R[i, 1 + mf + j] = J_h[lam_cols[j], i]
-    W[1:] = np.dot(M_inv, R)
+    if mf > 0 and free_dof[0] >= 0:  # B_free selects joints: M^-1 B_free is M^-1's columns
+        rest = np.empty((n, 1 + h))  # the other columns of R
+        for i in range(n):
+            rest[i, 0] = R[i, 0]
+            for j in range(h):
+                rest[i, 1 + j] = R[i, 1 + mf + j]
+        W_rest = np.dot(M_inv, rest)
+        for i in range(n):
+            W[1 + i, 0] = W_rest[i, 0]
+            for j in range(mf):
+                W[1 + i, 1 + j] = M_inv[i, free_dof[j]]
+            for j in range(h):
+                W[1 + i, 1 + mf + j] = W_rest[i, 1 + j]
+    else:
+        W[1:] = np.dot(M_inv, R)
     # E [1; a; b] = the weighted residuals
     pe2 = np.empty(p2)  # dV/d eta = 2 P_eps eta
     for i in range(p2):
@@ -578,11 +601,18 @@ def _build(
         for k in range(nc):
             E[h + p + i, k] = W[1 + i, k] * s_qdd
         E[h + p + i, 0] -= s_qdd * qdd_ref[i]
-    for r in range(nc - 1):  # the regularization rows' targets
+    top = E[:reg_start]
+    F = np.dot(top.T, top)  # (nc, nc): E'E, the regularization rows added below
+    for r in range(nc - 1):  # the regularization rows: a target and one weight each
         zi = z_idx[r]
         target = u_ref[zi] if zi < m else lam_ref[zi - m]
-        E[reg_start + r, 0] = target * reg_neg[r]
-    F = np.dot(E.T, E)  # (nc, nc)
+        e0 = target * reg_neg[r]
+        E[reg_start + r, 0] = e0
+        er = E[reg_start + r, 1 + r]
+        F[0, 0] += e0 * e0
+        F[0, 1 + r] += e0 * er
+        F[1 + r, 0] += e0 * er
+        F[1 + r, 1 + r] += er * er
     # b in closed form: b = -S [1; a] with S = F_bb^-1 F_b[1a] (Cholesky of F_bb)
     L = np.zeros((nb, nb))
     ok = cholesky(F[na + 1 :, na + 1 :], L)
@@ -633,10 +663,14 @@ def _build(
 
 
 @numba.njit(cache=True)
-def _recover(d, ref1, S, W, x, z_idx, fixed, u_fixed, n):  # pragma: no cover - compiled
-    """The full solution ``x = [qdd, u, lambda]`` (in place) from PIQP's step ``d``:
-    ``a = a_ref + d`` (also the next tick's ``a_ref``, into ``ref1``), ``b = -S [1; a]``,
-    ``qdd = W[1:] [1; a; b]``, the fixed inputs at their values."""
+def _recover(d, floats, ints, x, u_min):  # pragma: no cover - compiled
+    """The full solution ``x = [qdd, u, lambda]`` (in place) from PIQP's step ``d`` and
+    the layout's buffers ``floats``, ``ints`` (:func:`_layout_views`): ``a = a_ref + d``
+    (also the next tick's ``a_ref``, into ``ref1``), ``b = -S [1; a]``, ``qdd = W[1:] [1;
+    a; b]``, the fixed inputs at their values in ``u_min``."""
+    views = _layout_views(floats, ints)
+    W, ref1, S, fixed, z_idx = views[2], views[5], views[12], views[14], views[15]
+    n = ints[0]
     na = d.shape[0]
     nc = W.shape[1]
     z = np.empty(nc)  # [1, a, b]
@@ -658,4 +692,4 @@ def _recover(d, ref1, S, W, x, z_idx, fixed, u_fixed, n):  # pragma: no cover - 
     for j in range(nc - 1):
         x[n + z_idx[j]] = z[1 + j]
     for j in range(fixed.shape[0]):
-        x[n + fixed[j]] = u_fixed[j]
+        x[n + fixed[j]] = u_min[fixed[j]]

@@ -14,7 +14,6 @@ import robots.amber.hardware as amber_hardware
 import robots.amber.outputs as amber_outputs
 import robots.amber.simulate as amber_simulate_module
 import robots.cassie.controller as cassie_controller
-import robots.cassie.controller_kernels as cassie_controller_kernels
 import robots.cassie.dynamics as cassie_dynamics
 import robots.cassie.estimator as cassie_estimator
 import robots.cassie.hardware as cassie_hardware
@@ -46,12 +45,10 @@ KERNELS = [
     (cassie_controller, "_bias"),
     (cassie_controller, "filtered_shortening"),
     (cassie_controller, "tick_qp"),
-    (cassie_controller_kernels, "_tick_views"),
     (cassie_simulate, "_sense"),
     (cassie_output_kernels, "state_outputs_0"),
     (cassie_output_kernels, "state_outputs_1"),
     (id_clf_qp, "_build"),
-    (id_clf_qp, "_layout_views"),
     (id_clf_qp, "_recover"),
     (id_clf_qp, "_interior_minimizer"),
 ]
@@ -75,6 +72,9 @@ def _close(a, b) -> bool:
 def twinned(monkeypatch):
     """Every kernel runs compiled on its arguments and as Python on copies of them; the
     results and every array written in place are compared. Yields the call counts."""
+    # compiled first: a kernel that calls another by its global name is typed at its
+    # first call, and would then see the Python twin
+    _run_kernels(duration=0.05)
     calls: dict[str, int] = {}
     mismatches: list[str] = []
     for module, name in KERNELS:
@@ -97,18 +97,21 @@ def twinned(monkeypatch):
     yield calls, mismatches
 
 
-def test_compiled_kernels_compute_what_their_python_source_does(twinned):
+def _run_kernels(duration: float = 0.5) -> None:
+    """A workload that calls every kernel of KERNELS: walks of both robots (Cassie's of
+    ``duration`` s, under ``lab``: encoders, estimator, a stance switch), and the kernels
+    that the ticks call only inside other compiled kernels, on their own."""
+    from robots.amber.controller import AmberController
+    from robots.amber.gait import load_gait
     from robots.amber.simulate import SimulationConfig
     from robots.amber.simulate import simulate as amber_simulate
-    from robots.cassie.controller import PAPER_GAINS
+    from robots.cassie.controller import PAPER_GAINS, ControllerConfig
     from robots.cassie.simulate import simulate as cassie_simulate
 
-    calls, mismatches = twinned
-    amber_simulate(np.array([750.0, 100.0, 300.0, 100.0, 0.125, 2.0]), SimulationConfig(0.3))
-    from robots.cassie.controller import ControllerConfig
-
+    gains = np.array([750.0, 100.0, 300.0, 100.0, 0.125, 2.0])
+    amber_simulate(gains, SimulationConfig(min(0.3, duration)))
     cassie_simulate(PAPER_GAINS, duration=0.05, config=ControllerConfig(qp_interior_shortcut=True))
-    tr = cassie_simulate(PAPER_GAINS, duration=0.5)  # lab: encoders, estimator; a switch
+    tr = cassie_simulate(PAPER_GAINS, duration=duration)
     # the estimator's own kernels outside the loop's compiled tick: update, then the fold
     est = cassie_estimator.FloatingBaseEstimator()
     q, v = tr.extra["controller_q"], tr.extra["controller_v"]
@@ -120,14 +123,16 @@ def test_compiled_kernels_compute_what_their_python_source_does(twinned):
     est.predict(gyro[5], accel[5], q[5, 7:], v[5, 6:], 0, np.zeros((2, 6)))
     cassie_dynamics.CassieDynamics().compute(q[5], v[5])  # the tick's bias is in tick_qp
     # AMBER's kernels that its tick calls inside _tick_terms, on their own
-    from robots.amber.controller import AmberController
-    from robots.amber.gait import load_gait
-
     gait = load_gait()
-    ctrl = AmberController(gait, np.array([750.0, 100.0, 300.0, 100.0, 0.125, 2.0]))
+    ctrl = AmberController(gait, gains)
     q, v = gait.initial_state(stance=1, index=5)
     out = ctrl.outputs.evaluate(q, v, 1)
     ctrl.qp.solve(np.r_[out.y, out.dy], out.lf2y, out.lglfy)
+
+
+def test_compiled_kernels_compute_what_their_python_source_does(twinned):
+    calls, mismatches = twinned
+    _run_kernels()
     assert not mismatches, sorted(set(mismatches))
     for module, name in KERNELS:
         assert calls.get(f"{module.__name__}.{name}", 0) > 0, name

@@ -73,9 +73,14 @@ def random_input(rng, n=8, m=4, h=5, p=3):
 
 
 @pytest.mark.parametrize("seed", range(5))
-def test_condensed_qp_has_the_optimum_of_the_full_qp(seed):
+@pytest.mark.parametrize("actuation", ["joints", "coupled"])
+def test_condensed_qp_has_the_optimum_of_the_full_qp(seed, actuation):
+    """Whether ``B`` selects joints (the build copies ``M^-1``'s columns) or couples them
+    (a general ``B``: one product)."""
     rng = np.random.default_rng(seed)
     inp, clf = random_input(rng)
+    if actuation == "coupled":
+        inp.B = inp.B + 0.3 * np.roll(inp.B, 1, axis=0)  # each input drives two joints
     w = IdClfQpWeights(holonomic=1.0, output=1.4, vdot=1.4, qdd=1e-2, u=1e-2, lam=1e-3)
     full, x_full = full_solution(inp, clf, w)
     cond = CondensedIdClfQp(clf, w, inp.B, inp.G_lam, solver=PiqpDense(**TIGHT))
