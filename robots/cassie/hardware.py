@@ -252,10 +252,7 @@ class Encoders:
                 if j in hw.encoder_bits:
                     res = 2 * np.pi / 2 ** int(hw.encoder_bits[j])
                     step[i] = res / C.GEAR[j] if j in _THROUGH_GEAR else res
-        self._quantized = bool(np.any(step > 0))
-        self._step = np.where(step > 0, step, 1.0)
-        self._inv = 1.0 / self._step
-        self._measured = step > 0  # joints with an encoder (the rest: exact or computed)
+        quantized = bool(np.any(step > 0))
 
         def index(name: str, i: int) -> int:
             return joint_order.index(name, 8 * (i // 8))
@@ -267,22 +264,27 @@ class Encoders:
             for i, j in enumerate(joint_order)
             if j == "heel_spring"
         ]
-        self._heel_rows = np.array(heel, dtype=np.int64).reshape(-1, 4)
+        heel_rows = np.array(heel, dtype=np.int64).reshape(-1, 4)
         self._filtered = hw.velocity_cutoff is not None
-        self._passive = np.array(
+        passive = np.array(
             [i for i, j in enumerate(joint_order) if j in ("shin", "tarsus")], dtype=np.int64
         )
-        self._ba = np.zeros(5)  # the filter's b0, b1, b2, a1, a2
-        if self._filtered:
+        # the kernel's arrays as views of one float and one int buffer (_encoder_views)
+        n_p, n_h = len(passive), len(heel_rows)
+        self._floats = np.zeros(6 * n + 4 * n_p + 7)
+        header = np.array([n, n_p, n_h, int(quantized)], dtype=np.int64)
+        measured = (step > 0).astype(np.int64)  # joints with an encoder (the rest: exact
+        self._ints = np.concatenate([header, measured, passive, heel_rows.ravel()])  # or not)
+        (self._q, self._v, self._step, self._inv, self._q_prev, self._q_prev2, self._state,
+         self._ba, scalars, self._measured, self._passive,
+         self._heel_rows) = _encoder_views(self._floats, self._ints)  # fmt: skip
+        self._step[:] = np.where(step > 0, step, 1.0)
+        self._inv[:] = 1.0 / self._step
+        if self._filtered:  # the filter's b0, b1, b2, a1, a2
             b, a = butter(2, hw.velocity_cutoff, fs=1.0 / dt)
             b = b / dt  # the difference quotient folded into the numerator
             self._ba[:] = (b[0], b[1], b[2], a[1], a[2])
-        self._half_rate = 0.5 / self.dt
-        self._q = np.zeros(n)
-        self._v = np.zeros(n)
-        self._q_prev = np.zeros(n)
-        self._q_prev2 = np.zeros(n)
-        self._state = np.zeros((len(self._passive), 4))  # per filter: x1, x2, y1, y2
+        scalars[:] = (C.TARSUS_OFFSET, 0.5 / self.dt)  # (tarsus offset [rad], half rate)
         self._started = False
 
     def reset(self) -> None:
@@ -296,64 +298,61 @@ class Encoders:
                 f"Encoders.measure needs q and v of shape {out.shape}, got {q.shape}, {v.shape}."
             )
         filtered = self._filtered
-        _measure(q, v, *self._arguments(filtered and self._started))
+        _measure(q, v, self._floats, self._ints, filtered and self._started)
         if filtered and not self._started:
-            # the filters start settled on the initial motion
+            # the filters start settled on the initial motion: q_prev = q, q_prev2 = q -
+            # dt v
             np.copyto(vel, v)
             dt = self.dt
-            np.copyto(self._q_prev, out)
-            self._q_prev -= dt * v
-            np.copyto(self._q_prev2, self._q_prev)
+            np.copyto(self._q_prev2, out)
             self._q_prev2 -= dt * v
             for st, i in zip(self._state, self._passive, strict=True):
                 st[:] = [float(v[i]) * dt, float(v[i]) * dt, float(v[i]), float(v[i])]
-            self._q_prev, self._q_prev2 = self._q_prev2, self._q_prev
             np.copyto(self._q_prev, out)
         self._started = True  # settled above, or unfiltered (no settling needed)
         return out, vel
 
-    def _arguments(self, steady: bool) -> tuple:
-        return (
-            self._q, self._v, self._step, self._inv, self._measured, self._quantized,
-            self._heel_rows, C.TARSUS_OFFSET, steady, self._passive, self._state, self._ba,
-            self._half_rate, self._q_prev, self._q_prev2,
-        )  # fmt: skip
-
     def kernel_arguments(self) -> tuple:
-        """The arguments of the compiled :func:`_measure` after the true ``q, v``, for a
-        caller that compiles its own tick around it (the measured ``q, v`` are the first
-        two, overwritten in place); only after the first :meth:`measure` of an episode
-        (which settles the filters)."""
+        """The arguments of the compiled :func:`_measure` after the true ``q, v``: the
+        buffers (the measured ``q, v`` are their first views, :func:`_encoder_views`,
+        overwritten in place) and whether the filters run, for a caller that compiles
+        its own tick around it; only after the first :meth:`measure` of an episode (which
+        settles the filters)."""
         if not self._started:
             raise InvalidConfiguration(
                 "Encoders.kernel_arguments: call measure(q, v) once first (it starts the filters)."
             )
-        return self._arguments(self._filtered)
+        return self._floats, self._ints, self._filtered
 
 
 @numba.njit(cache=True)
-def _measure(
-    q,
-    v,
-    out,
-    vel,
-    step,
-    inv,
-    measured,
-    quantized,
-    heel_rows,
-    tarsus_offset,
-    steady,
-    passive,
-    state,
-    ba,
-    half_rate,
-    q_prev,
-    q_prev2,
-):  # pragma: no cover - compiled
-    """The arithmetic of :meth:`Encoders.measure`, in place: quantized angles into
-    ``out``; with ``steady`` (the filters running), the velocities into ``vel`` and the
-    previous angles shifted; otherwise ``vel`` is the true ``v``."""
+def _encoder_views(floats, ints):  # pragma: no cover - compiled (and called as Python)
+    """The arrays of :class:`Encoders` as views of its buffers: ``floats`` holds the
+    measured ``q``, ``v`` (n,), the quantization ``step``, its inverse, the previous two
+    angles (n,) each, the filters' states (n_passive, 4), their coefficients (5,) and
+    ``(tarsus offset [rad], half the tick rate [1/s])``; ``ints`` the sizes ``(n,
+    n_passive, n_heel, quantized)``, then ``measured`` (n,: 1 where an encoder reads the
+    joint), ``passive`` (n_passive,) and the heel rows (n_heel, 4)."""
+    n, n_p, n_h = ints[0], ints[1], ints[2]
+    f = 6 * n + 4 * n_p
+    return (
+        floats[:n], floats[n : 2 * n], floats[2 * n : 3 * n], floats[3 * n : 4 * n],
+        floats[4 * n : 5 * n], floats[5 * n : 6 * n], floats[6 * n : f].reshape((n_p, 4)),
+        floats[f : f + 5], floats[f + 5 : f + 7], ints[4 : 4 + n],
+        ints[4 + n : 4 + n + n_p], ints[4 + n + n_p : 4 + n + n_p + 4 * n_h].reshape((n_h, 4)),
+    )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def _measure(q, v, floats, ints, steady):  # pragma: no cover - compiled
+    """The arithmetic of :meth:`Encoders.measure`, in place in the buffers
+    (:func:`_encoder_views`): quantized angles into ``out``; with ``steady`` (the filters
+    running), the velocities into ``vel`` and the previous angles shifted; otherwise
+    ``vel`` is the true ``v``."""
+    (out, vel, step, inv, q_prev, q_prev2, state, ba, scalars, measured, passive,
+     heel_rows) = _encoder_views(floats, ints)  # fmt: skip
+    quantized = ints[3] != 0
+    tarsus_offset, half_rate = scalars[0], scalars[1]
     n = q.shape[0]
     for i in range(n):
         out[i] = q[i]
@@ -398,18 +397,23 @@ class Actuators:
 
     def __init__(self, model: mujoco.MjModel, hw: HardwareModel, actuators, motor_dofs):
         self.hw = hw
-        self.act = np.asarray(actuators, dtype=int)
-        self.dofs = np.asarray(motor_dofs, dtype=int)
         joints = [j for _ in C.LEGS for j in C.MOTOR_JOINTS]
-        self.gear = np.array([C.GEAR[j] for j in joints])
-        self.rated = np.array([C.MOTOR_TORQUE_LIMIT[j] for j in joints])  # motor side [N m]
+        # the kernel's constants: rows gear, speed ratio, twice the rated torque, the rated
+        # torque (motor side [N m]); and the MuJoCo dof and actuator of each motor
+        self._constants = np.zeros((4, 10))
+        self._indices = np.array([motor_dofs, actuators], dtype=np.int64)
+        self.gear, self._speed_ratio, self._twice_rated, self.rated = self._constants
+        self.dofs, self.act = self._indices
+        self.gear[:] = [C.GEAR[j] for j in joints]
+        self.rated[:] = [C.MOTOR_TORQUE_LIMIT[j] for j in joints]
         w_max = np.array([NO_LOAD_SPEED_RPM[j] * 2 * np.pi / 60 for j in joints])
-        self._speed_ratio = self.gear / w_max  # joint speed -> fraction of the no-load speed
-        self._twice_rated = 2.0 * self.rated
+        self._speed_ratio[:] = self.gear / w_max  # joint speed -> fraction of no-load speed
+        self._twice_rated[:] = 2.0 * self.rated
         self._buffer = np.zeros((hw.delay_ticks, 10))  # a ring of pending commands
         self._slot = 0
         self._tau = np.zeros(10)
         self._applied = np.zeros(10)
+        self._data: mujoco.MjData | None = None  # whose qvel and ctrl views are kept
 
     def apply(self, data: mujoco.MjData, u: np.ndarray) -> np.ndarray:
         """Send joint-side torques ``u`` (10,) [N m]; return the joint-side torques applied
@@ -417,36 +421,30 @@ class Actuators:
         u = np.asarray(u, dtype=float)
         if u.shape != self._tau.shape:
             raise InvalidConfiguration(f"Actuators.apply needs u of shape (10,), got {u.shape}.")
+        if data is not self._data:  # (fetching MjData's arrays costs about 0.2 us each)
+            self._data, self._qvel, self._ctrl = data, data.qvel, data.ctrl
         _actuate(
-            u, self._buffer, self._slot, self.gear, data.qvel, self.dofs, self._speed_ratio,
-            self._twice_rated, self.rated, self.hw.torque_speed_limit, data.ctrl, self.act,
-            self._tau, self._applied,
+            u, self._buffer, self._slot, self._constants, self._indices,
+            self.hw.torque_speed_limit, self._qvel, self._ctrl, self._tau, self._applied,
         )  # fmt: skip
         if len(self._buffer):
             self._slot = (self._slot + 1) % len(self._buffer)
         return self._applied
 
 
+# fmt: off
 @numba.njit(cache=True)
 def _actuate(
-    u,
-    buffer,
-    slot,
-    gear,
-    qvel,
-    dofs,
-    speed_ratio,
-    twice_rated,
-    rated,
-    speed_limited,
-    ctrl,
-    act,
-    tau,
-    applied,
+    u, buffer, slot, constants, indices, speed_limited, qvel, ctrl, tau, applied,
 ):  # pragma: no cover - compiled
+    # fmt: on
     """The arithmetic of :meth:`Actuators.apply`: the command of ``len(buffer)`` ticks ago
     (``buffer[slot]``, replaced by ``u``) to the motor side, limited by the torque-speed
-    line, into ``ctrl[act]``; the joint-side torques into ``applied``."""
+    line, into ``ctrl[act]``; the joint-side torques into ``applied``. ``constants`` (4,
+    n): the gear ratios, the speed ratios, twice the rated and the rated torques;
+    ``indices`` (2, n): the motors' MuJoCo dofs and actuators."""
+    gear, speed_ratio, twice_rated, rated = constants[0], constants[1], constants[2], constants[3]
+    dofs, act = indices[0], indices[1]
     n = u.shape[0]
     delayed = buffer.shape[0] > 0
     for i in range(n):

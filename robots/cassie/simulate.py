@@ -37,6 +37,7 @@ from robots.cassie.hardware import (
     Actuators,
     Encoders,
     HardwareModel,
+    _encoder_views,
     apply_plant,
     controller_dynamics,
 )
@@ -233,9 +234,8 @@ class _Sensing:
 @numba.njit(cache=True)
 def _sense(
     qpos, qvel, q, v, sensordata, imu_at, imu_out, imu_row, imu_offsets, imu_bounds, imu_clip,
-    q_meas, v_meas, step, inv, measured, quantized, heel_rows, tarsus_offset, steady,
-    passive, state, ba, half_rate, q_prev, q_prev2, s, c, soles, jac, place, from_jacobian,
-    stance, in_window, with_ref, q_kin, v_kin, q_out, v_out,
+    encoder_floats, encoder_ints, steady, s, c, soles, jac, place, from_jacobian, stance,
+    in_window, with_ref, q_kin, v_kin, q_out, v_out,
 ):  # pragma: no cover - compiled
     # fmt: on
     """The IMU's reading of the exact gyro and accelerometer (``sensordata`` from
@@ -255,10 +255,9 @@ def _sense(
     for i in range(v.shape[0]):
         v[i] = qvel[i]
     _to_pinocchio(q, v)
-    _encoders(
-        q[7:], v[6:], q_meas, v_meas, step, inv, measured, quantized, heel_rows,
-        tarsus_offset, steady, passive, state, ba, half_rate, q_prev, q_prev2,
-    )  # fmt: skip
+    _encoders(q[7:], v[6:], encoder_floats, encoder_ints, steady)
+    views = _encoder_views(encoder_floats, encoder_ints)
+    q_meas, v_meas = views[0], views[1]
     _correct_and_predict(
         s, c, soles, jac, place, from_jacobian, stance, in_window, imu_out[:3], imu_out[3:],
         with_ref, q_meas, v_meas, q_kin, v_kin, q_out, v_out,
