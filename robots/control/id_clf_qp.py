@@ -210,9 +210,15 @@ class CondensedQp:
     V: float
     vdot_row: np.ndarray
     vdot_const: float
+    #: ``(x, Vdot at x)`` of the solution :meth:`CondensedIdClfQp.solve` returned (its
+    #: recovery computes it), or None
+    planned: tuple | None = None
 
     def vdot(self, x: np.ndarray) -> float:
         """``Vdot`` planned at the full solution ``x = [qdd, u, lambda]``."""
+        planned = self.planned
+        if planned is not None and planned[0] is x:
+            return planned[1]
         return float(self.vdot_row.dot(x[: self.n]) + self.vdot_const)
 
 
@@ -284,6 +290,11 @@ class _Layout:
         self.lb[:] = -np.inf
         self.ub[:] = np.inf
         self.ref1[:] = 1.0  # [1, a_ref]
+        # the compiled build's arguments after M_inv, per reference mode
+        self.arguments = tuple(
+            (qp.Pe, qp._scales, self.floats, self.ints, qp._x, mode, qp._vdot_row)
+            for mode in range(3)
+        )
         # the QP of the last build in these buffers (V and vdot_const set by each build)
         self.qp = CondensedQp(
             P=self.P, c=self.c, G=self.G, G_rhs=self.G_rhs, lb=self.lb, ub=self.ub, n=n, m=m,
@@ -457,7 +468,7 @@ class CondensedIdClfQp:
         # the step's reference: kept (the same layout as the last solution), the last
         # solution's, or the regularization targets
         ref_mode = 0 if self._last is lay else (1 if self._last is not None else 2)
-        return lay, (self.Pe, self._scales, lay.floats, lay.ints, self._x, ref_mode, self._vdot_row)
+        return lay, lay.arguments[ref_mode]
 
     def built(self, lay: _Layout, u_min: np.ndarray, V: float, vdot_const: float) -> CondensedQp:
         """The QP that the compiled build made in ``lay``'s buffers (from the arguments of
@@ -469,6 +480,7 @@ class CondensedIdClfQp:
         qp = lay.qp
         qp.V = V
         qp.vdot_const = vdot_const
+        qp.planned = None
         return qp
 
     def solve(self, qp: CondensedQp) -> tuple[QPResult, np.ndarray | None]:
@@ -484,9 +496,11 @@ class CondensedIdClfQp:
         if not res.found:
             self._last = None
             return res, None
-        _recover(res.x, lay.floats, lay.ints, self._x, u_min)
+        vdot_qdd = _recover(res.x, lay.floats, lay.ints, self._x, u_min, self._vdot_row)
         self._last = lay
-        return res, self._x.copy()
+        x = self._x.copy()
+        qp.planned = (x, vdot_qdd + qp.vdot_const)
+        return res, x
 
     @staticmethod
     def _interior(qp: CondensedQp) -> QPResult | None:
@@ -663,11 +677,11 @@ def _build(
 
 
 @numba.njit(cache=True)
-def _recover(d, floats, ints, x, u_min):  # pragma: no cover - compiled
+def _recover(d, floats, ints, x, u_min, vdot_row):  # pragma: no cover - compiled
     """The full solution ``x = [qdd, u, lambda]`` (in place) from PIQP's step ``d`` and
     the layout's buffers ``floats``, ``ints`` (:func:`_layout_views`): ``a = a_ref + d``
     (also the next tick's ``a_ref``, into ``ref1``), ``b = -S [1; a]``, ``qdd = W[1:] [1;
-    a; b]``, the fixed inputs at their values in ``u_min``."""
+    a; b]``, the fixed inputs at their values in ``u_min``; returns ``vdot_row qdd``."""
     views = _layout_views(floats, ints)
     W, ref1, S, fixed, z_idx = views[2], views[5], views[12], views[14], views[15]
     n = ints[0]
@@ -693,3 +707,7 @@ def _recover(d, floats, ints, x, u_min):  # pragma: no cover - compiled
         x[n + z_idx[j]] = z[1 + j]
     for j in range(fixed.shape[0]):
         x[n + fixed[j]] = u_min[fixed[j]]
+    vdot = 0.0
+    for i in range(n):
+        vdot += vdot_row[i] * x[i]
+    return vdot
