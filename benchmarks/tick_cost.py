@@ -17,18 +17,22 @@ one core:
   (recorded by :func:`robots.control.qp.recording` in a second, identical run);
 * ``tick_us``: the median of the full tick as the episode ran it, from reading the state
   to the end of ``mj_step`` on both robots: sensing and hardware model (and Cassie's
-  estimator), dynamics, outputs, QP build and solve, pushes, actuators, simulation. Until
-  2026-12-25 AMBER's tick also counted the episode's per-tick record and its strike and
-  fall checks, which Cassie's never did; AMBER's ``parts`` give that bookkeeping
-  (``bookkeeping_outside_tick_us``) and ``ratio_with_bookkeeping`` the ratio with it;
+  estimator), dynamics, outputs, QP build and solve, pushes, actuators, simulation. The
+  episode's bookkeeping (the per-tick record, the strike and fall checks) is outside the
+  tick on both robots since 2026-12-25; before, AMBER's tick counted all of it and
+  Cassie's its IMU record and the strike check's toe velocity. AMBER's ``parts`` give
+  that bookkeeping (``bookkeeping_outside_tick_us``) and ``ratio_with_bookkeeping`` the
+  ratio with it;
 * ``ratio = tick / (bare step + bare solve)`` and ``real_time_factor`` (simulated time /
   wall time of the episode); ``wall_per_tick_us`` is that wall time per tick (the tick
   and the episode's bookkeeping around it).
 
 ``parts`` splits the tick's median into what takes the time (medians per part, so they
 need not add up exactly): AMBER's from the episode's own per-tick timers, Cassie's from
-the episode's ticks replayed (state conversion, the controller with its parts timed,
-``mj_step``). The interior shortcut (the solver skipped when the unconstrained minimizer
+the episode's ticks replayed (state conversion; the controller with its parts timed:
+Pinocchio's passes, the compiled call from them to the built QP, the solver call, the
+recovery of the solution and the Python around them, over the ticks that take the
+compiled call; ``mj_step``). The interior shortcut (the solver skipped when the unconstrained minimizer
 is feasible: AMBER's within the torque bounds, Cassie's condensed QP's within its bounds and
 friction inequalities) is reported apart. Each episode runs ``--repeat``
 times, each run followed at once by its own bare measurements, and the run with the

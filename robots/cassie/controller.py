@@ -29,6 +29,12 @@ Per tick (2 kHz) from the MuJoCo state:
    (``|fx|, |fy| <= mu/sqrt(2) fz``, ``|m_lat| <= l fz``, ``|m_z| <= mu l fz``,
    ``fz >= 0``; ``l = 0.07`` m the half foot). A failed QP keeps the last torque and is
    counted.
+
+After Pinocchio's passes, steps 2-4 and the condensed QP's build are one compiled call
+(:func:`robots.cassie.controller_kernels.tick_qp`, on views of the controller's buffers),
+where PIQP solves and the outputs are compiled; the first tick of each step (which latches
+the post-impact correction) runs the same kernels one by one from Python, and a test holds
+the two paths equal bit for bit.
 """
 
 from __future__ import annotations
