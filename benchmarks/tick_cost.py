@@ -32,10 +32,10 @@ need not add up exactly): AMBER's from the episode's own per-tick timers, Cassie
 the episode's ticks replayed (state conversion; the controller with its parts timed:
 Pinocchio's passes, the compiled call from them to the built QP, the solver call, the
 recovery of the solution and the Python around them, over the ticks that take the
-compiled call; ``mj_step``). The interior shortcut (the solver skipped when the unconstrained minimizer
-is feasible: AMBER's within the torque bounds, Cassie's condensed QP's within its bounds and
-friction inequalities) is reported apart. Each episode runs ``--repeat``
-times, each run followed at once by its own bare measurements, and the run with the
+compiled call; ``mj_step``). The interior shortcut (the solver skipped when the
+unconstrained minimizer is feasible: AMBER's within the torque bounds, Cassie's condensed
+QP's within its bounds and friction inequalities) is reported apart. Each episode runs
+``--repeat`` times, each run followed at once by its own bare measurements, and the run with the
 median ratio is reported (with the smallest and largest ratio); the machine's other
 load moves absolute times, much less the ratios.
 

@@ -545,6 +545,14 @@ class FloatingBaseEstimator:
         """World-frame horizontal pelvis velocity (2,) [m/s] (for foot placement)."""
         return self._s[_VXY : _VXY + 2].copy()
 
+    def latest_views(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The latest estimate as views of the estimator's buffers, which the next
+        predict, correct or update overwrites: ``q (23,)``, ``v (22,)`` (as
+        :meth:`estimate`) and the world-frame horizontal pelvis velocity (2,) [m/s] (as
+        :meth:`velocity_world_xy`), for a tick loop that reads them before the next
+        step; copies cost about 0.1 us each."""
+        return self._q, self._v, self._s[_VXY : _VXY + 2]
+
     @property
     def gyro_bias(self) -> np.ndarray:
         """Estimated gyro bias (3,) [rad/s] (the yaw axis is not estimated: 0)."""

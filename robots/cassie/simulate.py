@@ -219,9 +219,9 @@ class _Sensing:
             *self.imu.sample_arguments(), *self.encoders.kernel_arguments(), *f,
         )  # fmt: skip
         est.advance(ctrl.stance)
-        out_q, out_v = est.estimate()
+        out_q, out_v, v_xy = est.latest_views()  # read by this tick, before the next
         self._q_est = out_q
-        return out_q, out_v, est.velocity_world_xy()
+        return out_q, out_v, v_xy
 
     def pose(self, qpos: np.ndarray) -> tuple[np.ndarray, float]:
         if self.estimator is None or not self._started:
