@@ -599,7 +599,7 @@ class CassieController:
                     )  # fmt: skip
                 )
             self._views, self._views_of = tuple(views), d
-            self._pinocchio_views = (d.nle, d.Minv)  # kept by computeMinverse symmetric
+            self._pinocchio_views = (d.nle, d.Minv)  # (the binding leaves Minv symmetric)
             self._leg_ends_views = tuple(
                 (d.oMi[hp].translation, d.oMi[ft].translation) for hp, ft in self._leg_ends
             )
