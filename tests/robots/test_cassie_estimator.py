@@ -183,6 +183,14 @@ def test_read_outs_agree_with_the_state(episode):
     # world velocity close to the truth (MuJoCo's qvel[:2] is what the controller read)
     Rt = pin.Quaternion(q[399, 6], q[399, 3], q[399, 4], q[399, 5]).toRotationMatrix()
     assert np.allclose(est.velocity_world_xy(), (Rt @ v[399, :3])[:2], atol=0.05)
+    # the tick loop's views: the same numbers as the copies, rewritten by the next update
+    qv, vv, vxy = est.latest_views()
+    np.testing.assert_array_equal(qv, qe)
+    np.testing.assert_array_equal(vv, ve)
+    np.testing.assert_array_equal(vxy, est.velocity_world_xy())
+    est.update(episode["gyro"][400], episode["accel"][400], q[400, 7:], v[400, 6:], 0)
+    np.testing.assert_array_equal(qv, est.estimate()[0])
+    assert not np.array_equal(qv, qe)
 
 
 def _riccati_by_doubling(F, Q, H, R, n=40):
