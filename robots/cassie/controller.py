@@ -405,9 +405,10 @@ class CassieController:
             if self.cfg.solver == PiqpDense.name
             else None
         )
-        # one compiled call from Pinocchio's passes to the condensed QP (compute), where
-        # the outputs are compiled and PIQP solves the condensed QP
-        self._fused = self.qp is not None and kernels is not None
+        # one compiled call from Pinocchio's passes to the condensed QP (compute) where the
+        # outputs are compiled; compute also needs the condensed QP (self.qp), checked
+        # per tick
+        self._fused = kernels is not None
 
     # ------------------------------------------------------------------ episode state
     def reset(self, stance: int = 0, t: float = 0.0, velocity=(0.0, 0.0)) -> None:

@@ -230,13 +230,12 @@ class TickBuffers:
         self.floats = np.zeros(offsets[-1])
         index = np.asarray(u_ff_nodes, dtype=np.int64).reshape(2, m)
         self.ints = np.concatenate([np.array(header, dtype=np.int64), index.ravel()])
-        self.shared: dict[str, np.ndarray] = {}
-        self.stance: tuple[dict[str, np.ndarray], ...] = ({}, {})
-        for st in (0, 1):
-            views = _tick_views(self.floats, self.ints, st)
-            self.shared = dict(zip(SHARED_PIECES, views[: len(SHARED_PIECES)], strict=True))
-            stance = views[len(SHARED_PIECES) : len(SHARED_PIECES) + len(STANCE_PIECES)]
-            self.stance[st].update(zip(STANCE_PIECES, stance, strict=True))
+        views = [_tick_views(self.floats, self.ints, st) for st in (0, 1)]
+        k, n = len(SHARED_PIECES), len(STANCE_PIECES)
+        self.shared = dict(zip(SHARED_PIECES, views[0][:k], strict=True))
+        self.stance = tuple(
+            dict(zip(STANCE_PIECES, each[k : k + n], strict=True)) for each in views
+        )
 
 
 @numba.njit(cache=True)
