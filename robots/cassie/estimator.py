@@ -105,6 +105,11 @@ _STATE_SIZE = 32
 # v, tilt, bias; lateral v, tilt, bias; vertical v, bias); dt [s]; gravity [m/s^2]; the
 # touchdown gate squared [m^2/s^2]; the anchor relaxation per tick [-]; the IMU's position.
 _C_DT, _C_G, _C_GATE2, _C_ALPHA, _C_R = 8, 9, 10, 11, 12
+_C_SIZE = 15
+# Layout of the estimator's int buffer (FloatingBaseEstimator._ints): the model's nq and
+# nv, then the flags the folded predict reads: the stance leg (-1 before the first
+# predict), whether the touchdown window is open, whether the touchdown reference runs.
+_I_STANCE, _I_IN_WINDOW, _I_WITH_REF = 2, 3, 4
 _SHAPE_3 = (3,)
 
 
@@ -261,13 +266,11 @@ class FloatingBaseEstimator:
         self._window_ticks = int(round(self.config.touchdown_window / self.dt))
         self._r = np.array(IMU_POSITION, dtype=float)
         # the kernels' constants (layout: the gains, then _C_DT, _C_G, ...)
-        self._c = np.array(
-            [
-                *kf, *kl, *kv, self.dt, float(self.config.gravity),
-                float(self.config.touchdown_gate) ** 2,
-                0.0 if tc is None else 1.0 - math.exp(-self.dt / tc), *self._r,
-            ]
-        )  # fmt: skip
+        constants = [
+            *kf, *kl, *kv, self.dt, float(self.config.gravity),
+            float(self.config.touchdown_gate) ** 2,
+            0.0 if tc is None else 1.0 - math.exp(-self.dt / tc), *self._r,
+        ]  # fmt: skip
         base = (dynamics or CassieDynamics()).model
         m = pin.Model(base)
         sole = sole_geometry()
@@ -288,16 +291,25 @@ class FloatingBaseEstimator:
             )
         self.model = m
         self.data = m.createData()
-        self._qp = pin.neutral(m)  # base at the identity: kinematics in the pelvis frame
-        self._vp = np.zeros(m.nv)
-        self._s = np.zeros(_STATE_SIZE)  # the filter's state (layout: _QUAT, _VEL, ...)
+        # the kernels' arrays as views of one float and one int buffer (_estimator_views):
+        # the filter's state (layout: _QUAT, _VEL, ...), the constants (layout: the gains,
+        # then _C_DT, _C_G, ...), the correction's scratch, the legs' kinematics input
+        # (base at the identity: kinematics in the pelvis frame), the estimate
+        self._floats = np.zeros(_STATE_SIZE + _C_SIZE + 12 + 2 * (m.nq + m.nv))
+        self._ints = np.array([m.nq, m.nv, -1, 0, 0], dtype=np.int64)
+        (self._s, self._c, self._scratch, self._qp, self._vp, self._q,
+         self._v) = _estimator_views(self._floats, self._ints)  # fmt: skip
+        self._c[:] = constants
+        self._qp[:] = pin.neutral(m)
+        self._buffers = (self._floats, self._ints)
+        self._latest = (self._q, self._v, self._s[_VXY : _VXY + 2])
         self._feet = np.zeros((2, 6))  # per leg: sole velocity, sole position (pelvis frame)
         self._n = m.nv - 6
         self._joint_shape, self._jacobian_shape = (self._n,), (6, m.nv)
         self._no_jacobian, self._no_placement = np.zeros((6, m.nv)), np.zeros((4, 4))
         self._ready = False
         self._pending = False  # predict called, correct not yet
-        self._in_window = False
+        self._in_window = self._with_ref = False
         #: The legs whose soles :meth:`correct` reads this tick: the stance leg, and the
         #: previous one in the touchdown window.
         self.legs: tuple[int, ...] = ()
@@ -328,10 +340,11 @@ class FloatingBaseEstimator:
         self._stance = -1
         self._window = 0
         self._pending = False
-        self._in_window = False
+        self._in_window = self._with_ref = False
         self.legs = ()
-        self._q = q.copy()
-        self._v = v.copy()
+        self._ints[_I_STANCE : _I_WITH_REF + 1] = (-1, 0, 0)
+        self._q[:] = q
+        self._v[:] = v
         R = self.rotation()
         s[_VXY : _VXY + 2] = R[:2] @ v[:3]
         self._ready = True
@@ -361,7 +374,7 @@ class FloatingBaseEstimator:
             feet[leg, 3:] = pin.updateFramePlacement(m, d, self._sole[leg]).translation
         _correct(
             self._s, self._c, feet, False, self._no_jacobian, self._no_placement, False,
-            self._stance, self._in_window, self._q, self._v,
+            self._stance, self._in_window, self._q, self._v, self._scratch,
         )  # fmt: skip
         self._pending = False
         return self._q.copy(), self._v.copy()
@@ -427,50 +440,53 @@ class FloatingBaseEstimator:
                 self._vp, self._q, self._v,
             )  # fmt: skip
         else:
-            f = self.fold_arguments(soles, stance_jacobian, stance_placement)
-            _correct_and_predict(*f[:8], gyro, accel, f[8], q_joints, v_joints, *f[9:])
+            jac, place, from_jacobian = self._correction(soles, stance_jacobian, stance_placement)
+            _folded_predict(
+                self._floats, self._ints, soles, jac, place, from_jacobian, gyro, accel,
+                q_joints, v_joints,
+            )  # fmt: skip
         self.advance(stance)
         return self._q.copy(), self._v.copy()
 
-    def fold_arguments(
-        self,
-        soles: np.ndarray,
-        stance_jacobian: np.ndarray | None = None,
-        stance_placement: np.ndarray | None = None,
-    ) -> tuple:
-        """The arguments of the compiled folded predict (:func:`_correct_and_predict`)
-        other than the IMU and joint readings, for a caller that compiles its own tick
-        around it: ``(s, c, soles, jac, place, from_jacobian, stance, in_window)``, then
-        ``with_ref``, then ``(q_kin, v_kin, q_out, v_out)``; the same checks as
-        :meth:`predict` with a correction to fold. Call :meth:`advance` after the kernel."""
+    def fold_buffers(self) -> tuple[np.ndarray, np.ndarray]:
+        """The estimator's float and int buffers, the first arguments of the compiled
+        folded predict (:func:`_folded_predict`: the last tick's correction, then this
+        tick's IMU step), for a caller that compiles its own tick around it and passes the
+        correction's soles ``(2, 6)``, stance Jacobian ``(6, nv)`` and placement ``(4, 4)``
+        (the shapes :meth:`predict` checks) after them. Call :meth:`advance` after the
+        kernel."""
         if not self._ready or not self._pending:
             raise InvalidConfiguration(
-                "fold_arguments folds the last predict's correction: call reset(q, v) and "
+                "fold_buffers folds the last predict's correction: call reset(q, v) and "
                 "predict(...) first."
             )
-        jac, place, from_jacobian = self._correction(soles, stance_jacobian, stance_placement)
-        return (
-            self._s, self._c, soles, jac, place, from_jacobian, self._stance, self._in_window,
-            self._window > 0, self._qp, self._vp, self._q, self._v,
-        )  # fmt: skip
+        return self._buffers
 
     def advance(self, stance: int) -> None:
         """After a predict's kernel: the stance leg of this tick (0 or 1; a touchdown gives
         the new stance foot a new anchor and opens the touchdown window)."""
         if stance not in (0, 1):
             raise InvalidConfiguration(f"stance must be 0 or 1, got {stance!r}.")
-        s = self._s
+        s, ints = self._s, self._ints  # ints: what the next folded predict reads
         if stance != self._stance:  # touchdown: the new stance foot gets a new anchor
             self._stance = stance
+            ints[_I_STANCE] = stance
             s[_ANCHORED + stance] = 0.0
             self._window = self._window_ticks
             s[_REF : _REF + 3] = s[_VEL : _VEL + 3]
-        self._in_window = self._window > 0
-        if self._in_window:
+        in_window = self._window > 0
+        if in_window:
             self._window -= 1
             self.legs = (stance, 1 - stance)
         else:
             self.legs = (stance,)
+        if in_window != self._in_window:  # (an element write costs about 0.05 us)
+            self._in_window = in_window
+            ints[_I_IN_WINDOW] = in_window
+        with_ref = self._window > 0
+        if with_ref != self._with_ref:
+            self._with_ref = with_ref
+            ints[_I_WITH_REF] = with_ref
         self._pending = True
 
     def correct(
@@ -496,7 +512,7 @@ class FloatingBaseEstimator:
         jac, place, from_jacobian = self._correction(soles, stance_jacobian, stance_placement)
         _correct(
             self._s, self._c, soles, True, jac, place, from_jacobian, self._stance,
-            self._in_window, self._q, self._v,
+            self._in_window, self._q, self._v, self._scratch,
         )  # fmt: skip
         self._pending = False
 
@@ -551,7 +567,7 @@ class FloatingBaseEstimator:
         :meth:`estimate`) and the world-frame horizontal pelvis velocity (2,) [m/s] (as
         :meth:`velocity_world_xy`), for a tick loop that reads them before the next
         step; copies cost about 0.1 us each."""
-        return self._q, self._v, self._s[_VXY : _VXY + 2]
+        return self._latest
 
     @property
     def gyro_bias(self) -> np.ndarray:
@@ -663,7 +679,7 @@ def _predict(
 
 @numba.njit(cache=True)
 def _correct(
-    s, c, soles, world, jac, place, from_jacobian, stance, in_window, q_out, v_out
+    s, c, soles, world, jac, place, from_jacobian, stance, in_window, q_out, v_out, feet
 ):  # pragma: no cover - compiled
     """The leg step of :meth:`FloatingBaseEstimator.correct`, in place on ``s``: the
     velocity innovation corrects the velocity, the biases and the tilt; the position
@@ -675,12 +691,11 @@ def _correct(
     otherwise relative to the pelvis in its frame (base at the identity, the rate ``w``).
     Only the stance leg's row is read outside the touchdown window; with ``from_jacobian``
     not even that: the stance sole's world velocity is ``jac[:3] @ v_out`` (the a priori
-    ``v``) and its position ``place[:3, 3]``."""
+    ``v``) and its position ``place[:3, 3]``. ``feet`` (2, 6): scratch."""
     k_vx, k_ty, k_by, k_vy, k_tx, k_bx, k_vz, k_az = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
     dt, gate2, alpha = c[_C_DT], c[_C_GATE2], c[_C_ALPHA]
     cx, cy, cz = s[_WXR], s[_WXR + 1], s[_WXR + 2]
     vx, vy, vz = s[_VEL], s[_VEL + 1], s[_VEL + 2]
-    feet = np.empty((2, 6))
     if world:  # relative to the pelvis at the a priori state: R' (p - p_pelvis), R' v - v_o
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation(
             q_out[6], q_out[3], q_out[4], q_out[5]
@@ -756,14 +771,38 @@ def _correct(
     _write_base(s, q_out, v_out)
 
 
+@numba.njit(cache=True)
+def _estimator_views(floats, ints):  # pragma: no cover - compiled (and called as Python)
+    """The arrays of :class:`FloatingBaseEstimator` as views of its buffers: ``floats``
+    holds the state (``_STATE_SIZE``), the constants (``_C_SIZE``), the correction's
+    scratch (2, 6), the legs' kinematics input ``q_kin`` (nq), ``v_kin`` (nv) and the
+    estimate ``q_out`` (nq), ``v_out`` (nv); ``ints`` starts with ``(nq, nv)``."""
+    nq, nv = ints[0], ints[1]
+    a = _STATE_SIZE + _C_SIZE
+    b = a + 12
+    return (
+        floats[:_STATE_SIZE], floats[_STATE_SIZE:a], floats[a:b].reshape((2, 6)),
+        floats[b : b + nq], floats[b + nq : b + nq + nv],
+        floats[b + nq + nv : b + 2 * nq + nv], floats[b + 2 * nq + nv : b + 2 * (nq + nv)],
+    )  # fmt: skip
+
+
 # fmt: off
 @numba.njit(cache=True)
-def _correct_and_predict(
-    s, c, soles, jac, place, from_jacobian, stance, in_window, gyro, accel, with_ref,
-    q_joints, v_joints, q_kin, v_kin, q_out, v_out,
+def _folded_predict(
+    floats, ints, soles, jac, place, from_jacobian, gyro, accel, q_joints, v_joints,
 ):  # pragma: no cover - compiled
     # fmt: on
-    """The last tick's :func:`_correct` (world soles) then this tick's :func:`_predict`,
-    in one call."""
-    _correct(s, c, soles, True, jac, place, from_jacobian, stance, in_window, q_out, v_out)
-    _predict(s, c, gyro, accel, with_ref, q_joints, v_joints, q_kin, v_kin, q_out, v_out)
+    """The last tick's :func:`_correct` (world soles; the stance sole from ``jac`` and
+    ``place`` when ``from_jacobian``) then this tick's :func:`_predict`, in one call on
+    the estimator's buffers (:func:`_estimator_views`; the flags at ``_I_STANCE``,
+    ``_I_IN_WINDOW``, ``_I_WITH_REF`` of ``ints``, written by ``advance``)."""
+    s, c, feet, q_kin, v_kin, q_out, v_out = _estimator_views(floats, ints)
+    stance, in_window = ints[_I_STANCE], ints[_I_IN_WINDOW] != 0
+    _correct(
+        s, c, soles, True, jac, place, from_jacobian, stance, in_window, q_out, v_out, feet
+    )
+    _predict(
+        s, c, gyro, accel, ints[_I_WITH_REF] != 0, q_joints, v_joints, q_kin, v_kin, q_out,
+        v_out,
+    )  # fmt: skip

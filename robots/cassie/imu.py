@@ -63,8 +63,10 @@ _DEG = math.pi / 180.0
 BIAS_TIME = 100.0
 #: Noise samples drawn from the generator at once (the readings do not depend on it).
 _BLOCK = 1024
-#: :func:`_sample`'s ``row`` for a tick between two samples (the last reading held).
-HOLD = -2
+# Layout of the sample clock's int buffer (Imu._ints): ticks so far, the latest sample's
+# number, the next row of the offsets, the offsets' rows, then the flags per_tick (a
+# sample every tick), noisy, clip.
+_I_TICK, _I_SAMPLE, _I_ROW, _I_ROWS, _I_PER_TICK, _I_NOISY, _I_CLIP = range(7)
 
 
 @dataclass(frozen=True)
@@ -190,8 +192,6 @@ class Imu:
         self.dt = float(dt)
         self.rng = rng
         rate = 1.0 / self.dt if model.rate is None else float(model.rate)
-        self._per_tick = model.rate is None
-        self._samples_per_tick = rate * self.dt
         m = model
         self._white = np.repeat(
             [m.gyro_noise_density * math.sqrt(rate), m.accel_noise_density * math.sqrt(rate)], 3
@@ -201,35 +201,50 @@ class Imu:
         )
         self._initial = np.repeat([m.gyro_bias_initial, m.accel_bias_initial], 3)
         self._noisy = m.noisy
+        # the kernel's arrays: the reading (6,), the range's lower and upper ends (2, 6),
+        # the samples per tick (_imu_views); the sample clock (layout: _I_TICK, ...)
+        self._floats = np.zeros(19)
+        self._out, self._bounds = _imu_views(self._floats)
         lo = np.array([-(m.gyro_range or np.inf)] * 3 + [-(m.accel_range or np.inf)] * 3)
-        self._bounds = np.stack([lo, -lo])  # (2, 6): the range's lower and upper ends
+        self._bounds[:] = (lo, -lo)
         self._lo, self._hi = self._bounds
-        self._clip = m.gyro_range is not None or m.accel_range is not None
-        self._out = np.zeros(6)
+        self._floats[18] = rate * self.dt
+        self._ints = np.zeros(7, dtype=np.int64)
+        self._ints[_I_PER_TICK] = model.rate is None
+        self._ints[_I_NOISY] = self._noisy
+        self._ints[_I_CLIP] = m.gyro_range is not None or m.accel_range is not None
         self.reset()
 
     def reset(self) -> None:
-        """Start an episode: draw the initial biases, restart the sample clock."""
+        """Start an episode: draw the initial biases (and the first block of offsets),
+        restart the sample clock."""
         self._bias = self._initial * self.rng.standard_normal(6) if self._noisy else np.zeros(6)
         self._offsets = np.zeros((0, 6))
         self._bias_block = np.zeros((0, 6))
-        self._i = 0
-        self._tick = 0
-        self._sample = -1
+        self._ints[_I_TICK : _I_ROWS + 1] = (0, -1, 0, 0)
+        self._arguments = (self._floats, self._ints, self._offsets)
+        if self._noisy:
+            self.next_block()
 
     @property
     def bias(self) -> tuple[np.ndarray, np.ndarray]:
         """The bias of the latest sample: gyro (3,) [rad/s], accelerometer (3,) [m/s^2]."""
-        b = self._bias if self._i == 0 else self._bias_block[self._i - 1]
+        i = self._ints[_I_ROW]
+        b = self._bias_before if i == 0 else self._bias_block[i - 1]
         return b[:3].copy(), b[3:].copy()
 
-    def _refill(self) -> None:
-        """Offsets (white noise + bias) of the next block of samples."""
+    def next_block(self) -> None:
+        """Offsets (white noise + bias) of the next block of samples: after a compiled
+        caller's :func:`_sample_tick` said the block is used up (:meth:`measure` and
+        :meth:`reset` call it themselves)."""
         z = self.rng.standard_normal((_BLOCK, 12))
         last = self._bias if len(self._bias_block) == 0 else self._bias_block[-1]
+        self._bias_before = last
         self._bias_block = last + np.cumsum(z[:, 6:] * self._walk, axis=0)
         self._offsets = self._bias_block + z[:, :6] * self._white
-        self._i = 0
+        self._ints[_I_ROW] = 0
+        self._ints[_I_ROWS] = len(self._offsets)
+        self._arguments = (self._floats, self._ints, self._offsets)
 
     def measure(self, gyro_true: np.ndarray, accel_true: np.ndarray):
         """Readings of one tick from the exact gyro (3,) [rad/s] and accelerometer (3,)
@@ -245,40 +260,54 @@ class Imu:
                 f"Imu.measure needs gyro and accel of shape (3,), got {gyro_true.shape}, "
                 f"{accel_true.shape}."
             )
-        _sample(gyro_true, accel_true, *self.sample_arguments())
+        if _sample_tick(gyro_true, accel_true, *self._arguments):
+            self.next_block()
         out = self._out
         return out[:3], out[3:]
 
-    def sample_arguments(self) -> tuple:
-        """This tick's arguments of the compiled :func:`_sample` after the exact readings,
-        ``(out, row, offsets, bounds, clip)``, for a caller that compiles its own tick
-        around it; the sample clock advances one tick, as in :meth:`measure` (call one or
-        the other per tick). ``row``: :data:`HOLD` (the last reading held), ``-1`` (the
-        exact value) or the row of ``offsets`` to add."""
-        k = self._tick
-        self._tick = k + 1
-        if not self._per_tick:
-            n = int(k * self._samples_per_tick + 1e-9)
-            if n == self._sample:
-                return self._out, HOLD, self._offsets, self._bounds, self._clip
-            self._sample = n
-        row = -1
-        if self._noisy:
-            if self._i >= len(self._offsets):
-                self._refill()
-            row = self._i
-            self._i += 1
-        return self._out, row, self._offsets, self._bounds, self._clip
+    def kernel_arguments(self) -> tuple:
+        """The arguments of the compiled :func:`_sample_tick` after the exact readings,
+        ``(floats, ints, offsets)`` (the reading is the first 6 of ``floats``), for a
+        caller that compiles its own tick around it: the kernel advances the sample clock
+        one tick, as :meth:`measure` does (call one or the other per tick), and when it
+        returns True the caller calls :meth:`next_block` before the next tick."""
+        return self._arguments
+
+
+@numba.njit(cache=True)
+def _imu_views(floats):  # pragma: no cover - compiled (and called as Python)
+    """The reading ``out`` (6,) and the range's ``bounds`` (2, 6) in :class:`Imu`'s float
+    buffer (the samples per tick follow them)."""
+    return floats[:6], floats[6:18].reshape((2, 6))
+
+
+@numba.njit(cache=True)
+def _sample_tick(gyro, accel, floats, ints, offsets):  # pragma: no cover - compiled
+    """One tick of :meth:`Imu.measure` on its buffers: the sample clock advances; at a
+    new sample the reading (:func:`_sample`) with the next row of ``offsets`` (when
+    noisy), else the last reading held. Returns whether that row was the block's last
+    (the caller draws the next block before the next tick)."""
+    k = ints[_I_TICK]
+    ints[_I_TICK] = k + 1
+    if ints[_I_PER_TICK] == 0:
+        n = int(k * floats[18] + 1e-9)
+        if n == ints[_I_SAMPLE]:
+            return False
+        ints[_I_SAMPLE] = n
+    row = -1
+    if ints[_I_NOISY] != 0:
+        row = ints[_I_ROW]
+        ints[_I_ROW] = row + 1
+    out, bounds = _imu_views(floats)
+    _sample(gyro, accel, out, row, offsets, bounds, ints[_I_CLIP] != 0)
+    return row >= 0 and row + 1 >= ints[_I_ROWS]
 
 
 @numba.njit(cache=True)
 def _sample(gyro, accel, out, row, offsets, bounds, clip):  # pragma: no cover - compiled
-    """The arithmetic of :meth:`Imu.measure`, into ``out`` (6,): unless ``row`` is
-    :data:`HOLD`, the exact gyro (3,) and accelerometer (3,) readings, plus
-    ``offsets[row]`` (6,) when ``row >= 0``, then limited to ``bounds`` (2, 6) when
-    ``clip`` (a NaN stays NaN)."""
-    if row == HOLD:
-        return
+    """The arithmetic of a new sample, into ``out`` (6,): the exact gyro (3,) and
+    accelerometer (3,) readings, plus ``offsets[row]`` (6,) when ``row >= 0``, then
+    limited to ``bounds`` (2, 6) when ``clip`` (a NaN stays NaN)."""
     for j in range(3):
         out[j] = gyro[j]
         out[3 + j] = accel[j]

@@ -30,7 +30,7 @@ from robots.arenas import FLAT, Arena, compile_model, ground_geoms
 from robots.cassie import constants as C
 from robots.cassie.controller import CassieController, ControllerConfig
 from robots.cassie.dynamics import CassieDynamics, _to_pinocchio, mujoco_to_pinocchio
-from robots.cassie.estimator import FloatingBaseEstimator, _correct_and_predict
+from robots.cassie.estimator import FloatingBaseEstimator, _folded_predict
 from robots.cassie.gait_library import GaitLibrary, clamp
 from robots.cassie.hardware import (
     LAB,
@@ -43,7 +43,7 @@ from robots.cassie.hardware import (
 )
 from robots.cassie.hardware import _measure as _encoders
 from robots.cassie.imu import Imu
-from robots.cassie.imu import _sample as _imu_sample
+from robots.cassie.imu import _sample_tick as _imu_sample_tick
 from robots.cassie.model import IMU_SENSORS, actuator_name, joint_name, load_mujoco
 from robots.cassie.outputs import OUTPUT_NAMES, TUNED
 from robots.cassie.rigid_model import euler_rates_to_body, euler_zyx_to_matrix
@@ -212,12 +212,14 @@ class _Sensing:
         est = self.estimator
         if len(est.legs) > 1:  # the touchdown window: the other sole as well
             ctrl.sole_kinematics(est.legs[1:], self._soles)
-        jacobian, placement = ctrl.stance_sole
-        f = est.fold_arguments(self._soles, jacobian, placement)
-        _sense(
+        jacobian, placement = ctrl.stance_sole  # the controller's (6, 22) and (4, 4)
+        block_used = _sense(
             qpos, qvel, self._q, self._v, sensordata, self._imu_at,
-            *self.imu.sample_arguments(), *self.encoders.kernel_arguments(), *f,
+            *self.imu.kernel_arguments(), *self.encoders.kernel_arguments(),
+            *est.fold_buffers(), self._soles, jacobian, placement,
         )  # fmt: skip
+        if block_used:
+            self.imu.next_block()
         est.advance(ctrl.stance)
         out_q, out_v, v_xy = est.latest_views()  # read by this tick, before the next
         self._q_est = out_q
@@ -233,23 +235,24 @@ class _Sensing:
 # fmt: off
 @numba.njit(cache=True)
 def _sense(
-    qpos, qvel, q, v, sensordata, imu_at, imu_out, imu_row, imu_offsets, imu_bounds, imu_clip,
-    encoder_floats, encoder_ints, steady, s, c, soles, jac, place, from_jacobian, stance,
-    in_window, with_ref, q_kin, v_kin, q_out, v_out,
+    qpos, qvel, q, v, sensordata, imu_at, imu_floats, imu_ints, imu_offsets, encoder_floats,
+    encoder_ints, steady, estimator_floats, estimator_ints, soles, jac, place,
 ):  # pragma: no cover - compiled
     # fmt: on
     """The IMU's reading of the exact gyro and accelerometer (``sensordata`` from
-    ``imu_at[0]`` and ``imu_at[1]``, 3 each) into ``imu_out`` (6,), MuJoCo's state into
+    ``imu_at[0]`` and ``imu_at[1]``, 3 each) into its buffer, MuJoCo's state into
     Pinocchio's (``q``, ``v``), the encoders' readings of its joints (``q_meas``,
     ``v_meas``), then the estimator's folded predict from them and the IMU's reading into
-    ``q_out``, ``v_out``: the kernels of ``Imu.measure``, ``mujoco_to_pinocchio``,
+    its estimate: the kernels of ``Imu.measure``, ``mujoco_to_pinocchio``,
     ``Encoders.measure`` and ``FloatingBaseEstimator.predict`` (their arguments after the
-    readings, in their order), one after another."""
+    readings, in their order; the last correction's stance sole from ``jac`` and
+    ``place``), one after another. Returns whether the IMU's block of offsets is used up
+    (``Imu.next_block`` before the next tick)."""
     g, a = imu_at[0], imu_at[1]
-    _imu_sample(
-        sensordata[g : g + 3], sensordata[a : a + 3], imu_out, imu_row, imu_offsets,
-        imu_bounds, imu_clip,
-    )  # fmt: skip
+    block_used = _imu_sample_tick(
+        sensordata[g : g + 3], sensordata[a : a + 3], imu_floats, imu_ints, imu_offsets
+    )
+    imu_out = imu_floats[:6]
     for i in range(q.shape[0]):
         q[i] = qpos[i]
     for i in range(v.shape[0]):
@@ -258,10 +261,11 @@ def _sense(
     _encoders(q[7:], v[6:], encoder_floats, encoder_ints, steady)
     views = _encoder_views(encoder_floats, encoder_ints)
     q_meas, v_meas = views[0], views[1]
-    _correct_and_predict(
-        s, c, soles, jac, place, from_jacobian, stance, in_window, imu_out[:3], imu_out[3:],
-        with_ref, q_meas, v_meas, q_kin, v_kin, q_out, v_out,
+    _folded_predict(
+        estimator_floats, estimator_ints, soles, jac, place, True, imu_out[:3], imu_out[3:],
+        q_meas, v_meas,
     )  # fmt: skip
+    return block_used
 
 
 def plant_model(arena: Arena) -> mujoco.MjModel:

@@ -327,10 +327,8 @@ def test_predict_and_correct_come_in_pairs(episode):
     est.predict(*args)
     with pytest.raises(InvalidConfiguration, match=r"\(4, 4\)"):
         est.predict(*args, np.zeros((2, 6)), np.zeros((6, 22)), np.eye(3))
-    with pytest.raises(InvalidConfiguration, match=r"\(4, 4\)"):
-        est.fold_arguments(np.zeros((2, 6)), np.zeros((6, 22)), np.eye(3))
     with pytest.raises(InvalidConfiguration, match="stance"):
         est.advance(2)
     est.correct(np.zeros((2, 6)))
     with pytest.raises(InvalidConfiguration, match="predict"):
-        est.fold_arguments(np.zeros((2, 6)))  # no predict awaits its correction
+        est.fold_buffers()  # no predict awaits its correction

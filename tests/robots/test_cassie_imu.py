@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gains_core.errors import InvalidConfiguration
-from robots.cassie.imu import IDEAL, VN100, Imu, ImuModel
+from robots.cassie.imu import _I_ROW, IDEAL, VN100, Imu, ImuModel
 
 DT = 0.0005
 
@@ -173,7 +173,7 @@ def test_a_reading_is_the_exact_value_plus_its_offset_clipped_and_keeps_nan():
     for _ in range(50):
         g, a = rng.normal(0.0, 3.0, 3), rng.normal(0.0, 30.0, 3)
         gm, am = imu.measure(g, a)
-        off = imu._offsets[imu._i - 1]  # the row this reading used
+        off = imu._offsets[imu._ints[_I_ROW] - 1]  # the row this reading used
         expect = np.minimum(np.maximum(np.r_[g, a] + off, imu._lo), imu._hi)
         assert np.array_equal(np.r_[gm, am], expect)
     gm, _ = imu.measure(np.array([np.nan, 0.0, 0.0]), np.zeros(3))
