@@ -19,6 +19,7 @@ import numpy as np
 
 from gains_core import values
 from gains_core.errors import InvalidConfiguration, UnknownName
+from gains_core.options import accepted_options, check_options
 from gains_core.spaces import GainSpace
 from gains_gym.metrics import ScoreTerms
 from robots.trajectory import Trajectory
@@ -74,6 +75,15 @@ class GainsEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array", "rgb_array_list"], "render_fps": 30}
     #: Names of the observation entries, in order.
     metric_names: tuple[str, ...] = ()
+
+    def __new__(cls, *args: Any, **options: Any):
+        """Refuse an option the environment does not take before anything is built: with
+        ``gym.make(env_id, hardwre="lab")`` Python's own ``TypeError`` would name neither
+        the valid options nor the closest one."""
+        check_options(
+            "environment", cls.__name__, options, accepted_options(cls.__init__, positional=1)
+        )
+        return super().__new__(cls)
 
     def __init__(
         self,

@@ -41,7 +41,6 @@ from typing import Any
 import numpy as np
 
 from gains_core import values
-from gains_core.errors import InvalidConfiguration
 from gains_core.spaces import cassie_space
 from gains_gym.envs.base import GainsEnv, dataclass_option, episode_seed
 from gains_gym.metrics import ScoreTerms, walking_metrics
@@ -300,22 +299,6 @@ def _up(quat_xyzw: np.ndarray) -> np.ndarray:
     return np.array([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
 
 
-def _check_command_range(command, library) -> None:
-    """Refuse a commanded velocity outside the gait library's grid: the controller would
-    clamp it to the nearest gait without saying so."""
-    v = np.asarray(command.velocities, dtype=float)
-    lo = np.array([library.vx[0], library.vy[0]])
-    hi = np.array([library.vx[-1], library.vy[-1]])
-    bad = np.any((v < lo - 1e-9) | (v > hi + 1e-9), axis=1)
-    if np.any(bad):
-        vx, vy = v[np.argmax(bad)]
-        raise InvalidConfiguration(
-            f"command ({vx:g}, {vy:g}) m/s lies outside the gait library's velocities (vx "
-            f"{lo[0]:g}..{hi[0]:g}, vy {lo[1]:g}..{hi[1]:g} m/s); the controller would clamp "
-            f"it to the nearest gait. Command a velocity in that range."
-        )
-
-
 class CassieGainsEnv(GainsEnv):
     """Cassie under the ID-CLF-QP+ with 12 tuned Q entries; one step = one episode.
 
@@ -410,7 +393,7 @@ class CassieGainsEnv(GainsEnv):
         self.duration = values.positive("duration [s]", duration)
         self.command = VelocitySchedule.of(command)
         self.library = GaitLibrary.load(library or LIBRARY_PATH)
-        _check_command_range(self.command, self.library)
+        self.command.check_within(self.library)
         self.hardware = dataclass_option(hardware, HardwareModel, "hardware", PRESETS)
         self.pushes = as_push_plan(pushes, body="pelvis", directions=(0.0, 90.0, 180.0, 270.0))
         self.arena = as_arena(terrain)

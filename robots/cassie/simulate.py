@@ -118,6 +118,21 @@ class VelocitySchedule:
             f"A velocity command is (vx, vy) or rows of (t_start, vx, vy); got shape {arr.shape}."
         )
 
+    def check_within(self, library: GaitLibrary) -> None:
+        """Refuse a velocity outside ``library``'s grid of gaits: the controller would clamp
+        it to the nearest gait without saying so."""
+        v = np.asarray(self.velocities, dtype=float)
+        lo = np.array([library.vx[0], library.vy[0]])
+        hi = np.array([library.vx[-1], library.vy[-1]])
+        bad = np.any((v < lo - 1e-9) | (v > hi + 1e-9), axis=1)
+        if np.any(bad):
+            vx, vy = v[np.argmax(bad)]
+            raise InvalidConfiguration(
+                f"command ({vx:g}, {vy:g}) m/s lies outside the gait library's velocities "
+                f"(vx {lo[0]:g}..{hi[0]:g}, vy {lo[1]:g}..{hi[1]:g} m/s); the controller "
+                f"would clamp it to the nearest gait. Command a velocity in that range."
+            )
+
     def __call__(self, t: float) -> np.ndarray:
         """The command at time ``t`` [s]: ``(vx, vy)`` (2,) [m/s], a new array (the
         segment that started last at or before ``t``; the first one before 0)."""
@@ -518,6 +533,7 @@ def simulate(
     command = VelocitySchedule() if command is None else VelocitySchedule.of(command)
     hw = LAB if hardware is None else hardware
     lib = library or GaitLibrary.load()
+    command.check_within(lib)
     terrain = arena or FLAT
     dyn = controller_dynamics(dynamics or CassieDynamics(), hw)
     ctrl = CassieController(gains, lib, config, dyn)

@@ -47,6 +47,11 @@ def test_bad_gains_are_rejected_with_a_clear_error():
         with pytest.raises(InvalidConfiguration, match="outside the gait library's velocities"):
             CassieGainsEnv(command=command)
     CassieGainsEnv(command=(1.2, 0.4))  # its corner is fine
+    # and simulate() itself, called without the environment, refuses it the same way
+    from robots.cassie.simulate import simulate
+
+    with pytest.raises(InvalidConfiguration, match="outside the gait library's velocities"):
+        simulate(PAPER_GAINS_IN_BOX, duration=0.01, command=(9.0, 0.0))
 
 
 def test_short_walk_reward_terms_and_utility():

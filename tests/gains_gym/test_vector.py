@@ -29,6 +29,16 @@ def test_gymnasium_and_sb3_checkers_pass(env_id):
 
 
 @pytest.mark.parametrize("env_id", GAINS_ENVS)
+def test_a_misspelled_option_is_refused_with_the_valid_ones(env_id):
+    from gains_core.errors import UnknownOption
+
+    with pytest.raises(UnknownOption, match=r"'hardwre'.*Did you mean 'hardware'.*duration"):
+        gym.make(env_id, hardwre="lab")
+    with pytest.raises(UnknownOption, match="no name"):
+        gym.make(env_id, **{"": 1})
+
+
+@pytest.mark.parametrize("env_id", GAINS_ENVS)
 def test_reset_options_are_refused_not_ignored(env_id):
     from gains_core.errors import InvalidConfiguration
 
