@@ -22,12 +22,14 @@ median random action (``check-12``'s raw distance is divided by its median rando
 distance). Prints per shape the final regret (mean ± standard error over seeds) and the
 median tuner time per iteration (ask + tell, ms); paired differences at the last
 iteration, ``A - B`` of regret per seed (negative: A better; wins = seeds where A's regret
-is lower, losses = higher) for ``ordinal - botorch``, ``ordinal - paper``, ``ordinal -
-preference`` and each tuner ``- random``; the time ratio botorch / ordinal per iteration.
-Writes ``check_shapes.json`` (everything, every seed's curve) and ``check_shapes.png`` (one
-panel per shape, regret vs iteration with standard-error bands) into ``--out``; finished
-cells are kept in ``sweep_check-<space>.sqlite`` there (keyed by configuration, not code:
-``--fresh`` after changing a tuner), so an interrupted run resumes. Run::
+is lower, losses = higher), and of each run's mean regret over its iterations (the area
+under its learning curve: how fast it learns), for ``ordinal - botorch``, ``ordinal -
+paper``, ``ordinal - preference`` and each tuner ``- random``; the time ratio botorch /
+ordinal per iteration. Writes ``check_shapes.json`` (everything, every seed's curve) and
+``check_shapes.png`` (one panel per shape, regret vs iteration with standard-error bands)
+into ``--out``; finished cells are kept in ``sweep_check-<space>.sqlite`` there (keyed by
+configuration, not code: ``--fresh`` after changing a tuner), so an interrupted run
+resumes. Run::
 
     python -m benchmarks.check_shapes [--space 12] [--seeds 40] [--first-seed 0]
                                       [--shapes ...] [--tuners ...] [--noise-free]
@@ -230,9 +232,11 @@ def _pairs(labels: list[str]) -> list[tuple[str, str]]:
     return pairs
 
 
-def _paired(curves: dict, labels: list[str], pairs=None) -> list[dict]:
-    """Paired final-regret differences ``A - B`` per shape (negative: A better), for
-    ``pairs`` (default: :data:`PAIRS` where both ran, then each tuner against random)."""
+def _paired(curves: dict, labels: list[str], pairs=None, *, over_run: bool = False) -> list[dict]:
+    """Paired differences ``A - B`` per shape (negative: A better) of the final regret, or
+    with ``over_run`` of each run's mean regret over its iterations (the area under the
+    learning curve: how fast a tuner learns, where the final regret says where it ends),
+    for ``pairs`` (default: :data:`PAIRS` where both ran, then each tuner against random)."""
     import numpy as np
 
     rows = []
@@ -240,7 +244,8 @@ def _paired(curves: dict, labels: list[str], pairs=None) -> list[dict]:
         for a, b in _pairs(labels) if pairs is None else pairs:
             ea, eb = by_tuner[a], by_tuner[b]
             assert ea["seeds"] == eb["seeds"]
-            d = np.array(ea["per_seed"])[:, -1] - np.array(eb["per_seed"])[:, -1]
+            ra, rb = np.array(ea["per_seed"]), np.array(eb["per_seed"])
+            d = ra.mean(axis=1) - rb.mean(axis=1) if over_run else ra[:, -1] - rb[:, -1]
             rows.append({"shape": shape, "tuner": a, "versus": b, **_paired_stats(d)})
     return rows
 
@@ -413,9 +418,11 @@ def main(argv: list[str] | None = None) -> dict:
         "skipped": notes,
         "spec": spec.to_dict(),
         "regret": "normalised regret = -utility(best guess) / regret_normaliser",
-        "paired_sign": "A - B of final normalised regret; negative: A better; wins: A lower",
+        "paired_sign": "A - B of final normalised regret (paired) or of its mean over the run "
+        "(paired_over_run); negative: A better; wins: A lower",
         "curves": curves,
         "paired": _paired(curves, labels),
+        "paired_over_run": _paired(curves, labels, over_run=True),
         "time_ratio": _time_ratio(curves),
         "wall_seconds": time.perf_counter() - t0,
     }
@@ -445,18 +452,23 @@ def format_report(report: dict) -> str:
                 f"  {DISPLAY.get(tuner, tuner):<22}{e['final_mean']:>9.3f}{e['final_se']:>8.3f}"
                 f"{e['median_ms_per_iteration']:>9.1f}"
             )
-    lines += [
-        "",
-        "paired differences of final regret, A - B (negative: A better; wins/losses = seeds "
-        "where A's regret is lower/higher)",
-        f"  {'shape':<12}{'A - B':<40}{'mean':>9}{'se':>8}   wins/losses",
-    ]
-    for r in report["paired"]:
-        pair = f"{DISPLAY.get(r['tuner'], r['tuner'])} - {DISPLAY.get(r['versus'], r['versus'])}"
-        lines.append(
-            f"  {r['shape']:<12}{pair:<40}{r['mean_difference']:>+9.3f}{r['se']:>8.3f}"
-            f"   {r['wins']}/{r['losses']}"
-        )
+    for key, what in (
+        ("paired", "final regret"),
+        ("paired_over_run", "the regret's mean over the run (how fast each learns)"),
+    ):
+        lines += [
+            "",
+            f"paired differences of {what}, A - B (negative: A better; wins/losses = seeds "
+            "where A's regret is lower/higher)",
+            f"  {'shape':<12}{'A - B':<40}{'mean':>9}{'se':>8}   wins/losses",
+        ]
+        for r in report.get(key, []):
+            a, b = (DISPLAY.get(r[k], r[k]) for k in ("tuner", "versus"))
+            pair = f"{a} - {b}"
+            lines.append(
+                f"  {r['shape']:<12}{pair:<40}{r['mean_difference']:>+9.3f}{r['se']:>8.3f}"
+                f"   {r['wins']}/{r['losses']}"
+            )
     ratio = report["time_ratio"]
     if ratio is not None:
         lines += ["", "time per iteration, botorch / ordinal (ratio of medians)"]

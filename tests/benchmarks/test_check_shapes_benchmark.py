@@ -58,6 +58,13 @@ def test_paired_differences_follow_the_stated_sign(run):
         assert r["mean_difference"] == pytest.approx(np.mean(a - b))
         assert (r["wins"], r["losses"]) == (int(np.sum(a < b)), int(np.sum(a > b)))
     assert report["time_ratio"] is None  # no botorch here
+    for r in report["paired_over_run"]:  # the same pairs, on each run's mean regret
+        by_tuner = report["curves"][r["shape"]]
+        a = np.array(by_tuner[r["tuner"]]["per_seed"]).mean(axis=1)
+        b = np.array(by_tuner[r["versus"]]["per_seed"]).mean(axis=1)
+        assert r["mean_difference"] == pytest.approx(np.mean(a - b))
+        assert (r["wins"], r["losses"]) == (int(np.sum(a < b)), int(np.sum(a > b)))
+    assert len(report["paired_over_run"]) == len(rows)
     text = check_shapes.format_report(report)
     assert "negative: A better" in text and "ordinal (default)" in text
 
