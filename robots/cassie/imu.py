@@ -221,6 +221,7 @@ class Imu:
         self._bias = self._initial * self.rng.standard_normal(6) if self._noisy else np.zeros(6)
         self._offsets = np.zeros((0, 6))
         self._bias_block = np.zeros((0, 6))
+        self._bias_before = self._bias  # the bias before the block's first sample
         self._ints[_I_TICK : _I_ROWS + 1] = (0, -1, 0, 0)
         self._arguments = (self._floats, self._ints, self._offsets)
         if self._noisy:

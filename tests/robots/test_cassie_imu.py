@@ -31,8 +31,11 @@ def _inputs(n: int, seed: int = 0):
 
 def test_ideal_returns_the_inputs():
     gyro, accel = _inputs(500)
-    out = _readings(Imu(IDEAL, DT, np.random.default_rng(0)), gyro, accel)
+    imu = Imu(IDEAL, DT, np.random.default_rng(0))
+    assert all(np.array_equal(b, np.zeros(3)) for b in imu.bias)  # before any sample
+    out = _readings(imu, gyro, accel)
     assert np.array_equal(out[:, :3], gyro) and np.array_equal(out[:, 3:], accel)
+    assert all(np.array_equal(b, np.zeros(3)) for b in imu.bias)
 
 
 def test_same_seed_same_readings_other_seed_other_readings():
