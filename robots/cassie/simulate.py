@@ -42,7 +42,7 @@ from robots.cassie.hardware import (
     controller_dynamics,
 )
 from robots.cassie.hardware import _measure as _encoders
-from robots.cassie.imu import Imu
+from robots.cassie.imu import Imu, _imu_views
 from robots.cassie.imu import _sample_tick as _imu_sample_tick
 from robots.cassie.model import IMU_SENSORS, actuator_name, joint_name, load_mujoco
 from robots.cassie.outputs import OUTPUT_NAMES, TUNED
@@ -267,7 +267,7 @@ def _sense(
     block_used = _imu_sample_tick(
         sensordata[g : g + 3], sensordata[a : a + 3], imu_floats, imu_ints, imu_offsets
     )
-    imu_out = imu_floats[:6]
+    imu_out = _imu_views(imu_floats)[0]
     for i in range(q.shape[0]):
         q[i] = qpos[i]
     for i in range(v.shape[0]):
