@@ -20,7 +20,9 @@ whose tuner configuration (defaults filled in) equals an earlier one's is not ru
 Normalised regret = ``-f(best guess) / regret_normaliser``: 0 at the optimum, about 1 for a
 median random action (``check-12``'s raw distance is divided by its median random
 distance). Prints per shape the final regret (mean ± standard error over seeds) and the
-median tuner time per iteration (ask + tell, ms); paired differences at the last
+median tuner time per iteration (ask + tell, ms), the best guess's jumps per run (iterations
+after the 10th where its regret rises by more than 0.25, as when one flipped answer
+promotes an isolated action: :data:`JUMP`); paired differences at the last
 iteration, ``A - B`` of regret per seed (negative: A better; wins = seeds where A's regret
 is lower, losses = higher), and of each run's mean regret over its iterations (the area
 under its learning curve: how fast it learns), for ``ordinal - botorch``, ``ordinal -
@@ -56,6 +58,10 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 #: Iterations per space (number of gains).
 ITERATIONS = {12: 100, 6: 50}
+#: A best-guess jump: its normalised regret rises by more than this from one iteration to
+#: the next (a quarter of a median random action) after the first :data:`JUMP_AFTER`
+#: iterations, e.g. when a flipped answer promotes an isolated action.
+JUMP, JUMP_AFTER = 0.25, 10
 #: ``--quick``: seeds and iterations.
 QUICK_SEEDS, QUICK_ITERATIONS = 3, 20
 
@@ -172,6 +178,16 @@ def _mean_over_run(per_seed) -> list[float]:
     return [float(mean), float(se)]
 
 
+def _jumps_per_run(per_seed) -> list[float]:
+    """Mean and standard error over seeds of each run's best-guess jumps (:data:`JUMP`):
+    ``per_seed`` ``(seeds, iterations)`` of normalised regret."""
+    import numpy as np
+
+    rises = np.diff(np.asarray(per_seed, dtype=float), axis=1)[:, JUMP_AFTER - 1 :]
+    mean, se = _mean_se((rises > JUMP).sum(axis=1))
+    return [float(mean), float(se)]
+
+
 def _run_cells(spec, store, workers: int) -> dict:
     """Run the cells of ``spec`` (kept in the sweep store ``store``) with a one-line count
     on stderr; the sweep's results by cell key."""
@@ -218,6 +234,7 @@ def _curves(spec, results, by_problem: dict[str, str]) -> dict:
             entry["mean"], entry["se"] = mean.tolist(), se.tolist()
             entry["final_mean"], entry["final_se"] = float(mean[-1]), float(se[-1])
             entry["median_ms_per_iteration"] = float(np.median(entry["ms_per_iteration"]))
+            entry["jumps_per_run"] = _jumps_per_run(entry["per_seed"])
     return out
 
 
@@ -423,6 +440,8 @@ def main(argv: list[str] | None = None) -> dict:
         "curves": curves,
         "paired": _paired(curves, labels),
         "paired_over_run": _paired(curves, labels, over_run=True),
+        "jumps": f"jumps_per_run: iterations after the {JUMP_AFTER}th where the best guess's "
+        f"normalised regret rises by more than {JUMP} (mean, se over seeds)",
         "time_ratio": _time_ratio(curves),
         "wall_seconds": time.perf_counter() - t0,
     }
@@ -446,11 +465,16 @@ def format_report(report: dict) -> str:
         f"seeds; 0 = optimum, 1 = a median random action) and median tuner time",
     ]
     for shape, by_tuner in report["curves"].items():
-        lines += ["", f"{shape}", f"  {'tuner':<22}{'regret':>9}{'se':>8}{'ms/it':>9}"]
+        lines += [
+            "",
+            f"{shape}",
+            f"  {'tuner':<22}{'regret':>9}{'se':>8}{'ms/it':>9}{'jumps/run':>11}",
+        ]
         for tuner, e in by_tuner.items():
+            jumps = e.get("jumps_per_run", [float("nan")])[0]
             lines.append(
                 f"  {DISPLAY.get(tuner, tuner):<22}{e['final_mean']:>9.3f}{e['final_se']:>8.3f}"
-                f"{e['median_ms_per_iteration']:>9.1f}"
+                f"{e['median_ms_per_iteration']:>9.1f}{jumps:>11.2f}"
             )
     for key, what in (
         ("paired", "final regret"),
@@ -474,6 +498,11 @@ def format_report(report: dict) -> str:
         lines += ["", "time per iteration, botorch / ordinal (ratio of medians)"]
         lines += [f"  {s:<12}{v:>8.1f}x" for s, v in ratio["per_shape"].items()]
         lines.append(f"  {'all':<12}{ratio['overall']:>8.1f}x")
+    lines += [
+        "",
+        f"jumps/run: iterations after the {JUMP_AFTER}th where the best guess's "
+        f"regret rises by more than {JUMP}",
+    ]
     for note in report["skipped"]:
         lines.append(f"note: {note}")
     return "\n".join(lines)

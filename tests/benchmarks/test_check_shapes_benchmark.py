@@ -69,6 +69,24 @@ def test_paired_differences_follow_the_stated_sign(run):
     assert "negative: A better" in text and "ordinal (default)" in text
 
 
+def test_best_guess_jumps_count_rises_after_the_tenth_iteration(run):
+    _, report = run
+    for by_tuner in report["curves"].values():
+        for entry in by_tuner.values():
+            mean, se = entry["jumps_per_run"]
+            assert mean >= 0 and se >= 0
+    flat = np.zeros(20)
+    early = flat.copy()
+    early[5] = 0.9  # a rise into iteration 6: too early to count
+    late = flat.copy()
+    late[12] = 0.3  # iteration 13: up by 0.3, then back down (only rises count)
+    small = flat.copy()
+    small[15:] = 0.2  # a rise below the threshold
+    mean, _ = check_shapes._jumps_per_run([early, late, small, flat])
+    assert mean == pytest.approx(1 / 4)
+    assert "jumps/run" in check_shapes.format_report(report)
+
+
 def test_a_rerun_resumes_from_the_store(run):
     out, report = run
     with sqlite3.connect(out / "sweep_check-12.sqlite") as db:
