@@ -37,10 +37,10 @@ resumes. Run::
                                       [--shapes ...] [--tuners ...] [--noise-free]
                                       [--workers 2] [--out results/check_shapes]
 
-``--quick`` runs 3 seeds of 20 iterations (a smoke test). The full 12-gain run (6 shapes x
-40 seeds; a cell of 100 iterations took about 40 s for ordinal, 50 s for botorch, 4 s for
-preference on a busy 2-core machine) takes about 3 hours with 2 workers; ``--space 6`` (50
-iterations) much less.
+``--quick`` runs 3 seeds of 20 iterations (a smoke test). On this project's 2-core machine
+a 12-gain cell (100 iterations) takes about 1.5 s for ordinal and 0.5 s for preference, so
+100 seeds of the six shapes take about 11 minutes with 2 workers; botorch's cells take
+about 70 s (12 gains) and 8-20 s (6 gains).
 """
 
 from __future__ import annotations
