@@ -84,6 +84,10 @@ def test_best_guess_jumps_count_rises_after_the_tenth_iteration(run):
     small[15:] = 0.2  # a rise below the threshold
     mean, _ = check_shapes._jumps_per_run([early, late, small, flat])
     assert mean == pytest.approx(1 / 4)
+    tenth, eleventh = flat.copy(), flat.copy()
+    tenth[9:] = 0.5  # a rise into iteration 10: not counted
+    eleventh[10:] = 0.5  # into iteration 11: the first counted
+    assert check_shapes._jumps_per_run([tenth, eleventh])[0] == pytest.approx(1 / 2)
     assert "jumps/run" in check_shapes.format_report(report)
 
 
