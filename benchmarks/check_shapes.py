@@ -22,7 +22,9 @@ median random action (``check-12``'s raw distance is divided by its median rando
 distance). Prints per shape the final regret (mean ± standard error over seeds) and the
 median tuner time per iteration (ask + tell, ms), the best guess's jumps per run (iterations
 after the 10th where its regret rises by more than 0.25, as when one flipped answer
-promotes an isolated action: :data:`JUMP`); paired differences at the last
+promotes an isolated action: :data:`JUMP`) and the share of asked actions whose utility is
+below the operator's "very good" threshold (in the first 10 iterations and after: how much
+the labels can say); paired differences at the last
 iteration, ``A - B`` of regret per seed (negative: A better; wins = seeds where A's regret
 is lower, losses = higher), and of each run's mean regret over its iterations (the area
 under its learning curve: how fast it learns), for ``ordinal - botorch``, ``ordinal -
@@ -212,22 +214,33 @@ def _curves(spec, results, by_problem: dict[str, str]) -> dict:
     from gains_gym.problems import make_problem
 
     normaliser: dict = {}
+    very_good: dict = {}  # the operator's "very good" threshold (utility units)
     out: dict = {}
     for cell in spec.cells():
         shape = by_problem[cell.problem]
         key = (cell.problem, cell.seed)
         if key not in normaliser:
-            normaliser[key] = make_problem(cell.problem, seed=cell.seed).regret_normaliser
+            problem = make_problem(cell.problem, seed=cell.seed)
+            normaliser[key] = problem.regret_normaliser
+            very_good[key] = float(problem.describe()["label_thresholds"][-1])
         r = results[cell.key]
         regret = -np.asarray(r.best_utilities, dtype=float) / normaliser[key]
+        below = np.asarray(r.utilities, dtype=float) < very_good[key]
         entry = out.setdefault(shape, {}).setdefault(
             cell.tuner,
-            {"seeds": [], "per_seed": [], "ms_per_iteration": [], "regret_normaliser": []},
+            {
+                "seeds": [],
+                "per_seed": [],
+                "ms_per_iteration": [],
+                "regret_normaliser": [],
+                "asked_not_very_good": [],
+            },
         )
         entry["seeds"].append(cell.seed)
         entry["per_seed"].append(regret.tolist())
         entry["ms_per_iteration"].append(1e3 * r.tuner_seconds)
         entry["regret_normaliser"].append(normaliser[key])
+        entry["asked_not_very_good"].append([below[:JUMP_AFTER].mean(), below[JUMP_AFTER:]])
     for by_tuner in out.values():
         for entry in by_tuner.values():
             mean, se = _mean_se(entry["per_seed"])
@@ -235,6 +248,12 @@ def _curves(spec, results, by_problem: dict[str, str]) -> dict:
             entry["final_mean"], entry["final_se"] = float(mean[-1]), float(se[-1])
             entry["median_ms_per_iteration"] = float(np.median(entry["ms_per_iteration"]))
             entry["jumps_per_run"] = _jumps_per_run(entry["per_seed"])
+            early, late = zip(*entry.pop("asked_not_very_good"), strict=True)
+            late = np.concatenate(late)  # empty when a run has no iteration after the 10th
+            entry["asked_not_very_good"] = [
+                float(np.mean(early)),
+                float(late.mean()) if late.size else None,
+            ]
     return out
 
 
@@ -468,13 +487,17 @@ def format_report(report: dict) -> str:
         lines += [
             "",
             f"{shape}",
-            f"  {'tuner':<22}{'regret':>9}{'se':>8}{'ms/it':>9}{'jumps/run':>11}",
+            f"  {'tuner':<22}{'regret':>9}{'se':>8}{'ms/it':>9}{'jumps/run':>11}"
+            f"{'not very good':>18}",
         ]
         for tuner, e in by_tuner.items():
             jumps = e.get("jumps_per_run", [float("nan")])[0]
+            early, late = (
+                float("nan") if x is None else x for x in e.get("asked_not_very_good", [None, None])
+            )
             lines.append(
                 f"  {DISPLAY.get(tuner, tuner):<22}{e['final_mean']:>9.3f}{e['final_se']:>8.3f}"
-                f"{e['median_ms_per_iteration']:>9.1f}{jumps:>11.2f}"
+                f"{e['median_ms_per_iteration']:>9.1f}{jumps:>11.2f}{early:>10.3f}{late:>8.3f}"
             )
     for key, what in (
         ("paired", "final regret"),
@@ -501,7 +524,9 @@ def format_report(report: dict) -> str:
     lines += [
         "",
         f"jumps/run: iterations after the {JUMP_AFTER}th where the best guess's "
-        f"regret rises by more than {JUMP}",
+        f"regret rises by more than {JUMP}; not very good: the share of asked actions below "
+        f"the operator's 'very good' threshold (before flips), iterations 1-{JUMP_AFTER} "
+        f"and after",
     ]
     for note in report["skipped"]:
         lines.append(f"note: {note}")

@@ -91,6 +91,17 @@ def test_best_guess_jumps_count_rises_after_the_tenth_iteration(run):
     assert "jumps/run" in check_shapes.format_report(report)
 
 
+def test_asked_actions_below_very_good_are_shares(run):
+    _, report = run
+    for by_tuner in report["curves"].values():
+        for entry in by_tuner.values():
+            early, late = entry["asked_not_very_good"]  # 20 iterations: both parts exist
+            assert 0.0 <= early <= 1.0 and 0.0 <= late <= 1.0
+    # narrow: "very good" only on the peak, so nearly every asked action is below it
+    assert report["curves"]["narrow"]["random"]["asked_not_very_good"][0] > 0.9
+    assert "not very good" in check_shapes.format_report(report)
+
+
 def test_a_rerun_resumes_from_the_store(run):
     out, report = run
     with sqlite3.connect(out / "sweep_check-12.sqlite") as db:
