@@ -190,6 +190,19 @@ def _jumps_per_run(per_seed) -> list[float]:
     return [float(mean), float(se)]
 
 
+def _asked_not_very_good(runs: list) -> list[float | None]:
+    """The share of asked actions below the "very good" threshold in the first
+    :data:`JUMP_AFTER` iterations and after, over ``runs`` (``[share, below (k,)]`` each);
+    ``None`` where there is nothing to count (no thresholds, or no later iterations)."""
+    import numpy as np
+
+    if not runs:
+        return [None, None]
+    early, late = zip(*runs, strict=True)
+    late = np.concatenate(late)
+    return [float(np.mean(early)), float(late.mean()) if late.size else None]
+
+
 def _run_cells(spec, store, workers: int) -> dict:
     """Run the cells of ``spec`` (kept in the sweep store ``store``) with a one-line count
     on stderr; the sweep's results by cell key."""
@@ -222,10 +235,12 @@ def _curves(spec, results, by_problem: dict[str, str]) -> dict:
         if key not in normaliser:
             problem = make_problem(cell.problem, seed=cell.seed)
             normaliser[key] = problem.regret_normaliser
-            very_good[key] = float(problem.describe()["label_thresholds"][-1])
+            thresholds = problem.describe().get("label_thresholds")  # None: no labels known
+            very_good[key] = None if thresholds is None else float(thresholds[-1])
         r = results[cell.key]
         regret = -np.asarray(r.best_utilities, dtype=float) / normaliser[key]
-        below = np.asarray(r.utilities, dtype=float) < very_good[key]
+        utilities = np.asarray(r.utilities, dtype=float)
+        below = None if very_good[key] is None else utilities < very_good[key]
         entry = out.setdefault(shape, {}).setdefault(
             cell.tuner,
             {
@@ -240,7 +255,8 @@ def _curves(spec, results, by_problem: dict[str, str]) -> dict:
         entry["per_seed"].append(regret.tolist())
         entry["ms_per_iteration"].append(1e3 * r.tuner_seconds)
         entry["regret_normaliser"].append(normaliser[key])
-        entry["asked_not_very_good"].append([below[:JUMP_AFTER].mean(), below[JUMP_AFTER:]])
+        if below is not None:
+            entry["asked_not_very_good"].append([below[:JUMP_AFTER].mean(), below[JUMP_AFTER:]])
     for by_tuner in out.values():
         for entry in by_tuner.values():
             mean, se = _mean_se(entry["per_seed"])
@@ -248,12 +264,7 @@ def _curves(spec, results, by_problem: dict[str, str]) -> dict:
             entry["final_mean"], entry["final_se"] = float(mean[-1]), float(se[-1])
             entry["median_ms_per_iteration"] = float(np.median(entry["ms_per_iteration"]))
             entry["jumps_per_run"] = _jumps_per_run(entry["per_seed"])
-            early, late = zip(*entry.pop("asked_not_very_good"), strict=True)
-            late = np.concatenate(late)  # empty when a run has no iteration after the 10th
-            entry["asked_not_very_good"] = [
-                float(np.mean(early)),
-                float(late.mean()) if late.size else None,
-            ]
+            entry["asked_not_very_good"] = _asked_not_very_good(entry.pop("asked_not_very_good"))
     return out
 
 
