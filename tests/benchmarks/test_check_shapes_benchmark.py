@@ -100,6 +100,9 @@ def test_asked_actions_below_very_good_are_shares(run):
     # narrow: "very good" only on the peak, so nearly every asked action is below it
     assert report["curves"]["narrow"]["random"]["asked_not_very_good"][0] > 0.9
     assert "not very good" in check_shapes.format_report(report)
+    # nothing to count: no thresholds (no runs), or no iteration after the 10th
+    assert check_shapes._asked_not_very_good([]) == [None, None]
+    assert check_shapes._asked_not_very_good([[0.5, np.zeros(0, bool)]]) == [0.5, None]
 
 
 def test_a_rerun_resumes_from_the_store(run):
