@@ -123,6 +123,8 @@ def run_one(args: tuple) -> dict:
 def summarise(results: list[dict], shapes: list[str]) -> str:
     import numpy as np
 
+    from benchmarks.check_shapes import regret_rises
+
     def pm(x) -> str:
         x = np.asarray(x, dtype=float)
         se = x.std(ddof=1) / np.sqrt(len(x)) if len(x) > 1 else 0.0
@@ -142,7 +144,7 @@ def summarise(results: list[dict], shapes: list[str]) -> str:
             R = np.array([r["regret"][name] for r in runs])
             final = R[:, -1] - base[:, -1]
             overall = R.mean(axis=1) - base.mean(axis=1)
-            rises = np.diff(R, axis=1) > JUMP
+            rises = regret_rises(R, JUMP)
             after_wrong = sum(
                 int(np.sum(rises[k] & np.asarray(r["wrong"][1:]))) for k, r in enumerate(runs)
             )

@@ -60,10 +60,20 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 #: Iterations per space (number of gains).
 ITERATIONS = {12: 100, 6: 50}
+#: The first iterations, where a tuner still explores: jumps are counted after them, and
+#: the asked actions' labels are counted in them and after them apart.
+EARLY = 10
 #: A best-guess jump: its normalised regret rises by more than this from one iteration to
-#: the next (a quarter of a median random action) after the first :data:`JUMP_AFTER`
+#: the next (a quarter of a median random action) after the first :data:`EARLY`
 #: iterations, e.g. when a flipped answer promotes an isolated action.
-JUMP, JUMP_AFTER = 0.25, 10
+JUMP = 0.25
+#: What the report's ``jumps/run`` and ``not very good`` columns count.
+COLUMNS = (
+    f"jumps/run: iterations after the {EARLY}th where the best guess's normalised regret "
+    f"rises by more than {JUMP} (jumps_per_run: mean, se over seeds); not very good: the "
+    f"share of asked actions below the operator's 'very good' threshold (before flips), "
+    f"iterations 1-{EARLY} and after (asked_not_very_good)"
+)
 #: ``--quick``: seeds and iterations.
 QUICK_SEEDS, QUICK_ITERATIONS = 3, 20
 
@@ -180,19 +190,28 @@ def _mean_over_run(per_seed) -> list[float]:
     return [float(mean), float(se)]
 
 
-def _jumps_per_run(per_seed) -> list[float]:
-    """Mean and standard error over seeds of each run's best-guess jumps (:data:`JUMP`):
-    ``per_seed`` ``(seeds, iterations)`` of normalised regret."""
+def regret_rises(per_seed, threshold: float, after: int = 0):
+    """Where a best guess jumps: ``(seeds, iterations - 1)`` booleans, column ``j`` true when
+    the regret (``per_seed``, ``(seeds, iterations)``) rises by more than ``threshold`` from
+    iteration ``j + 1`` to ``j + 2``; rises into the first ``after`` iterations are False."""
     import numpy as np
 
-    rises = np.diff(np.asarray(per_seed, dtype=float), axis=1)[:, JUMP_AFTER - 1 :]
-    mean, se = _mean_se((rises > JUMP).sum(axis=1))
+    rises = np.diff(np.asarray(per_seed, dtype=float), axis=1) > threshold
+    rises[:, : max(after - 1, 0)] = False
+    return rises
+
+
+def _jumps_per_run(per_seed) -> list[float]:
+    """Mean and standard error over seeds of each run's best-guess jumps (:data:`JUMP`,
+    after the first :data:`EARLY` iterations): ``per_seed`` ``(seeds, iterations)`` of
+    normalised regret."""
+    mean, se = _mean_se(regret_rises(per_seed, JUMP, after=EARLY).sum(axis=1))
     return [float(mean), float(se)]
 
 
 def _asked_not_very_good(runs: list) -> list[float | None]:
     """The share of asked actions below the "very good" threshold in the first
-    :data:`JUMP_AFTER` iterations and after, over ``runs`` (``[share, below (k,)]`` each);
+    :data:`EARLY` iterations and after, over ``runs`` (``[share, below (k,)]`` each);
     ``None`` where there is nothing to count (no thresholds, or no later iterations)."""
     import numpy as np
 
@@ -256,7 +275,7 @@ def _curves(spec, results, by_problem: dict[str, str]) -> dict:
         entry["ms_per_iteration"].append(1e3 * r.tuner_seconds)
         entry["regret_normaliser"].append(normaliser[key])
         if below is not None:
-            entry["asked_not_very_good"].append([below[:JUMP_AFTER].mean(), below[JUMP_AFTER:]])
+            entry["asked_not_very_good"].append([below[:EARLY].mean(), below[EARLY:]])
     for by_tuner in out.values():
         for entry in by_tuner.values():
             mean, se = _mean_se(entry["per_seed"])
@@ -470,8 +489,7 @@ def main(argv: list[str] | None = None) -> dict:
         "curves": curves,
         "paired": _paired(curves, labels),
         "paired_over_run": _paired(curves, labels, over_run=True),
-        "jumps": f"jumps_per_run: iterations after the {JUMP_AFTER}th where the best guess's "
-        f"normalised regret rises by more than {JUMP} (mean, se over seeds)",
+        "columns": COLUMNS,
         "time_ratio": _time_ratio(curves),
         "wall_seconds": time.perf_counter() - t0,
     }
@@ -532,13 +550,7 @@ def format_report(report: dict) -> str:
         lines += ["", "time per iteration, botorch / ordinal (ratio of medians)"]
         lines += [f"  {s:<12}{v:>8.1f}x" for s, v in ratio["per_shape"].items()]
         lines.append(f"  {'all':<12}{ratio['overall']:>8.1f}x")
-    lines += [
-        "",
-        f"jumps/run: iterations after the {JUMP_AFTER}th where the best guess's "
-        f"regret rises by more than {JUMP}; not very good: the share of asked actions below "
-        f"the operator's 'very good' threshold (before flips), iterations 1-{JUMP_AFTER} "
-        f"and after",
-    ]
+    lines += ["", COLUMNS]
     for note in report["skipped"]:
         lines.append(f"note: {note}")
     return "\n".join(lines)
