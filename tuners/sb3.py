@@ -139,9 +139,11 @@ class SB3Tuner(Tuner):
         self._global_states = (torch.get_rng_state(), np.random.get_state())
         torch.set_rng_state(outside[0])
         np.random.set_state(outside[1])
-        from stable_baselines3.common.logger import configure
+        from stable_baselines3.common.logger import Logger
 
-        self.model.set_logger(configure(folder=None, format_strings=[]))
+        # A silent logger with no folder: SB3's ``configure(folder=None)`` would make an
+        # empty ``SB3-<time>`` folder in the temporary directory for every tuner.
+        self.model.set_logger(Logger(folder=None, output_formats=[]))
         self.model._current_progress_remaining = 1.0
         self._torch = torch
         self._preference = None

@@ -44,6 +44,18 @@ def test_preference_reward_uses_the_preference_model():
     assert len(history) == 12
 
 
+def test_an_agent_leaves_nothing_in_the_temporary_directory(tmp_path, monkeypatch):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
+    problem = make_problem("check-6", seed=0)
+    op = SyntheticOperator(problem.utility, seed=0)
+    tuner = make_tuner("sb3", problem.space, seed=0, n_steps=5)
+    run_experiment(tuner, op, 6, evaluate=problem)  # one rollout and an update
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_metric_reward_needs_metrics_and_bad_names_are_refused():
     space = make_problem("check-6").space
     tuner = make_tuner("sb3", space, seed=0)
