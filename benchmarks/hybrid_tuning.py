@@ -406,12 +406,11 @@ def _format_robot(robot: str, report: dict) -> list[str]:
 
 
 def format_report(report: dict) -> str:
-    n = report["iterations"]
-    lines = [f"hybrid tuning, 90%-correct operator, {n} iterations"]
+    lines = ["hybrid tuning, 90%-correct operator"]  # each part says its own iterations
     if "checks" in report:
         lines.append(
-            f"\nchecks ({len(report['check_seeds'])} seeds): normalised regret of the best guess "
-            "(mean ± standard error)"
+            f"\nchecks ({len(report['check_seeds'])} seeds, {report['iterations']} iterations): "
+            "normalised regret of the best guess (mean ± standard error)"
         )
         for problem, entry in report["checks"].items():
             lines.append(f"\n{problem}")

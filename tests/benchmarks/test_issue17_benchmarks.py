@@ -159,4 +159,6 @@ def test_a_tiny_hybrid_cassie_run_classes_cassie_outcomes(tmp_path):
     ((tag, judged),) = json.loads((tmp_path / "judged.json").read_text()).items()
     assert tag.startswith("cassie-lab-0.3s-")
     assert all(len(rows) == 1 and rows[0][1] in OUTCOMES for rows in judged.values())
-    assert "cassie (2 seeds, lab, 0.3 s, 2 iterations)" in hybrid_tuning.format_report(report)
+    text = hybrid_tuning.format_report(report)
+    assert "cassie (2 seeds, lab, 0.3 s, 2 iterations)" in text
+    assert text.splitlines()[0] == "hybrid tuning, 90%-correct operator"  # no checks' count
