@@ -63,6 +63,13 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 TUNERS = ("hybrid", "ordinal", "preference", "metric-bo")
+#: Every tuner the benchmark can run, by label: ``(registered name, options)``; the
+#: ``-thompson`` ones ask by the paper's Thompson sampling instead of the default EUBO.
+VARIANTS = {
+    **{t: (t, {}) for t in TUNERS},
+    "hybrid-thompson": ("hybrid", {"acquisition": "thompson"}),
+    "preference-thompson": ("preference", {"acquisition": "thompson"}),
+}
 CHECKS = ("check-6", "metric-6-blind", "metric-6-misleading")
 ITERATIONS = 50
 OPERATOR = {"flip_probability": 0.1}
@@ -79,12 +86,19 @@ JUDGE_START = 10_000
 JUDGE_LOOKAHEAD = 4
 
 
+def _variants(tuners) -> list:
+    """The sweep's tuner axis for ``tuners`` (labels of :data:`VARIANTS`)."""
+    from gains_gym.sweep import Variant
+
+    return [Variant(VARIANTS[t][0], t, VARIANTS[t][1]) for t in tuners]
+
+
 def _check_spec(seeds, iterations: int, tuners=TUNERS):
     from gains_gym.sweep import SweepSpec, Variant
 
     return SweepSpec(
         problems=list(CHECKS),
-        tuners=[Variant(t, t, {}) for t in tuners],
+        tuners=_variants(tuners),
         operators=[Variant("synthetic", "90%-correct", OPERATOR)],
         seeds=list(seeds),
         iterations=iterations,
@@ -96,7 +110,7 @@ def _robot_spec(robot: str, seeds, iterations: int, duration: float, tuners=TUNE
 
     return SweepSpec(
         problems=[robot],
-        tuners=[Variant(t, t, {}) for t in tuners],
+        tuners=_variants(tuners),
         operators=[Variant("synthetic", "synthetic", OPERATOR)],
         seeds=list(seeds),
         iterations=iterations,
@@ -105,14 +119,18 @@ def _robot_spec(robot: str, seeds, iterations: int, duration: float, tuners=TUNE
 
 
 def _paired_against(values: dict, tuner: str = "hybrid") -> dict:
-    """``{other: paired stats of values[tuner] - values[other]}`` (arrays by seed)."""
+    """``{other: paired stats of values[tuner] - values[other]}`` (arrays by seed; ``tuner``:
+    the hybrid label the others are compared with)."""
     from benchmarks.check_shapes import _paired_stats
 
     return {o: _paired_stats(values[tuner] - values[o]) for o in values if o != tuner}
 
 
-def run_checks(seeds, iterations: int, workers: int, out: Path, tuners=TUNERS) -> dict:
-    """The check part: ``{problem: {"tuners": {...}, "paired_final": ..., "paired_mean": ...}}``."""
+def run_checks(
+    seeds, iterations: int, workers: int, out: Path, tuners=TUNERS, base: str = "hybrid"
+) -> dict:
+    """The check part: ``{problem: {"tuners": {...}, "paired_final": ..., "paired_mean": ...}}``
+    (paired: ``base`` minus each other tuner)."""
     import numpy as np
 
     from benchmarks.check_shapes import _at_checkpoints, _curves, _mean_over_run
@@ -141,8 +159,8 @@ def run_checks(seeds, iterations: int, workers: int, out: Path, tuners=TUNERS) -
                 "mean_over_iterations": _mean_over_run(a),
                 "median_ms_per_iteration": by_tuner[t]["median_ms_per_iteration"],
             }
-        entry["paired_final"] = _paired_against({t: a[:, -1] for t, a in c.items()})
-        entry["paired_mean"] = _paired_against({t: a.mean(1) for t, a in c.items()})
+        entry["paired_final"] = _paired_against({t: a[:, -1] for t, a in c.items()}, base)
+        entry["paired_mean"] = _paired_against({t: a.mean(1) for t, a in c.items()}, base)
         report[problem] = entry
     return report
 
@@ -316,10 +334,11 @@ def run_robot(
     out: Path,
     tuners=TUNERS,
     judge_episodes: int = 5,
+    base: str = "hybrid",
 ) -> dict:
     """A robot part (``amber`` or ``cassie``): per tuner the iteration counts and the paired
-    differences (judged on ``judge_episodes`` episodes per best guess, and on the single
-    reference episode)."""
+    differences ``base`` minus each other tuner (judged on ``judge_episodes`` episodes per
+    best guess, and on the single reference episode)."""
     import numpy as np
 
     from benchmarks.amber_experiment import _run_cells
@@ -367,23 +386,29 @@ def run_robot(
             entry["final_best_walk_episodes"] = last
         report["tuners"][tuner] = entry
     chosen = counts_by["judged"] if judge_episodes else counts_by["reference"]
-    report["paired_first_walk"] = _paired_against({t: c[:, 0] for t, c in chosen.items()})
-    report["paired_walks_from"] = _paired_against({t: c[:, 1] for t, c in chosen.items()})
-    ref = counts_by["reference"]
-    report["reference_paired_first_walk"] = _paired_against({t: c[:, 0] for t, c in ref.items()})
+    report["paired_first_walk"] = _paired_against({t: c[:, 0] for t, c in chosen.items()}, base)
+    report["paired_walks_from"] = _paired_against({t: c[:, 1] for t, c in chosen.items()}, base)
+    ref = {t: c[:, 0] for t, c in counts_by["reference"].items()}
+    report["reference_paired_first_walk"] = _paired_against(ref, base)
     return report
+
+
+def _base_and_width(report: dict) -> tuple[str, int]:
+    """The hybrid label the others are compared with, and the width of a tuner column."""
+    return report.get("base", "hybrid"), max(12, 1 + max(map(len, report["tuners"])))
 
 
 def _format_robot(robot: str, report: dict) -> list[str]:
     a = report[robot]
     n = a.get("iterations", report["iterations"])
+    base, width = _base_and_width(report)
     judge = a.get("judge_episodes", 0)
     rule = f"in a majority of {judge} judging episodes" if judge else "in its reference episode"
     lines = [
         f"\n{robot} ({len(report[robot + '_seeds'])} seeds, "
         f"{report[robot + '_options']['hardware']}, {report[robot + '_options']['duration']:g} s, "
         f"{n} iterations): iterations until the best guess walks {rule} ({n + 1} = never)",
-        f"  {'tuner':<12}{'first walk':>16}{'walks from':>16}{'ends walking':>14}"
+        f"  {'tuner':<{width}}{'first walk':>16}{'walks from':>16}{'ends walking':>14}"
         f"{'final utility':>20}{'reference: first walk':>26}",
     ]
     for t, e in a["tuners"].items():
@@ -391,14 +416,14 @@ def _format_robot(robot: str, report: dict) -> list[str]:
         um, use = e["final_utility"]
         rm, rse = e["reference"]["first_walk_mean"]
         lines.append(
-            f"  {t:<12}{fm:>9.1f} ± {fse:<4.1f}{sm:>11.1f} ± {sse:<4.1f}"
+            f"  {t:<{width}}{fm:>9.1f} ± {fse:<4.1f}{sm:>11.1f} ± {sse:<4.1f}"
             f"{e['ends_walking']:>8}/{len(e['seeds'])}{um:>13.3f} ± {use:.3f}"
             f"{rm:>17.1f} ± {rse:.1f}"
         )
     for what in ("paired_first_walk", "paired_walks_from", "reference_paired_first_walk"):
         for other, p in a[what].items():
             lines.append(
-                f"  hybrid - {other:<11}{what.replace('paired_', ''):<22}"
+                f"  {base} - {other:<{width}}{what.replace('paired_', ''):<22}"
                 f"{p['mean_difference']:>+7.1f} ± {p['se']:.1f}   wins/losses "
                 f"{p['wins']}/{p['losses']}"
             )
@@ -407,6 +432,7 @@ def _format_robot(robot: str, report: dict) -> list[str]:
 
 def format_report(report: dict) -> str:
     lines = ["hybrid tuning, 90%-correct operator"]  # each part says its own iterations
+    base, width = _base_and_width(report)
     if "checks" in report:
         lines.append(
             f"\nchecks ({len(report['check_seeds'])} seeds, {report['iterations']} iterations): "
@@ -416,18 +442,18 @@ def format_report(report: dict) -> str:
             lines.append(f"\n{problem}")
             at = next(iter(entry["tuners"].values()))["regret_at"]
             lines.append(
-                f"  {'tuner':<12}"
+                f"  {'tuner':<{width}}"
                 + "".join(f"{'at ' + i:>16}" for i in at)
                 + f"{'mean over run':>18}"
             )
             for t, e in entry["tuners"].items():
                 row = "".join(f"{m:>9.3f} ± {se:.3f}" for m, se in e["regret_at"].values())
                 m, se = e["mean_over_iterations"]
-                lines.append(f"  {t:<12}{row}{m:>11.3f} ± {se:.3f}")
+                lines.append(f"  {t:<{width}}{row}{m:>11.3f} ± {se:.3f}")
             for what in ("final", "mean"):
                 for other, p in entry[f"paired_{what}"].items():
                     lines.append(
-                        f"  hybrid - {other:<11}{what:<6}{p['mean_difference']:>+8.3f} ± "
+                        f"  {base} - {other:<{width}}{what:<6}{p['mean_difference']:>+8.3f} ± "
                         f"{p['se']:.3f}   wins/losses {p['wins']}/{p['losses']}"
                     )
     for robot in ROBOTS:
@@ -448,7 +474,13 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--cassie-seeds", type=count, default=6)
     parser.add_argument("--first-seed", type=index, default=0)
     parser.add_argument(
-        "--tuners", nargs="+", default=list(TUNERS), choices=TUNERS, help="hybrid and others"
+        "--tuners", nargs="+", default=list(TUNERS), choices=VARIANTS, help="hybrid and others"
+    )
+    parser.add_argument(
+        "--base",
+        default="hybrid",
+        choices=[t for t in VARIANTS if t.startswith("hybrid")],
+        help="the hybrid variant the paired differences subtract the others from",
     )
     parser.add_argument(
         "--iterations", type=count, default=ITERATIONS, help="of the checks and of AMBER"
@@ -475,17 +507,20 @@ def main(argv: list[str] | None = None) -> dict:
     t0 = time.perf_counter()
     if min(args.iterations, args.cassie_iterations) < 1 or not args.duration > 0:
         parser.error("--iterations and --cassie-iterations must be >= 1, --duration > 0")
-    if "hybrid" not in args.tuners or len(set(args.tuners)) < 2:
-        parser.error("--tuners must name hybrid and at least one other")
+    if args.base not in args.tuners or len(set(args.tuners)) < 2:
+        parser.error(f"--tuners must name --base ({args.base}) and at least one other")
     report: dict = {
-        "tuners": list(TUNERS),
+        "tuners": list(args.tuners),
+        "base": args.base,
         "operator_options": OPERATOR,
         "iterations": args.iterations,
     }
     if "checks" in args.part:
         seeds = range(args.first_seed, args.first_seed + args.check_seeds)
         report["check_seeds"] = list(seeds)
-        report["checks"] = run_checks(seeds, args.iterations, args.workers, out, args.tuners)
+        report["checks"] = run_checks(
+            seeds, args.iterations, args.workers, out, args.tuners, args.base
+        )
     for robot in ROBOTS:
         if robot not in args.part:
             continue
@@ -503,6 +538,7 @@ def main(argv: list[str] | None = None) -> dict:
             out,
             args.tuners,
             args.judge_episodes,
+            args.base,
         )
     report["wall_seconds"] = time.perf_counter() - t0
     (out / "hybrid_tuning.json").write_text(json.dumps(report, indent=1))
