@@ -3,6 +3,8 @@ runs."""
 
 import json
 
+import pytest
+
 from benchmarks import hybrid_tuning, personas
 
 
@@ -162,3 +164,21 @@ def test_a_tiny_hybrid_cassie_run_classes_cassie_outcomes(tmp_path):
     text = hybrid_tuning.format_report(report)
     assert "cassie (2 seeds, lab, 0.3 s, 2 iterations)" in text
     assert text.splitlines()[0] == "hybrid tuning, 90%-correct operator"  # no checks' count
+
+
+def test_a_thompson_variant_runs_as_its_own_tuner_and_is_the_base_of_the_pairs(tmp_path):
+    (variant,) = hybrid_tuning._variants(["hybrid-thompson"])
+    assert (variant.name, variant.label) == ("hybrid", "hybrid-thompson")
+    assert variant.options == {"acquisition": "thompson"}
+    report = hybrid_tuning.main(
+        ["--part", "amber", "--amber-seeds", "2", "--iterations", "2", "--duration", "0.3",
+         "--tuners", "hybrid-thompson", "preference-thompson", "--base", "hybrid-thompson",
+         "--judge-episodes", "0", "--workers", "1", "--out", str(tmp_path)]
+    )  # fmt: skip
+    assert report["tuners"] == ["hybrid-thompson", "preference-thompson"]
+    assert set(report["amber"]["paired_first_walk"]) == {"preference-thompson"}
+    text = hybrid_tuning.format_report(report)
+    assert "hybrid-thompson - preference-thompson" in text
+    with pytest.raises(SystemExit):  # the base must be among the tuners run
+        hybrid_tuning.main(["--part", "amber", "--tuners", "hybrid", "preference",
+                            "--base", "hybrid-thompson", "--out", str(tmp_path)])  # fmt: skip
