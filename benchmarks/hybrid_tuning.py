@@ -36,6 +36,10 @@ and labels flipped).
   ``--cassie-iterations`` iterations, default the paper's 100), ``--cassie-seeds`` seeds,
   classed by :func:`gains_gym.envs.cassie.cassie_outcome` (walk / chatter / wander / fall).
 
+``--tuners`` also takes ``hybrid-thompson`` and ``preference-thompson`` (:data:`VARIANTS`:
+the same tuners asking by the paper's Thompson sampling); ``--base`` names the hybrid variant
+the paired differences subtract the others from (``hybrid - other`` above).
+
 Writes ``hybrid_tuning.json`` into ``--out``; finished check cells are kept in
 ``sweep_hybrid-checks.sqlite``, robot runs in ``cells/`` and judging episodes in
 ``judged.json`` there (an interrupted run resumes). Run::
@@ -45,6 +49,7 @@ Writes ``hybrid_tuning.json`` into ``--out``; finished check cells are kept in
                                        [--cassie-iterations 100] [--first-seed 0]
                                        [--workers 2] [--judge-episodes 5]
                                        [--tuners hybrid ordinal preference metric-bo]
+                                       [--base hybrid]
                                        [--out results/hybrid]
 """
 
