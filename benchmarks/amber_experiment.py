@@ -169,7 +169,7 @@ def _spec(args: argparse.Namespace):
     variants = _tuner_variants()
     return SweepSpec(
         problems=["amber"],
-        tuners=[Variant(variants[t][0], t, variants[t][1]) for t in (args.tuner, args.baseline)],
+        tuners=Variant.from_table(variants, (args.tuner, args.baseline)),
         operators=[Variant("synthetic", "synthetic", {"flip_probability": args.flip_probability})],
         seeds=list(range(args.first_seed, args.first_seed + args.seeds)),
         iterations=args.iterations,

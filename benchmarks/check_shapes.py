@@ -159,7 +159,7 @@ def _spec(space: int, shapes, tuners, seeds, iterations, operator):
 
     return SweepSpec(
         problems=[problem_name(space, s) for s in shapes],
-        tuners=[Variant(TUNERS[t][0], t, TUNERS[t][1]) for t in tuners],
+        tuners=Variant.from_table(TUNERS, tuners),
         operators=[Variant("synthetic", operator, OPERATORS[operator])],
         seeds=list(seeds),
         iterations=iterations,

@@ -91,19 +91,12 @@ JUDGE_START = 10_000
 JUDGE_LOOKAHEAD = 4
 
 
-def _variants(tuners) -> list:
-    """The sweep's tuner axis for ``tuners`` (labels of :data:`VARIANTS`)."""
-    from gains_gym.sweep import Variant
-
-    return [Variant(VARIANTS[t][0], t, VARIANTS[t][1]) for t in tuners]
-
-
 def _check_spec(seeds, iterations: int, tuners=TUNERS):
     from gains_gym.sweep import SweepSpec, Variant
 
     return SweepSpec(
         problems=list(CHECKS),
-        tuners=_variants(tuners),
+        tuners=Variant.from_table(VARIANTS, tuners),
         operators=[Variant("synthetic", "90%-correct", OPERATOR)],
         seeds=list(seeds),
         iterations=iterations,
@@ -115,7 +108,7 @@ def _robot_spec(robot: str, seeds, iterations: int, duration: float, tuners=TUNE
 
     return SweepSpec(
         problems=[robot],
-        tuners=_variants(tuners),
+        tuners=Variant.from_table(VARIANTS, tuners),
         operators=[Variant("synthetic", "synthetic", OPERATOR)],
         seeds=list(seeds),
         iterations=iterations,

@@ -71,6 +71,14 @@ class Variant:
         except TypeError as exc:
             raise InvalidConfiguration(f"Not a sweep variant: {value!r}") from exc
 
+    @classmethod
+    def from_table(
+        cls, table: Mapping[str, tuple[str, Mapping[str, Any]]], labels: Sequence[str]
+    ) -> list[Variant]:
+        """The variants ``labels`` of ``table`` (``{label: (registered name, options)}``),
+        in the order of ``labels``."""
+        return [cls(table[label][0], label, table[label][1]) for label in labels]
+
 
 @dataclass(frozen=True)
 class Cell:

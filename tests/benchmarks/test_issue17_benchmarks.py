@@ -167,7 +167,9 @@ def test_a_tiny_hybrid_cassie_run_classes_cassie_outcomes(tmp_path):
 
 
 def test_a_thompson_variant_runs_as_its_own_tuner_and_is_the_base_of_the_pairs(tmp_path):
-    (variant,) = hybrid_tuning._variants(["hybrid-thompson"])
+    from gains_gym.sweep import Variant
+
+    (variant,) = Variant.from_table(hybrid_tuning.VARIANTS, ["hybrid-thompson"])
     assert (variant.name, variant.label) == ("hybrid", "hybrid-thompson")
     assert variant.options == {"acquisition": "thompson"}
     report = hybrid_tuning.main(
